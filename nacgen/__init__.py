@@ -1,0 +1,12 @@
+"""nacgen: neural-network augmented adaptive flight control, from equations to verified C.
+
+The stages, one subpackage each: :mod:`nacgen.plant` -> :mod:`nacgen.design`
+-> :mod:`nacgen.controller` -> :mod:`nacgen.codegen` -> :mod:`nacgen.build`
+-> :mod:`nacgen.simulation`; :mod:`nacgen.pipeline` strings them together and
+:mod:`nacgen.cli` is the command line over it.
+"""
+
+from nacgen.errors import NacgenError
+
+__version__ = "0.1.0"
+__all__ = ["NacgenError", "__version__"]

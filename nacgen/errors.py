@@ -1,0 +1,28 @@
+"""Exceptions raised by nacgen.
+
+Every error that a user can cause (a bad design file, a design that fails a
+check, a compiler failure, a stale library) is a :class:`NacgenError` whose
+message is one line; the CLI prints it without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class NacgenError(Exception):
+    """Base class of all errors a user can cause."""
+
+
+class DesignFileError(NacgenError):
+    """The design file is unreadable, malformed, or has unknown/missing/invalid keys."""
+
+
+class DesignCheckError(NacgenError):
+    """The design violates a check of the method (Hurwitz, P > 0, relative degree...)."""
+
+
+class BuildError(NacgenError):
+    """Compiling or loading the generated C failed."""
+
+
+class GenerationError(NacgenError):
+    """Writing or checking the generated files failed."""
