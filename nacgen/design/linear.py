@@ -1,0 +1,215 @@
+"""Linear parts of the controller, designed with python-control (Fig. 1-2).
+
+The reference model (30) with its hedge input, the target G_d (12)/(32), the
+stabilising compensator (17) of order r-1, the error dynamics Abar (18), the
+Lyapunov matrix P of (27) and the observer gain K of (19). Each part is also
+discretised for the sample time (zero-order hold on its inputs).
+
+Every matrix handed on is rounded to 12 significant digits, so that the
+generated C does not change with the last bits of a LAPACK build; the checks
+run on the rounded matrices.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from nacgen.design.spec import DesignSpec
+from nacgen.errors import DesignCheckError
+
+#: Largest accepted Lyapunov backward error, see :func:`lyapunov_residual`.
+LYAPUNOV_TOLERANCE = 1e-10
+#: Significant digits kept of every design matrix.
+DIGITS = 12
+
+
+def canonical(m) -> np.ndarray:
+    """``m`` as a float array rounded to :data:`DIGITS` significant digits."""
+    arr = np.atleast_1d(np.asarray(m, dtype=float))
+    return np.array([float(f"{v:.{DIGITS}g}") for v in arr.ravel()]).reshape(arr.shape)
+
+
+def poly_from_poles(poles) -> np.ndarray:
+    """Real monic polynomial coefficients, highest power first, from its roots."""
+    return np.real(np.poly(np.asarray(poles, dtype=complex)))
+
+
+def chain(r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The r-integrator chain ``(A, b, c)`` of (18')."""
+    return np.eye(r, k=1), np.eye(r)[:, [r - 1]], np.eye(r)[[0], :]
+
+
+@dataclass(frozen=True)
+class Discrete:
+    """``x+ = Phi x + Gamma u``: a part discretised with a zero-order hold."""
+
+    phi: np.ndarray
+    gamma: np.ndarray
+
+
+def discretise(a: np.ndarray, b: np.ndarray, ts: float) -> Discrete:
+    """Zero-order-hold discretisation of ``xdot = a x + b u`` (python-control ``c2d``)."""
+    if a.shape[0] == 0:
+        return Discrete(np.zeros((0, 0)), np.zeros((0, b.shape[1])))
+    sys = ct.c2d(ct.ss(a, b, np.eye(a.shape[0]), 0), ts, method="zoh")
+    return Discrete(canonical(sys.A), canonical(sys.B))
+
+
+@dataclass(frozen=True)
+class ReferenceModel:
+    """Reference model (30) in phase variables ``x_rm = [y_rm, ..., y_rm^(r-1)]``.
+
+    ``y_rm^(r) = -alpha . x_rm + alpha_0 y_c - b0 v_h``: unit DC gain, the hedge
+    v_h entering the highest-derivative channel (READING-NOTES, (35)).
+    """
+
+    alpha: np.ndarray  # alpha_0 .. alpha_{r-1}
+    a: np.ndarray  # continuous A (r x r)
+    b: np.ndarray  # continuous B (r x 2), inputs [y_c, v_h]
+    discrete: Discrete
+
+
+@dataclass(frozen=True)
+class Compensator:
+    """Compensator (17): ``eta' = A_c eta + b_c e``, ``v_dc = c_c eta + d_c e``."""
+
+    a_c: np.ndarray
+    b_c: np.ndarray
+    c_c: np.ndarray
+    d_c: np.ndarray
+    discrete: Discrete
+
+
+@dataclass(frozen=True)
+class LinearDesign:
+    """All linear parts of one design, with their continuous and discrete forms."""
+
+    r: int
+    b0: float
+    a: np.ndarray  # a_0 .. a_{r-1} of G_d
+    g_d: ct.TransferFunction
+    reference_model: ReferenceModel
+    compensator: Compensator
+    abar: np.ndarray  # (18)
+    bbar: np.ndarray  # [b b0; 0]
+    cbar: np.ndarray  # blockdiag(c, I) of (19)
+    k: np.ndarray  # observer gain (19)
+    q: np.ndarray
+    p: np.ndarray  # Abar^T P + P Abar = -Q
+    observer: Discrete  # E_hat+ = Phi E_hat + Gamma z, z = [e; eta]  (20)
+    sample_time: float
+
+
+def reference_model(spec: DesignSpec) -> ReferenceModel:
+    """Reference model (30) with the hedge input, in phase-variable form."""
+    r, b0, ts = spec.relative_degree, spec.target.b0, spec.sample_time
+    den = poly_from_poles(spec.reference_model.poles)  # 1, c_{r-1}, ..., c_0
+    alpha = den[::-1][:r]
+    a_ch, b_ch, _ = chain(r)
+    a = a_ch - b_ch @ alpha[None, :]
+    b = np.hstack([b_ch * alpha[0], -b0 * b_ch])
+    return ReferenceModel(canonical(alpha), canonical(a), canonical(b), discretise(a, b, ts))
+
+
+def compensator(spec: DesignSpec, a_g: np.ndarray) -> Compensator:
+    """Compensator (17) of order r-1 by pole placement.
+
+    State feedback ``v_dc = F [e, ..., e^(r-1)]`` placed on the error chain
+    ``e^(r) = -a . e - b0 v_dc`` (16), with the r-1 unmeasured derivatives
+    from a reduced-order observer driven by e; the observer state is eta.
+    The closed loop Abar (18) then has the union of both pole sets.
+    """
+    r, b0 = spec.relative_degree, spec.target.b0
+    a_ch, b_ch, _ = chain(r)
+    a_e = a_ch - b_ch @ a_g[None, :]
+    f = np.atleast_2d(ct.place(a_e, b0 * b_ch, spec.compensator.feedback_poles))
+    if r == 1:
+        zero = np.zeros((0, 0))
+        return Compensator(zero, np.zeros((0, 1)), np.zeros((1, 0)), canonical(f),
+                           Discrete(zero, np.zeros((0, 1))))
+    b_e = -b0 * b_ch
+    a11, a12, a21, a22 = a_e[:1, :1], a_e[:1, 1:], a_e[1:, :1], a_e[1:, 1:]
+    b1, b2 = b_e[:1], b_e[1:]
+    ell = np.atleast_2d(ct.place(a22.T, a12.T, spec.compensator.observer_poles)).T
+    f1, f2 = f[:, :1], f[:, 1:]
+    c_c = f2
+    d_c = f1 + f2 @ ell
+    a_c = a22 - ell @ a12 + (b2 - ell @ b1) @ c_c
+    b_c = (a22 - ell @ a12) @ ell + a21 - ell @ a11 + (b2 - ell @ b1) @ d_c
+    a_c, b_c, c_c, d_c = (canonical(m) for m in (a_c, b_c, c_c, d_c))
+    return Compensator(a_c, b_c, c_c, d_c, discretise(a_c, b_c, spec.sample_time))
+
+
+def error_dynamics(r: int, b0: float, a_g: np.ndarray, comp: Compensator):
+    """``(Abar, bbar)`` of (18)."""
+    a_ch, b_ch, c = chain(r)
+    top = np.hstack([a_ch - b_ch @ (b0 * comp.d_c @ c + a_g[None, :]), -b0 * b_ch @ comp.c_c])
+    bottom = np.hstack([comp.b_c @ c, comp.a_c])
+    abar = np.vstack([top, bottom])
+    bbar = np.vstack([b_ch * b0, np.zeros((r - 1, 1))])
+    return canonical(abar), canonical(bbar)
+
+
+def lyapunov_residual(abar: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
+    """Backward error ``||Abar^T P + P Abar + Q|| / (2 ||Abar|| ||P|| + ||Q||)`` (Frobenius)."""
+    norm = np.linalg.norm
+    return float(norm(abar.T @ p + p @ abar + q) / (2 * norm(abar) * norm(p) + norm(q)))
+
+
+def _require_hurwitz(m: np.ndarray, what: str) -> None:
+    eig = np.linalg.eigvals(m)
+    worst = float(np.max(eig.real))
+    if worst >= 0:
+        raise DesignCheckError(f"{what} is not Hurwitz (largest real part of an eigenvalue "
+                               f"{worst:.4g})")
+
+
+def _require_lhp(poles, what: str) -> None:
+    bad = [p for p in poles if p.real >= 0]
+    if bad:
+        raise DesignCheckError(f"{what}: pole {bad[0]:.4g} is not in the open left half plane")
+
+
+def linear_design(spec: DesignSpec) -> LinearDesign:
+    """Design every linear part of ``spec`` and check it.
+
+    Raises
+    ------
+    DesignCheckError
+        A pole outside the open left half plane, Abar or Abar - K Cbar not
+        Hurwitz, P not positive definite, or a Lyapunov residual above
+        :data:`LYAPUNOV_TOLERANCE`.
+    """
+    r, b0 = spec.relative_degree, spec.target.b0
+    for what, poles in (("reference_model.poles", spec.reference_model.poles),
+                        ("compensator.feedback_poles", spec.compensator.feedback_poles),
+                        ("compensator.observer_poles", spec.compensator.observer_poles),
+                        ("observer.poles", spec.observer.poles)):
+        _require_lhp(poles, what)
+    a_g = np.asarray(spec.target.a, dtype=float)
+    g_d = ct.tf([b0], np.concatenate([[1.0], a_g[::-1]]))
+    rm = reference_model(spec)
+    comp = compensator(spec, a_g)
+    abar, bbar = error_dynamics(r, b0, a_g, comp)
+    _require_hurwitz(abar, "Abar (18)")
+    cbar = np.zeros((r, 2 * r - 1))
+    cbar[0, 0] = 1.0
+    cbar[1:, r:] = np.eye(r - 1)
+    k = canonical(np.atleast_2d(ct.place(abar.T, cbar.T, spec.observer.poles)).T)
+    _require_hurwitz(abar - k @ cbar, "Abar - K Cbar (19)")
+    q = np.diag(spec.lyapunov.q_diag)
+    p = canonical(ct.lyap(abar.T, q, method="scipy"))
+    p = canonical((p + p.T) / 2)
+    residual = lyapunov_residual(abar, p, q)
+    if residual > LYAPUNOV_TOLERANCE:
+        raise DesignCheckError(f"Lyapunov residual {residual:.3g} exceeds {LYAPUNOV_TOLERANCE:g}")
+    if np.min(np.linalg.eigvalsh(p)) <= 0:
+        raise DesignCheckError("P of (27) is not positive definite")
+    observer = discretise(abar - k @ cbar, k, spec.sample_time)
+    return LinearDesign(
+        r=r, b0=b0, a=a_g, g_d=g_d, reference_model=rm, compensator=comp, abar=abar,
+        bbar=bbar, cbar=cbar, k=k, q=q, p=p, observer=observer, sample_time=spec.sample_time,
+    )
