@@ -1,0 +1,52 @@
+"""Approximate dynamic inversion (3)/(34) and the hedge signal (35).
+
+The pseudo-control map of (3) for the target G_d (12) is
+``g_r_hat(y, ybar, u) = (y^(r) + a_{r-1} y^(r-1) + ... + a_1 y' + a_0 y) / b0``
+with the derivatives from the designer's approximate model. For the R-50
+model (33) and ``a = [0, 0, b0]`` this is
+``(M_q^2 q + M_q b0 q + (M_delta / tau) delta_c) / b0``, whose inverse is (34).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from nacgen.errors import DesignCheckError
+from nacgen.plant.model import ApproximateModel
+
+
+def pseudo_control_map(model: ApproximateModel, b0: float, a) -> ca.Function:
+    """``g_r_hat(y, ybar, u, theta) -> v`` of (3), as a CasADi Function."""
+    r = model.r
+    if len(a) != r:
+        raise DesignCheckError(f"target.a has {len(a)} entries, the model's relative degree is {r}")
+    d = model.derivatives
+    total = d[r - 1] + a[0] * model.y
+    for i in range(1, r):
+        total += a[i] * d[i - 1]
+    return ca.Function("g_r_hat", [model.y, model.ybar, model.u, model.theta], [total / b0],
+                       ["y", "ybar", "u", "theta"], ["v"])
+
+
+def is_affine(model: ApproximateModel) -> bool:
+    """Whether ``y^(r)`` of the model is affine in u."""
+    gain = ca.jacobian(model.derivatives[model.r - 1], model.u)
+    return not ca.depends_on(gain, model.u)
+
+
+def invert(g_hat: ca.Function, y, ybar, v, theta):
+    """``u = g_r_hat^{-1}(y, ybar, v)`` for a map affine in u, symbolically (34).
+
+    ``u = (v - g_r_hat(., 0)) / (d g_r_hat / d u)``. A zero gain gives a
+    non-finite u, which the step's guard catches.
+    """
+    u = ca.SX.sym("u_inv")
+    g = g_hat(y, ybar, u, theta)
+    gain = ca.substitute(ca.jacobian(g, u), u, 0)
+    g0 = ca.substitute(g, u, 0)
+    return (v - g0) / gain
+
+
+def hedge(g_hat: ca.Function, y, ybar, delta_c, delta_c_hat, theta):
+    """``v_h = g_r_hat(., delta_c) - g_r_hat(., delta_c_hat)`` (35)."""
+    return g_hat(y, ybar, delta_c, theta) - g_hat(y, ybar, delta_c_hat, theta)

@@ -1,0 +1,51 @@
+"""The single-hidden-layer network (21), (26), (28) and its weight laws (27).
+
+Shapes, with ``n_mu`` the length of the input mu (25) including its bias 1:
+``V`` is n_mu x n2 (its first row holds the hidden biases b_v theta_v),
+``W`` is (n2 + 1) x 1 (its first entry is the output bias b_w theta_w).
+The hidden vector is augmented with that bias entry: ``sigma_bar = [1; sigma]``,
+and ``sigma'`` is (n2 + 1) x n2 with a zero first row (READING-NOTES).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+
+def sigmoid(z, a: float):
+    """The activation (28): ``1 / (1 + exp(-a z))``, elementwise."""
+    return 1.0 / (1.0 + ca.exp(-a * z))
+
+
+def hidden(v_w, mu, a: float):
+    """``sigma_bar = [1; sigma(V^T mu)]`` and ``sigma'`` of (28), for weights V."""
+    z = ca.mtimes(v_w.T, mu)
+    s = sigmoid(z, a)
+    n2 = z.shape[0]
+    sigma_bar = ca.vertcat(1.0, s)
+    sigma_prime = ca.vertcat(ca.DM.zeros(1, n2), ca.diag(a * s * (1.0 - s)))
+    return sigma_bar, sigma_prime
+
+
+def output(v_w, w_w, mu, a: float):
+    """Network output ``v_ad = W^T sigma_bar(V^T mu)`` (21)."""
+    sigma_bar, _ = hidden(v_w, mu, a)
+    return ca.mtimes(w_w.T, sigma_bar)
+
+
+def weight_rates(v_w, w_w, mu, xi, v0, w0, gamma_v, gamma_w, k, a: float):
+    """Right-hand sides of the weight laws (27).
+
+    ``xi`` is the scalar training signal ``E_hat^T P bbar``.
+
+    Returns
+    -------
+    v_dot, w_dot
+        ``-Gamma_V [mu xi W^T sigma' + k (V - V0)]`` and
+        ``-Gamma_W [(sigma_bar - sigma' V^T mu) xi + k (W - W0)]``.
+    """
+    sigma_bar, sigma_prime = hidden(v_w, mu, a)
+    v_dot = -gamma_v * (ca.mtimes(mu * xi, ca.mtimes(w_w.T, sigma_prime)) + k * (v_w - v0))
+    w_dot = -gamma_w * ((sigma_bar - ca.mtimes(sigma_prime, ca.mtimes(v_w.T, mu))) * xi
+                        + k * (w_w - w0))
+    return v_dot, w_dot
