@@ -1,0 +1,78 @@
+"""The two backends of the controller step, behind one call signature.
+
+``backend.step(state, y, ybar, y_c, params) -> (state_next, delta_c, diag)``
+
+* :class:`SymbolicStep` evaluates the CasADi Function;
+* :class:`CompiledStep` calls the generated C, compiled by
+  :func:`~nacgen.build.compile.compile_library`, through ctypes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from nacgen.build.compile import compile_library
+from nacgen.build.loader import CompiledFunction
+from nacgen.errors import BuildError
+
+
+def _sizes(fn: ca.Function) -> tuple[list[int], list[int]]:
+    return ([fn.numel_in(i) for i in range(fn.n_in())],
+            [fn.numel_out(i) for i in range(fn.n_out())])
+
+
+class SymbolicStep:
+    """The step evaluated by CasADi's virtual machine."""
+
+    name = "symbolic"
+
+    def __init__(self, function: ca.Function):
+        self.function = function
+
+    def step(self, state, y, ybar, y_c, params):
+        out = self.function.call([state, y, ybar, y_c, params])
+        return np.array(out[0]).ravel(), float(out[1]), np.array(out[2]).ravel()
+
+
+class CompiledStep:
+    """The generated C step called through ctypes, with preallocated buffers."""
+
+    name = "compiled"
+
+    def __init__(self, compiled: CompiledFunction):
+        self.compiled = compiled
+        self._state, self._y, self._ybar, self._yc, self._params = compiled.inputs
+        self._state_next, self._delta, self._diag = compiled.outputs
+        self._n_ybar = compiled._sizes_in[2]
+
+    def step(self, state, y, ybar, y_c, params):
+        self._state[:] = state
+        self._y[0] = y
+        self._ybar[:self._n_ybar] = ybar
+        self._yc[0] = y_c
+        self._params[:] = params
+        self.compiled.call()
+        return self._state_next.copy(), float(self._delta[0]), self._diag.copy()
+
+
+def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledStep:
+    """Compile ``<generated_dir>/<name>.c`` (cached by content hash) and load it."""
+    name = function.name()
+    source = Path(generated_dir) / f"{name}.c"
+    if not source.is_file():
+        raise BuildError(f"{source} not found: run 'nacgen generate' first")
+    library = compile_library([source], name)
+    sizes_in, sizes_out = _sizes(function)
+    return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out))
+
+
+def make_backend(kind: str, function: ca.Function, generated_dir: str | Path):
+    """``"compiled"`` or ``"symbolic"`` backend of ``function``."""
+    if kind == "symbolic":
+        return SymbolicStep(function)
+    if kind == "compiled":
+        return load_compiled(function, generated_dir)
+    raise ValueError(f"unknown backend {kind!r} (compiled or symbolic)")
