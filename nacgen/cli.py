@@ -1,0 +1,131 @@
+"""The ``nacgen`` command line: a thin layer over :mod:`nacgen.pipeline`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from nacgen import pipeline
+from nacgen.errors import NacgenError
+from nacgen.simulation.plot import plot_runs
+from nacgen.simulation.scenarios import SCENARIOS, get_scenario
+
+DEFAULT_DESIGN = "design/r50_pitch.toml"
+
+
+def _out(args) -> Path | None:
+    return Path(args.out) if getattr(args, "out", None) else None
+
+
+def cmd_generate(args) -> int:
+    design = pipeline.prepare(args.design)
+    out = pipeline.generate(design, _out(args))
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    design = pipeline.prepare(args.design)
+    differing = pipeline.check(design, _out(args))
+    if differing:
+        print("nacgen: generated files differ from a fresh generation: "
+              + ", ".join(differing), file=sys.stderr)
+        return 1
+    print(f"{pipeline.generated_dir(design) if args.out is None else args.out}: up to date")
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    design = pipeline.prepare(args.design)
+    scenario = get_scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
+    controller = pipeline.backend(design, args.backend, _out(args))
+    history, summary = pipeline.simulate(design, scenario, controller)
+    if args.plot:
+        plot_runs({args.backend: history}, args.plot, title=f"{design.spec.name}: {scenario.name}")
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>22}: {value}")
+    return 0
+
+
+def _table(rows: list[dict]) -> str:
+    cols = ("scenario", "nn", "rms_error_deg", "max_error_deg", "max_abs_delta_c", "finite",
+            "wall_s")
+    lines = [" | ".join(cols), " | ".join("---" for _ in cols)]
+    for row in rows:
+        lines.append(" | ".join(f"{row[c]:.4g}" if isinstance(row[c], float) else str(row[c])
+                                for c in cols))
+    return "\n".join(lines)
+
+
+def cmd_demo(args) -> int:
+    design = pipeline.prepare(args.design)
+    print(f"generated {pipeline.generate(design)}")
+    controller = pipeline.backend(design, "compiled")
+    print(f"built {controller.compiled.library.name}")
+    runs, rows = {}, []
+    for nn in (True, False):
+        history, summary = pipeline.simulate(design, get_scenario("nominal", nn=nn), controller)
+        runs["NN on" if nn else "NN off"] = history
+        rows.append(summary)
+    print(_table(rows))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    figure = plot_runs(runs, out / "nominal.png", title=f"{design.spec.name}: nominal")
+    print(f"figure: {figure}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="nacgen", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def with_design(name: str, help_: str, default: str | None = None):
+        p = sub.add_parser(name, help=help_)
+        if default is None:
+            p.add_argument("design", help="design file (TOML)")
+        else:
+            p.add_argument("design", nargs="?", default=default, help="design file (TOML)")
+        return p
+
+    p = with_design("generate", "regenerate the C code, Function and design record")
+    p.add_argument("--out", help="output folder (default: generated/NAME beside design/)")
+    p.set_defaults(func=cmd_generate)
+
+    p = with_design("check", "fail when the generated files differ from a fresh generation")
+    p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    p.set_defaults(func=cmd_check)
+
+    p = with_design("simulate", "run one closed-loop scenario")
+    p.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS))
+    p.add_argument("--backend", default="compiled", choices=("compiled", "symbolic"))
+    p.add_argument("--no-nn", action="store_true", help="switch the network off")
+    p.add_argument("--duration", type=float, help="simulated time, s (default: the scenario's)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", help="write a figure to this PNG file")
+    p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    p.set_defaults(func=cmd_simulate)
+
+    p = with_design("demo", "generate, build, run nominal with and without the NN",
+                    default=DEFAULT_DESIGN)
+    p.add_argument("--out", default="demo-out", help="folder for the figure")
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; return the exit code (0 ok, 1 check failed, 2 error)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except NacgenError as exc:
+        print(f"nacgen: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""The staged pipeline behind every command, as a Python API.
+
+design file -> plant and model -> linear design -> symbolic step -> generated C
+-> compiled library -> closed-loop simulation::
+
+    from nacgen import pipeline
+    from nacgen.simulation.scenarios import get_scenario
+
+    design = pipeline.prepare("design/r50_pitch.toml")
+    pipeline.generate(design)                       # generated/r50_pitch/
+    controller = pipeline.backend(design, "compiled")
+    history, summary = pipeline.simulate(design, get_scenario("nominal"), controller)
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+from dataclasses import dataclass
+from pathlib import Path
+
+from nacgen import codegen
+from nacgen.build.backends import make_backend
+from nacgen.controller.step import ControllerStep, build_step
+from nacgen.design.linear import LinearDesign, linear_design
+from nacgen.design.spec import DesignSpec, load_design
+from nacgen.errors import DesignCheckError, DesignFileError, GenerationError
+from nacgen.plant.model import ApproximateModel, Plant, relative_degree
+from nacgen.simulation import closed_loop
+from nacgen.simulation.closed_loop import History
+from nacgen.simulation.scenarios import Scenario
+
+
+@dataclass(frozen=True)
+class PreparedDesign:
+    """Everything derived from one design file, ready for generation and simulation."""
+
+    spec: DesignSpec
+    plant: Plant
+    model: ApproximateModel
+    linear: LinearDesign
+    step: ControllerStep
+    source: Path
+
+
+def resolve(reference: str, base: Path):
+    """The object named by ``"package.module:attr"`` or ``"file.py:attr"`` (relative to base)."""
+    module_name, sep, attr = reference.partition(":")
+    if not sep or not attr:
+        raise DesignFileError(f"reference {reference!r} is not of the form 'module:function'")
+    if module_name.endswith(".py"):
+        path = (base / module_name).resolve()
+        spec = importlib.util.spec_from_file_location(path.stem, path)
+        if spec is None or not path.is_file():
+            raise DesignFileError(f"reference {reference!r}: no file {module_name}")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    else:
+        try:
+            module = importlib.import_module(module_name)
+        except ImportError as exc:
+            raise DesignFileError(f"reference {reference!r}: cannot import ({exc})") from None
+    try:
+        return getattr(module, attr)
+    except AttributeError:
+        raise DesignFileError(f"reference {reference!r}: no attribute {attr!r}") from None
+
+
+def check_plant(spec: DesignSpec, plant: Plant) -> None:
+    """Plant facts the design relies on: the declared relative degree and n1 >= n."""
+    r = relative_degree(plant)
+    if r != spec.relative_degree:
+        raise DesignCheckError(f"plant '{plant.name}' has relative degree {r}, "
+                               f"the design declares relative_degree = {spec.relative_degree}")
+    if spec.network.n1 < plant.n:
+        raise DesignCheckError(f"network.n1 = {spec.network.n1} is below the plant order "
+                               f"n = {plant.n} (8)")
+
+
+def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
+    """Run the design stages on an already loaded spec."""
+    base = source.parent
+    plant = resolve(spec.plant, base)()
+    model = resolve(spec.model, base)()
+    check_plant(spec, plant)
+    lin = linear_design(spec)
+    step = build_step(spec, lin, model)
+    return PreparedDesign(spec, plant, model, lin, step, source)
+
+
+def prepare(path: str | Path) -> PreparedDesign:
+    """Load the design file at ``path`` and run every design stage."""
+    path = Path(path)
+    return prepare_spec(load_design(path), path)
+
+
+def generated_dir(prepared: PreparedDesign) -> Path:
+    """Default folder of the generated files: ``<project>/generated/<name>``.
+
+    ``<project>`` is the folder holding the design file's folder (the layout
+    ``design/NAME.toml`` beside ``generated/NAME/``).
+    """
+    return prepared.source.resolve().parent.parent / "generated" / prepared.spec.name
+
+
+def generate(prepared: PreparedDesign, out_dir: str | Path | None = None) -> Path:
+    """Write the generated files (atomically) and return their folder."""
+    return codegen.write(prepared, out_dir or generated_dir(prepared))
+
+
+def check(prepared: PreparedDesign, out_dir: str | Path | None = None) -> list[str]:
+    """Generated files that differ from what :func:`generate` would write."""
+    return codegen.check(prepared, out_dir or generated_dir(prepared))
+
+
+def backend(prepared: PreparedDesign, kind: str = "compiled", out_dir: str | Path | None = None):
+    """A controller backend; ``compiled`` requires the generated files to be current."""
+    out = Path(out_dir or generated_dir(prepared))
+    if kind == "compiled":
+        stale = codegen.check(prepared, out)
+        if stale:
+            raise GenerationError(f"generated files are missing or stale ({stale[0]}): "
+                                  f"run 'nacgen generate {prepared.source}'")
+    return make_backend(kind, prepared.step.function, out)
+
+
+def simulate(prepared: PreparedDesign, scenario: Scenario, controller) -> tuple[History, dict]:
+    """Run ``scenario`` with the backend ``controller``; return the history and its summary."""
+    history = closed_loop.simulate(prepared, controller, scenario)
+    summary = {"scenario": scenario.name, "backend": controller.name, "nn": scenario.nn,
+               "hedging": scenario.hedging, **closed_loop.metrics(history)}
+    return history, summary
