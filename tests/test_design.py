@@ -96,8 +96,8 @@ def test_unknown_and_missing_keys(tmp_path):
     path = write_design(tmp_path, extra="\n[network_extra]\nx = 1\n")
     with pytest.raises(DesignFileError, match="unknown key.*network_extra"):
         load_design(path)
-    text = write_design(tmp_path).read_text().replace("k = 0.01", "")
-    path.write_text(text)
+    lines = write_design(tmp_path).read_text().splitlines()
+    path.write_text("\n".join(ln for ln in lines if not ln.startswith("k =")))
     with pytest.raises(DesignFileError, match=r"adaptation: missing key\(s\) k"):
         load_design(path)
 

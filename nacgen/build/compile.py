@@ -75,7 +75,8 @@ def compile_library(sources: list[Path], stem: str, flags: tuple[str, ...] = STR
     proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         os.unlink(tmp)
-        lines = [ln for ln in proc.stderr.splitlines() if "error:" in ln] or proc.stderr.splitlines()
+        lines = proc.stderr.splitlines()
+        lines = [ln for ln in lines if "error:" in ln] or lines
         first = lines[0].strip() if lines else f"exit code {proc.returncode}"
         err = BuildError(f"C compiler failed on {Path(sources[0]).name}: {first}")
         err.compiler_output = proc.stderr
