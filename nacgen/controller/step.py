@@ -7,7 +7,10 @@ Discretisation, at the sample time T_s:
 * reference model (30), compensator (17) and observer (19)-(20) are linear
   and are advanced exactly for inputs held over the sample (zero-order hold,
   matrices from :mod:`nacgen.design.linear`);
-* the weight laws (27) are advanced by one explicit Euler step;
+* the weight laws (27) are advanced by one explicit Euler step, then each
+  weight matrix is scaled back onto the ball ``||.||_F <= bound`` if it left
+  it (a norm projection applied after the discrete update), so the weights
+  stay bounded whatever the gains;
 * the delay lines of the network input (25) hold past samples of y and v.
 
 The algebraic loop v -> mu -> v_ad -> v (Remark after (28)) is broken by
@@ -49,8 +52,8 @@ STATUS_UPDATE_REJECTED = 2
 STATUS_ACTUATOR_LIMITED = 4
 
 #: Runtime parameters besides the model's own (theta_hat), in order.
-BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k",
-               "magnitude_limit", "rate_limit")
+BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
+               "w_norm_bound", "magnitude_limit", "rate_limit")
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
                "status")
@@ -130,6 +133,12 @@ def clamp(x, lo, hi):
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
 
 
+def norm_bound(x, bound):
+    """``x`` scaled onto ``||x||_F <= bound`` when outside (NaN propagates to the guard)."""
+    norm = ca.sqrt(ca.sumsqr(x))
+    return x * ca.if_else(norm > bound, bound / norm, 1.0)
+
+
 def _mu(spec: DesignSpec, y, v_hist, y_hist) -> ca.SX:
     """Network input (25): ``[1, v(k-1), v(k-1-m), ..., y(k), y(k-m), ...]``, normalised."""
     r, n1, m = spec.relative_degree, spec.network.n1, spec.delay_samples
@@ -204,7 +213,8 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     gate = p["nn_enabled"] * ts
     new = {
         "x_rm": x_rm_next, "eta": eta_next, "E_hat": e_hat_next,
-        "V": v_w + gate * v_dot, "W": w_w + gate * w_dot,
+        "V": norm_bound(v_w + gate * v_dot, p["v_norm_bound"]),
+        "W": norm_bound(w_w + gate * w_dot, p["w_norm_bound"]),
         "v_hist": ca.vertcat(v, x["v_hist"][:-1]) if x["v_hist"].numel() else x["v_hist"],
         "y_hist": ca.vertcat(y, x["y_hist"][:-1]) if x["y_hist"].numel() else x["y_hist"],
         "delta_c_hat": delta_c_hat,
@@ -213,7 +223,7 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
 
     # Guard.
     inputs_ok = ca.logic_and(_all_within(ca.vertcat(y, ybar, y_c), INPUT_BOUND),
-                             _range_ok(p, model.theta_names))
+                             _range_ok(p))
     update_ok = ca.logic_and(_all_within(state_next, STATE_BOUND), _all_within(delta_c, 1e300))
     ok = ca.logic_and(inputs_ok, update_ok)
     status = (STATUS_INPUT_REJECTED * ca.logic_not(inputs_ok)
@@ -230,20 +240,22 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     defaults = p_layout.join({
         "nn_enabled": 1.0, "hedging_enabled": 1.0,
         "gamma_v": spec.adaptation.gamma_v, "gamma_w": spec.adaptation.gamma_w,
-        "k": spec.adaptation.k, "magnitude_limit": spec.actuator.magnitude_limit,
+        "k": spec.adaptation.k, "v_norm_bound": spec.adaptation.v_norm_bound,
+        "w_norm_bound": spec.adaptation.w_norm_bound,
+        "magnitude_limit": spec.actuator.magnitude_limit,
         "rate_limit": spec.actuator.rate_limit,
         **dict(zip(model.theta_names, model.theta_nominal, strict=True)),
     })
     return ControllerStep(fn, s_layout, p_layout, v0, w0, defaults, spec.delay_samples)
 
 
-def _range_ok(p: dict, theta_names: tuple[str, ...]) -> ca.SX:
+def _range_ok(p: dict) -> ca.SX:
     """Runtime parameters finite and in range: flags in [0, 1], gains >= 0, limits > 0."""
     ok = _all_within(ca.vertcat(*p.values()), PARAM_BOUND)
     for flag in ("nn_enabled", "hedging_enabled"):
         ok = ca.logic_and(ok, ca.logic_and(p[flag] >= 0, p[flag] <= 1))
     for gain in ("gamma_v", "gamma_w", "k"):
         ok = ca.logic_and(ok, p[gain] >= 0)
-    for limit in ("magnitude_limit", "rate_limit"):
+    for limit in ("magnitude_limit", "rate_limit", "v_norm_bound", "w_norm_bound"):
         ok = ca.logic_and(ok, p[limit] > 0)
     return ok

@@ -73,11 +73,13 @@ class NetworkSpec:
 
 @dataclass(frozen=True)
 class AdaptationSpec:
-    """Weight laws (27): defaults of the runtime gains."""
+    """Weight laws (27) and their robustness modifications: defaults of runtime parameters."""
 
     gamma_v: float
     gamma_w: float
     k: float  # e-modification-like damping towards (V0, W0)
+    v_norm_bound: float  # ||V||_F after each update is at most this (norm projection)
+    w_norm_bound: float  # ||W||_F after each update is at most this
 
 
 @dataclass(frozen=True)
@@ -206,6 +208,7 @@ def _validate(spec: DesignSpec) -> None:
          "network.sample_spacing must be a positive multiple of sample_time")
     ad = spec.adaptation
     need(ad.gamma_v >= 0 and ad.gamma_w >= 0 and ad.k >= 0, "adaptation gains must be >= 0")
+    need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
     need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
          "actuator limits must be > 0")
 
