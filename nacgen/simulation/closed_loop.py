@@ -48,6 +48,15 @@ def runtime_params(step, scenario: Scenario) -> np.ndarray:
     return step.params(**overrides)
 
 
+def _noise(scenario: Scenario, n: int, n_ybar: int) -> np.ndarray:
+    """Measurement noise, one row ``[y, ybar...]`` per sample (zeros without noise)."""
+    if scenario.noise is None:
+        return np.zeros((n, 1 + n_ybar))
+    rng = np.random.default_rng(scenario.noise.seed)
+    std = np.array([scenario.noise.y_std] + [scenario.noise.ybar_std] * n_ybar)
+    return rng.standard_normal((n, 1 + n_ybar)) * std
+
+
 def simulate(prepared, backend, scenario: Scenario) -> History:
     """Run ``scenario`` on the design ``prepared`` with the controller ``backend``."""
     spec, step, plant = prepared.spec, prepared.step, prepared.plant
@@ -68,11 +77,13 @@ def simulate(prepared, backend, scenario: Scenario) -> History:
     ybars = np.zeros((n, ybar.size))
     diags = np.zeros((n, len(DIAGNOSTICS)))
     max_w = max_v = 0.0
+    noise = _noise(scenario, n, ybar.size)
     start = time.perf_counter()
     for k in range(n):
         t = k * ts
         y_c = scenario.command(t)
-        state, delta_c, diag = backend.step(state, y, ybar, y_c, params)
+        state, delta_c, diag = backend.step(state, y + noise[k, 0], ybar + noise[k, 1:], y_c,
+                                            params)
         applied = actuator.apply(delta_c)
         rows["t"][k], rows["y"][k], rows["y_c"][k] = t, y, y_c
         rows["delta_c"][k], rows["delta_applied"][k] = delta_c, applied

@@ -1,4 +1,9 @@
-"""Named closed-loop scenarios: a command profile and what differs from the design."""
+"""The scenario library: named closed-loop runs, each a small data record.
+
+Every scenario is a command profile plus what differs from the design: the
+network or hedging switched off, mis-estimated model parameters, a longer
+input delay, tighter actuator limits, measurement noise.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from nacgen.errors import NacgenError
 
 @dataclass(frozen=True)
 class StepCommand:
-    """Piecewise-constant command: ``values[i]`` (deg) from ``times[i]`` on."""
+    """Piecewise-constant command: ``values_deg[i]`` from ``times[i]`` on (0 before)."""
 
     times: tuple[float, ...]
     values_deg: tuple[float, ...]
@@ -21,6 +26,30 @@ class StepCommand:
         """The command at time t, in radians."""
         idx = int(np.searchsorted(self.times, t, side="right")) - 1
         return math.radians(self.values_deg[idx]) if idx >= 0 else 0.0
+
+
+@dataclass(frozen=True)
+class SineCommand:
+    """``amplitude_deg * sin(omega (t - start))`` from ``start`` on (0 before)."""
+
+    amplitude_deg: float
+    omega: float  # rad/s
+    start: float
+
+    def __call__(self, t: float) -> float:
+        """The command at time t, in radians."""
+        if t < self.start:
+            return 0.0
+        return math.radians(self.amplitude_deg) * math.sin(self.omega * (t - self.start))
+
+
+@dataclass(frozen=True)
+class Noise:
+    """White measurement noise (standard deviations, in the outputs' units), seeded."""
+
+    y_std: float
+    ybar_std: float
+    seed: int
 
 
 @dataclass(frozen=True)
@@ -37,37 +66,66 @@ class Scenario:
     nn, hedging : bool
         Network and hedging on or off (runtime parameters of the step).
     params : dict
-        Further runtime-parameter overrides, by name (e.g. ``M_q_hat``);
-        values given as ``"x0.5"`` scale the design's default.
+        Runtime-parameter overrides by name; a string ``"x0.5"`` scales the
+        design's default (e.g. ``{"M_q_hat": "x0.5"}``).
     input_delay : float or None
         The true plant's input delay, if not the plant's own.
     actuator : tuple or None
-        ``(magnitude_limit, rate_limit)`` of the true actuator, if not the design's.
+        ``(magnitude_limit, rate_limit)`` of the true actuator and of the
+        hedge's estimate, if not the design's.
+    noise : Noise or None
+        Measurement noise on y and ybar.
     """
 
     name: str
     description: str
     duration: float
-    command: StepCommand
+    command: StepCommand | SineCommand
     nn: bool = True
     hedging: bool = True
     params: dict = field(default_factory=dict)
     input_delay: float | None = None
     actuator: tuple[float, float] | None = None
+    noise: Noise | None = None
 
 
-NOMINAL = Scenario(
-    name="nominal",
-    description="+-10 deg pitch steps at 1, 6, 11, 16 s; exact M_hat; no saturation reached",
-    duration=20.0,
-    command=StepCommand((0.0, 1.0, 6.0, 11.0, 16.0), (0.0, 10.0, 0.0, -10.0, 0.0)),
-)
+#: +-10 deg pitch steps of the core issue.
+STEPS = StepCommand((0.0, 1.0, 6.0, 11.0, 16.0), (0.0, 10.0, 0.0, -10.0, 0.0))
+#: Actuator limits of the ``limits`` scenarios: 0.05 rad and 0.5 rad/s.
+TIGHT_ACTUATOR = (0.05, 0.5)
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in (NOMINAL,)}
+
+def _library() -> list[Scenario]:
+    nominal = Scenario("nominal", "+-10 deg steps at 1, 6, 11, 16 s; exact M_hat; "
+                       "no saturation reached", 20.0, STEPS)
+    out = [nominal]
+    for q in (0.5, 1.5):
+        for d in (0.5, 1.5):
+            out.append(replace(nominal, name=f"uncertain-q{q:g}-d{d:g}",
+                               description=f"M_q_hat = {q:g} M_q, M_delta_hat = {d:g} M_delta",
+                               params={"M_q_hat": f"x{q:g}", "M_delta_hat": f"x{d:g}"}))
+    out.append(replace(nominal, name="delay-0.06", input_delay=0.06,
+                       description="input delay 0.06 s instead of the designed-for 0.03 s"))
+    for hedged in (True, False):
+        out.append(replace(nominal, name=f"limits-{'hedged' if hedged else 'unhedged'}",
+                           hedging=hedged, actuator=TIGHT_ACTUATOR,
+                           description=f"|delta_c| <= {TIGHT_ACTUATOR[0]} rad, rate <= "
+                           f"{TIGHT_ACTUATOR[1]} rad/s; hedging {'on' if hedged else 'off'}"))
+    out.append(Scenario("doublet", "+5 deg for 2 s then -5 deg for 2 s, from 1 s", 12.0,
+                        StepCommand((0.0, 1.0, 3.0, 5.0), (0.0, 5.0, -5.0, 0.0))))
+    out.append(Scenario("sine", "5 deg sine at 1 rad/s from 1 s", 20.0,
+                        SineCommand(5.0, 1.0, 1.0)))
+    out.append(replace(nominal, name="noise", noise=Noise(math.radians(0.1), math.radians(0.5), 3),
+                       description="nominal with white noise: 0.1 deg on theta, "
+                       "0.5 deg/s on q (seed 3)"))
+    return out
+
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in _library()}
 
 
 def get_scenario(name: str, nn: bool = True, duration: float | None = None) -> Scenario:
-    """The scenario called ``name``, with the network switched off if ``nn`` is False."""
+    """The scenario called ``name``, with the network off if ``nn`` is False."""
     if name not in SCENARIOS:
         raise NacgenError(f"unknown scenario {name!r} (known: {', '.join(SCENARIOS)})")
     scenario = SCENARIOS[name]
