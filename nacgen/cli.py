@@ -80,6 +80,17 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    from nacgen.validation import all_finite, markdown, validate
+
+    design = pipeline.prepare(args.design)
+    rows = validate(design, args.out, duration=args.duration)
+    print(markdown(rows), end="")
+    figures = len({r["scenario"] for r in rows}) + 1
+    print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
+    return 0 if all_finite(rows) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="nacgen", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -109,6 +120,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="write a figure to this PNG file")
     p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
     p.set_defaults(func=cmd_simulate)
+
+    p = with_design("validate", "run the scenario library (NN on/off) and write figures")
+    p.add_argument("--out", default="validate-out", help="output folder")
+    p.add_argument("--duration", type=float, help="cap every scenario at this many seconds")
+    p.set_defaults(func=cmd_validate)
 
     p = with_design("demo", "generate, build, run nominal with and without the NN",
                     default=DEFAULT_DESIGN)
