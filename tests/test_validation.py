@@ -1,0 +1,88 @@
+"""The validation campaign: files and finiteness on a short horizon, regressions, weight bound."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from nacgen import pipeline
+from nacgen.simulation.scenarios import SCENARIOS, get_scenario
+from nacgen.validation import all_finite, validate
+from tests.conftest import ROOT
+
+COMMITTED = ROOT / "docs" / "validation" / "summary.json"
+#: A headline run fails when its rms error exceeds the committed value by more than this.
+MARGIN = 0.10
+HEADLINE = ["nominal", "uncertain-q0.5-d0.5", "uncertain-q0.5-d1.5", "uncertain-q1.5-d0.5",
+            "uncertain-q1.5-d1.5", "delay-0.06", "limits-hedged", "doublet", "sine", "noise"]
+PREFIXES = ("nominal", "uncertain", "delay", "limits", "doublet", "sine", "noise")
+
+
+def test_validate_short_horizon_writes_every_file(r50, tmp_path):
+    rows = validate(r50, tmp_path, duration=1.5, progress=False)
+    names = {r["scenario"] for r in rows}
+    assert names == set(SCENARIOS)
+    assert all(n.startswith(PREFIXES) for n in names)
+    for name in names:
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    for f in ("summary.png", "summary.json", "summary.md"):
+        assert (tmp_path / f).stat().st_size > 0
+    assert json.loads((tmp_path / "summary.json").read_text()) == rows
+    assert all_finite(rows)
+    assert {(r["nn"], r["hedging"]) for r in rows} == {(True, True), (False, True),
+                                                      (True, False), (False, False)}
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("."))  == []
+
+
+@pytest.fixture(scope="module")
+def committed():
+    rows = json.loads(COMMITTED.read_text())
+    return {(r["scenario"], r["nn"]): r for r in rows}
+
+
+@pytest.mark.parametrize("name", HEADLINE)
+def test_headline_scenario_does_not_regress(r50, compiled, committed, name):
+    _, summary = pipeline.simulate(r50, get_scenario(name), compiled)
+    reference = committed[(name, True)]["rms_error_deg"]
+    assert summary["finite"]
+    assert summary["rms_error_deg"] <= reference * (1 + MARGIN), (
+        f"{name}: rms error {summary['rms_error_deg']:.4f} deg, committed {reference:.4f}")
+
+
+def test_committed_summary_meets_the_bars(committed):
+    assert committed[("nominal", True)]["rms_error_deg"] <= 0.5
+    assert (committed[("nominal", False)]["rms_error_deg"]
+            >= 5 * committed[("nominal", True)]["rms_error_deg"])
+    for name in HEADLINE[1:6]:
+        assert committed[(name, True)]["rms_error_deg"] <= 1.0, name
+    assert committed[("limits-hedged", True)]["rms_error_deg"] <= 1.0
+    assert (committed[("limits-unhedged", True)]["rms_error_deg"]
+            > 3 * committed[("limits-hedged", True)]["rms_error_deg"])
+    assert all(r["finite"] for r in committed.values())
+
+
+def test_weight_bound_holds_whatever_the_gains(r50, compiled):
+    """With gains 100x the design's the weights would diverge; the norm bound holds them."""
+    bound_v = r50.spec.adaptation.v_norm_bound
+    bound_w = r50.spec.adaptation.w_norm_bound
+    scenario = replace(get_scenario("limits-unhedged"), params={"gamma_w": 15.0, "gamma_v": 30.0})
+    history, summary = pipeline.simulate(r50, scenario, compiled)
+    assert summary["finite"]
+    assert np.max(history.w_norm) <= bound_w * (1 + 1e-12)
+    assert np.max(history.v_norm) <= bound_v * (1 + 1e-12)
+    assert np.max(history.w_norm) > 0.99 * bound_w  # the bound was really active
+    unbounded = replace(scenario, params={**scenario.params, "w_norm_bound": 1e9,
+                                          "v_norm_bound": 1e9})
+    h_free, _ = pipeline.simulate(r50, unbounded, compiled)
+    assert np.max(h_free.w_norm) > 10 * bound_w  # without it they do diverge
+
+
+def test_weight_bound_one_step(r50, compiled):
+    step = r50.step
+    sl = step.state_layout.slices()
+    state = step.initial_state()
+    state[sl["W"]] = 3.0  # ||W|| = 3 sqrt(11), outside the ball of radius 5
+    state_next, _, _ = compiled.step(state, 0.0, [0.0], 0.0, step.params())
+    assert np.linalg.norm(state_next[sl["W"]]) == pytest.approx(step.params()[
+        step.param_layout.slices()["w_norm_bound"]][0], rel=1e-14)
