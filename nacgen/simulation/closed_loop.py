@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from nacgen.controller.step import DIAGNOSTICS
-from nacgen.simulation.plant_sim import Actuator, DelayLine, delay_substeps, rk4_sample
+from nacgen.plant.discrete import delay_substeps, rk4_sample
+from nacgen.simulation.plant_sim import Actuator, DelayLine
 from nacgen.simulation.scenarios import Scenario
 
 
@@ -19,7 +20,6 @@ class History:
 
     t: np.ndarray
     y: np.ndarray
-    ybar: np.ndarray
     y_c: np.ndarray
     delta_c: np.ndarray
     delta_applied: np.ndarray
@@ -57,46 +57,55 @@ def _noise(scenario: Scenario, n: int, n_ybar: int) -> np.ndarray:
     return rng.standard_normal((n, 1 + n_ybar)) * std
 
 
-def simulate(prepared, backend, scenario: Scenario) -> History:
-    """Run ``scenario`` on the design ``prepared`` with the controller ``backend``."""
+def setup(prepared, scenario: Scenario) -> dict:
+    """What one run needs besides the controller: sizes, command, delay, limits, parameters."""
     spec, step, plant = prepared.spec, prepared.step, prepared.plant
     ts, subs = spec.sample_time, spec.plant_substeps
     n = int(round(scenario.duration / ts))
-    plant_fn = rk4_sample(plant, ts, subs)
     delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
-    line = DelayLine(delay_substeps(delay, ts, subs), subs)
     limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
-    actuator = Actuator(limits[0], limits[1], ts)
-    params = runtime_params(step, scenario)
+    y0, _ = plant.output_function()(np.zeros(plant.n))
+    return {
+        "n": n, "t": np.arange(n) * ts, "y_c": np.array([scenario.command(k * ts)
+                                                          for k in range(n)]),
+        "delay": delay_substeps(delay, ts, subs), "limits": limits,
+        "params": runtime_params(step, scenario), "noise": _noise(scenario, n, plant.n_ybar),
+        "state0": step.initial_state(float(y0)), "plant_x0": np.zeros(plant.n),
+    }
+
+
+def simulate(prepared, backend, scenario: Scenario) -> History:
+    """Run ``scenario`` on the design ``prepared``, one ``backend.step`` call per sample."""
+    spec, step, plant = prepared.spec, prepared.step, prepared.plant
+    run = setup(prepared, scenario)
+    n, ts = run["n"], spec.sample_time
+    plant_fn = rk4_sample(plant, ts, spec.plant_substeps)
+    line = DelayLine(run["delay"], spec.plant_substeps)
+    actuator = Actuator(run["limits"][0], run["limits"][1], ts)
     sl = step.state_layout.slices()
-    x = np.zeros(plant.n)
+    x, state, params, noise = run["plant_x0"], run["state0"], run["params"], run["noise"]
     y, ybar = plant.output_function()(x)
     y, ybar = float(y), np.array(ybar).ravel()
-    state = step.initial_state(y)
-    rows = {k: np.zeros(n) for k in ("t", "y", "y_c", "delta_c", "delta_applied", "w", "v")}
-    ybars = np.zeros((n, ybar.size))
+    rows = {k: np.zeros(n) for k in ("y", "delta_c", "delta_applied", "w", "v", "w_max",
+                                     "v_max")}
     diags = np.zeros((n, len(DIAGNOSTICS)))
-    max_w = max_v = 0.0
-    noise = _noise(scenario, n, ybar.size)
     start = time.perf_counter()
     for k in range(n):
-        t = k * ts
-        y_c = scenario.command(t)
-        state, delta_c, diag = backend.step(state, y + noise[k, 0], ybar + noise[k, 1:], y_c,
-                                            params)
+        state, delta_c, diag = backend.step(state, y + noise[k, 0], ybar + noise[k, 1:],
+                                            run["y_c"][k], params)
         applied = actuator.apply(delta_c)
-        rows["t"][k], rows["y"][k], rows["y_c"][k] = t, y, y_c
-        rows["delta_c"][k], rows["delta_applied"][k] = delta_c, applied
-        ybars[k], diags[k] = ybar, diag
+        rows["y"][k], rows["delta_c"][k], rows["delta_applied"][k] = y, delta_c, applied
+        diags[k] = diag
         w, v = state[sl["W"]], state[sl["V"]]
         rows["w"][k], rows["v"][k] = np.linalg.norm(w), np.linalg.norm(v)
-        max_w, max_v = max(max_w, float(np.max(np.abs(w)))), max(max_v, float(np.max(np.abs(v))))
+        rows["w_max"][k], rows["v_max"][k] = np.max(np.abs(w)), np.max(np.abs(v))
         x_next, y_next, ybar_next = plant_fn(x, line.push(applied))
         x = np.array(x_next).ravel()
         y, ybar = float(y_next), np.array(ybar_next).ravel()
     wall = time.perf_counter() - start
-    return History(rows["t"], rows["y"], ybars, rows["y_c"], rows["delta_c"],
-                   rows["delta_applied"], diags, rows["w"], rows["v"], max_w, max_v, wall)
+    return History(run["t"], rows["y"], run["y_c"], rows["delta_c"], rows["delta_applied"],
+                   diags, rows["w"], rows["v"], float(np.max(rows["w_max"])),
+                   float(np.max(rows["v_max"])), wall)
 
 
 def metrics(history: History) -> dict:
