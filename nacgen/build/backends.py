@@ -16,6 +16,7 @@ import numpy as np
 
 from nacgen.build.compile import compile_library
 from nacgen.build.loader import CompiledFunction
+from nacgen.codegen.generate import c_sources
 from nacgen.errors import BuildError
 
 
@@ -58,13 +59,19 @@ class CompiledStep:
         return self._state_next.copy(), float(self._delta[0]), self._diag.copy()
 
 
+def build(design_name: str, generated_dir: str | Path) -> Path:
+    """Compile the generated C of a design (cached by content hash); the library's path."""
+    sources = [Path(generated_dir) / f for f in c_sources(design_name)]
+    for source in sources:
+        if not source.is_file():
+            raise BuildError(f"{source} not found: run 'nacgen generate' first")
+    return compile_library(sources, design_name)
+
+
 def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledStep:
-    """Compile ``<generated_dir>/<name>.c`` (cached by content hash) and load it."""
+    """Compile the generated C beside ``function`` and load its step."""
     name = function.name()
-    source = Path(generated_dir) / f"{name}.c"
-    if not source.is_file():
-        raise BuildError(f"{source} not found: run 'nacgen generate' first")
-    library = compile_library([source], name)
+    library = build(name.removesuffix("_step"), generated_dir)
     sizes_in, sizes_out = _sizes(function)
     return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out))
 

@@ -6,6 +6,11 @@ Files of a design ``NAME``:
 * ``NAME_step.c``, ``NAME_step.h`` - C99 source and header (``casadi_int`` is
   ``long long int``, outputs dense);
 * ``NAME_step.casadi`` - the step serialised with ``Function.save``;
+* ``NAME_plant.c``, ``NAME_plant.h`` - the simulated plant over one sample (RK4),
+  for closed-loop simulation in C;
+* ``NAME_sim.c``, ``NAME_sim.h`` - nacgen's drivers over the step (closed-loop runs,
+  a loop of steps, a batch of controllers), from ``templates/``;
+* ``NAME_main.c`` - a stand-alone closed-loop run (for valgrind and sanitizers);
 * ``design_record.json`` - every matrix, eigenvalue and parameter.
 
 Generation is deterministic: regenerating gives byte-identical files, and
@@ -16,34 +21,89 @@ from __future__ import annotations
 
 import os
 import shutil
+import string
 import tempfile
+from importlib import resources
 from pathlib import Path
 
 import casadi as ca
 
 from nacgen.codegen.record import design_record, dumps
 from nacgen.errors import GenerationError
+from nacgen.plant import discrete
+from nacgen.plant.discrete import delay_substeps
 
 #: Options of CasADi's CodeGenerator.
 CODEGEN_OPTIONS = {"with_header": True, "casadi_int": "long long int", "casadi_real": "double"}
 RECORD_FILE = "design_record.json"
+#: Largest input delay the C closed-loop driver accepts, in RK4 substeps.
+MAX_DELAY_SUBSTEPS = 1024
 
 
 def file_names(name: str) -> tuple[str, ...]:
     """Names of the generated files of design ``name``."""
-    return (f"{name}_step.c", f"{name}_step.h", f"{name}_step.casadi", RECORD_FILE)
+    return (f"{name}_step.c", f"{name}_step.h", f"{name}_step.casadi", f"{name}_plant.c",
+            f"{name}_plant.h", f"{name}_sim.c", f"{name}_sim.h", f"{name}_main.c", RECORD_FILE)
+
+
+def c_sources(name: str) -> tuple[str, ...]:
+    """The C files that make up the library of design ``name``."""
+    return (f"{name}_step.c", f"{name}_plant.c", f"{name}_sim.c")
+
+
+def _casadi_c(functions: list[ca.Function], stem: str, folder: str) -> None:
+    cg = ca.CodeGenerator(f"{stem}.c", CODEGEN_OPTIONS)
+    for fn in functions:
+        cg.add(fn)
+    cg.generate(folder + os.sep)
+
+
+def driver_sources(prepared) -> dict[str, str]:
+    """``NAME_sim.c``, ``NAME_sim.h`` and ``NAME_main.c`` from the templates, for this design."""
+    name, step = prepared.spec.name, prepared.step
+    sl = step.state_layout.slices()
+    fn = step.function
+    values = {
+        "name": name, "guard": f"{name.upper()}_SIM_H", "nx": fn.numel_in(0),
+        "np": fn.numel_in(4), "nybar": fn.numel_in(2), "ndiag": fn.numel_out(2),
+        "nxp": prepared.plant.n, "substeps": prepared.spec.plant_substeps,
+        "max_delay": MAX_DELAY_SUBSTEPS, "w_offset": sl["W"].start,
+        "w_size": sl["W"].stop - sl["W"].start, "v_offset": sl["V"].start,
+        "v_size": sl["V"].stop - sl["V"].start,
+    }
+    ts = prepared.spec.sample_time
+    values.update({
+        "n_steps": int(round(5.0 / ts)), "ts": repr(ts), "step_deg": 10,
+        "step_rad": repr(0.17453292519943295),
+        "state0": ", ".join(repr(float(v)) for v in step.initial_state()),
+        "params": ", ".join(repr(float(v)) for v in step.default_params),
+        "magnitude": repr(prepared.spec.actuator.magnitude_limit),
+        "rate": repr(prepared.spec.actuator.rate_limit),
+        "delay": delay_substeps(prepared.plant.input_delay, ts, prepared.spec.plant_substeps),
+    })
+    templates = resources.files("nacgen.codegen") / "templates"
+    out = {}
+    for template, file in (("sim.c", f"{name}_sim.c"), ("sim.h", f"{name}_sim.h"),
+                           ("main.c", f"{name}_main.c")):
+        out[file] = string.Template((templates / template).read_text()).substitute(values)
+    return out
 
 
 def render(prepared) -> dict[str, bytes]:
     """Generate every file of ``prepared`` in memory: file name -> content."""
+    name, spec = prepared.spec.name, prepared.spec
     fn = prepared.step.function
+    plant_fns = [discrete.rk4_sample(prepared.plant, spec.sample_time, spec.plant_substeps,
+                                     f"{name}_plant"),
+                 discrete.output(prepared.plant, f"{name}_plant_output")]
     with tempfile.TemporaryDirectory(prefix="nacgen-gen-") as tmp:
-        cg = ca.CodeGenerator(f"{fn.name()}.c", CODEGEN_OPTIONS)
-        cg.add(fn)
-        cg.generate(tmp + os.sep)
+        _casadi_c([fn], fn.name(), tmp)
+        _casadi_c(plant_fns, f"{name}_plant", tmp)
         fn.save(os.path.join(tmp, f"{fn.name()}.casadi"))
         Path(tmp, RECORD_FILE).write_text(dumps(design_record(prepared)), encoding="utf-8")
-        files = {n: Path(tmp, n).read_bytes() for n in file_names(prepared.spec.name)}
+        for file, text in driver_sources(prepared).items():
+            Path(tmp, file).write_text(text, encoding="utf-8")
+        files = {n: Path(tmp, n).read_bytes() for n in file_names(name)}
     return files
 
 
