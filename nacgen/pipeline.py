@@ -21,12 +21,14 @@ from pathlib import Path
 
 from nacgen import codegen
 from nacgen.build.backends import make_backend
+from nacgen.build.csim import CompiledDrivers
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError
 from nacgen.plant.model import ApproximateModel, Plant, relative_degree
 from nacgen.simulation import closed_loop
+from nacgen.simulation.batch import simulate_batch
 from nacgen.simulation.closed_loop import History
 from nacgen.simulation.scenarios import Scenario
 
@@ -124,9 +126,27 @@ def backend(prepared: PreparedDesign, kind: str = "compiled", out_dir: str | Pat
     return make_backend(kind, prepared.step.function, out)
 
 
+def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None) -> CompiledDrivers:
+    """The compiled C drivers (whole closed-loop runs, step loops, batches) of the design."""
+    step = backend(prepared, "compiled", out_dir)
+    return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n)
+
+
+def summarise(scenario: Scenario, backend_name: str, history: History) -> dict:
+    """The ``simulate --json`` object of one run."""
+    return {"scenario": scenario.name, "backend": backend_name, "nn": scenario.nn,
+            "hedging": scenario.hedging, **closed_loop.metrics(history)}
+
+
+def simulate_many(prepared: PreparedDesign, scenarios: list[Scenario], c_drivers
+                  ) -> list[tuple[History, dict]]:
+    """Run ``scenarios`` in compiled code (``NAME_sim``); histories and summaries, in order."""
+    histories = simulate_batch(prepared, c_drivers, scenarios)
+    return [(h, summarise(s, "compiled-c-loop", h)) for s, h in zip(scenarios, histories,
+                                                                     strict=True)]
+
+
 def simulate(prepared: PreparedDesign, scenario: Scenario, controller) -> tuple[History, dict]:
     """Run ``scenario`` with the backend ``controller``; return the history and its summary."""
     history = closed_loop.simulate(prepared, controller, scenario)
-    summary = {"scenario": scenario.name, "backend": controller.name, "nn": scenario.nn,
-               "hedging": scenario.hedging, **closed_loop.metrics(history)}
-    return history, summary
+    return history, summarise(scenario, controller.name, history)

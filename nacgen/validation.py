@@ -1,8 +1,9 @@
 """The validation campaign: every scenario of the library, NN on and off, with figures.
 
 ``validate(design, out_dir)`` runs each scenario of
-:data:`~nacgen.simulation.scenarios.SCENARIOS` with the compiled controller,
-with the network on and off, and writes into ``out_dir``:
+:data:`~nacgen.simulation.scenarios.SCENARIOS` with the network on and off,
+all in compiled code (the generated closed-loop driver, one C call for all
+runs of equal length), and writes into ``out_dir``:
 
 * ``<scenario>.png`` - theta, y_rm, y_c, delta_c, v_ad, v_h, ||W||, ||V||;
 * ``summary.png`` - rms tracking error of every run, NN on/off, hedging on/off;
@@ -40,6 +41,7 @@ def runs(duration: float | None = None) -> list[Scenario]:
 
 
 def _progress(i: int, total: int, label: str) -> None:
+    """A text progress bar on stderr (a line per update when stderr is not a terminal)."""
     width = 30
     filled = int(width * i / total)
     bar = "#" * filled + "." * (width - filled)
@@ -65,17 +67,21 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
     ``out_dir`` at the end, so a failed campaign leaves no partial results.
     """
     out_dir = Path(out_dir)
-    controller = pipeline.backend(design, "compiled")
+    drivers = pipeline.drivers(design)
     plan = runs(duration)
     rows, histories = [], {}
-    for i, scenario in enumerate(plan, 1):
+    # one C call per scenario pair (NN on and off), so the bar moves as the work does
+    for i in range(0, len(plan), 2):
         if progress:
-            _progress(i - 1, len(plan), f"{scenario.name} nn={'on' if scenario.nn else 'off'}")
-        history, summary = pipeline.simulate(design, scenario, controller)
-        rows.append(summary)
-        histories.setdefault(scenario.name, {})["NN on" if scenario.nn else "NN off"] = history
+            _progress(i, len(plan), plan[i].name)
+        for scenario, (history, summary) in zip(
+                plan[i:i + 2], pipeline.simulate_many(design, plan[i:i + 2], drivers),
+                strict=True):
+            rows.append(summary)
+            label = "NN on" if scenario.nn else "NN off"
+            histories.setdefault(scenario.name, {})[label] = history
     if progress:
-        _progress(len(plan), len(plan), "done")
+        _progress(len(plan), len(plan), "plots")
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".validate-", dir=out_dir))
