@@ -112,7 +112,7 @@ def test_library_name_carries_content_hash(r50, tmp_path, compiled):
     src.write_text(text + "\n/* changed */\n")
     lib_b = compile_library([src], r50.step.name, out_dir=tmp_path)
     assert lib_a != lib_b and lib_a.exists() and lib_b.exists()
-    assert compiled.compiled.library.name.startswith(f"lib{r50.step.name}_")
+    assert compiled.compiled.library.name.startswith(f"lib{r50.spec.name}_")
 
 
 def _sizes(fn):
