@@ -10,7 +10,6 @@ from pathlib import Path
 from nacgen import pipeline
 from nacgen.errors import NacgenError
 from nacgen.simulation.plot import plot_runs
-from nacgen.simulation.scenarios import SCENARIOS, get_scenario
 
 DEFAULT_DESIGN = "design/r50_pitch.toml"
 
@@ -39,7 +38,7 @@ def cmd_check(args) -> int:
 
 def cmd_simulate(args) -> int:
     design = pipeline.prepare(args.design)
-    scenario = get_scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
+    scenario = design.scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
     controller = pipeline.backend(design, args.backend, _out(args))
     history, summary = pipeline.simulate(design, scenario, controller)
     if args.plot:
@@ -69,7 +68,8 @@ def cmd_demo(args) -> int:
     print(f"built {controller.compiled.library.name}")
     runs, rows = {}, []
     for nn in (True, False):
-        history, summary = pipeline.simulate(design, get_scenario("nominal", nn=nn), controller)
+        history, summary = pipeline.simulate(design, design.scenario("nominal", nn=nn),
+                                             controller)
         runs["NN on" if nn else "NN off"] = history
         rows.append(summary)
     print(_table(rows))
@@ -112,7 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
 
     p = with_design("simulate", "run one closed-loop scenario")
-    p.add_argument("--scenario", default="nominal", choices=sorted(SCENARIOS))
+    p.add_argument("--scenario", default="nominal", help="a scenario of the design's library")
     p.add_argument("--backend", default="compiled", choices=("compiled", "symbolic"))
     p.add_argument("--no-nn", action="store_true", help="switch the network off")
     p.add_argument("--duration", type=float, help="simulated time, s (default: the scenario's)")

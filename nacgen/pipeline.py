@@ -4,12 +4,11 @@ design file -> plant and model -> linear design -> symbolic step -> generated C
 -> compiled library -> closed-loop simulation::
 
     from nacgen import pipeline
-    from nacgen.simulation.scenarios import get_scenario
 
     design = pipeline.prepare("design/r50_pitch.toml")
     pipeline.generate(design)                       # generated/r50_pitch/
     controller = pipeline.backend(design, "compiled")
-    history, summary = pipeline.simulate(design, get_scenario("nominal"), controller)
+    history, summary = pipeline.simulate(design, design.scenario("nominal"), controller)
 """
 
 from __future__ import annotations
@@ -30,7 +29,7 @@ from nacgen.plant.model import ApproximateModel, Plant, relative_degree
 from nacgen.simulation import closed_loop
 from nacgen.simulation.batch import simulate_batch
 from nacgen.simulation.closed_loop import History
-from nacgen.simulation.scenarios import Scenario
+from nacgen.simulation.scenarios import Scenario, get_scenario, library
 
 
 @dataclass(frozen=True)
@@ -43,6 +42,11 @@ class PreparedDesign:
     linear: LinearDesign
     step: ControllerStep
     source: Path
+    scenarios: dict[str, Scenario]
+
+    def scenario(self, name: str, nn: bool = True, duration: float | None = None) -> Scenario:
+        """The design's scenario ``name`` (network off if ``nn`` is False)."""
+        return get_scenario(name, nn=nn, duration=duration, scenarios=self.scenarios)
 
 
 def resolve(reference: str, base: Path):
@@ -87,7 +91,8 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     check_plant(spec, plant)
     lin = linear_design(spec)
     step = build_step(spec, lin, model)
-    return PreparedDesign(spec, plant, model, lin, step, source)
+    scenarios = library(resolve(spec.scenarios, base)())
+    return PreparedDesign(spec, plant, model, lin, step, source, scenarios)
 
 
 def prepare(path: str | Path) -> PreparedDesign:

@@ -1,7 +1,7 @@
 """The validation campaign: every scenario of the library, NN on and off, with figures.
 
 ``validate(design, out_dir)`` runs each scenario of
-:data:`~nacgen.simulation.scenarios.SCENARIOS` with the network on and off,
+the design's scenario library with the network on and off,
 all in compiled code (the generated closed-loop driver, one C call for all
 runs of equal length), and writes into ``out_dir``:
 
@@ -24,16 +24,16 @@ from pathlib import Path
 from nacgen import pipeline
 from nacgen.errors import GenerationError
 from nacgen.simulation.plot import plot_runs, plot_summary
-from nacgen.simulation.scenarios import SCENARIOS, Scenario
+from nacgen.simulation.scenarios import Scenario
 
 COLUMNS = ("scenario", "nn", "hedging", "rms_error_deg", "max_error_deg",
            "rms_command_error_deg", "max_abs_delta_c", "max_abs_W", "max_abs_V", "finite")
 
 
-def runs(duration: float | None = None) -> list[Scenario]:
+def runs(scenarios: dict[str, Scenario], duration: float | None = None) -> list[Scenario]:
     """The campaign's runs: each scenario with the network on, then off."""
     out = []
-    for scenario in SCENARIOS.values():
+    for scenario in scenarios.values():
         if duration is not None:
             scenario = replace(scenario, duration=min(duration, scenario.duration))
         out += [scenario, replace(scenario, nn=False)]
@@ -68,7 +68,7 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
     """
     out_dir = Path(out_dir)
     drivers = pipeline.drivers(design)
-    plan = runs(duration)
+    plan = runs(design.scenarios, duration)
     rows, histories = [], {}
     # one C call per scenario pair (NN on and off), so the bar moves as the work does
     for i in range(0, len(plan), 2):
@@ -90,7 +90,7 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
     try:
         for name, by_nn in histories.items():
             plot_runs(by_nn, tmp / f"{name}.png", title=f"{design.spec.name}: {name} - "
-                      f"{SCENARIOS[name].description}")
+                      f"{design.scenarios[name].description}")
         plot_summary(rows, tmp / "summary.png", title=f"{design.spec.name}: validation")
         (tmp / "summary.json").write_text(json.dumps(rows, indent=1) + "\n")
         (tmp / "summary.md").write_text(markdown(rows))

@@ -63,4 +63,4 @@ def test_driver_rejects_excessive_delay(r50, drivers):
     x0 = r50.step.initial_state()
     with pytest.raises(BuildError, match="error code 1"):
         drivers.sim(np.zeros((1, 6)), x0[None], r50.step.default_params[None], np.zeros((1, 5)),
-                    [[0.3, 3.0, 5000, 0.01]])
+                    [[0.3, 3.0, 5000, 0.01, 0.0]])

@@ -18,7 +18,7 @@ static const double params[r50_pitch_NP] = {1.0, 1.0, 0.3, 0.15, 0.5, 5.0, 5.0, 
 int main(void) {
   double plant_x0[r50_pitch_NX_PLANT] = {0};
   double y_c[N_STEPS];
-  double actuator[4] = {0.35, 3.0, 12, 0.01};
+  double actuator[5] = {0.35, 3.0, 12, 0.01, 0.0};
   double out_y[N_STEPS], out_delta_c[N_STEPS], out_applied[N_STEPS];
   double out_diag[N_STEPS * r50_pitch_NDIAG], out_norms[N_STEPS * 4];
   double out_state[r50_pitch_NX];

@@ -9,7 +9,8 @@
  * out_y, out_delta_c, out_delta_applied (1), out_diag (NDIAG), out_norms (4:
  * ||W||, max|W|, ||V||, max|V| after the step); out_state is the final state.
  * actuator holds per run: magnitude limit, rate limit, input delay in RK4
- * steps, sample time. noise may be NULL, else (1 + NYBAR) values per step.
+ * steps, sample time, input disturbance (added to the achieved command).
+ * noise may be NULL, else (1 + NYBAR) values per step.
  * No heap, no static mutable state, no recursion; 0 is success.
  */
 #ifndef R50_PITCH_SIM_H

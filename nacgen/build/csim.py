@@ -59,14 +59,18 @@ class CompiledDrivers:
             raise BuildError(f"{what} returned error code {code}")
 
     def sim(self, plant_x0, state0, params, y_c, actuator, noise=None) -> dict:
-        """n independent closed-loop runs of ``y_c.shape[1]`` steps; arrays per run in rows."""
+        """n independent closed-loop runs of ``y_c.shape[1]`` steps; arrays per run in rows.
+
+        ``actuator`` rows: magnitude limit, rate limit, delay (RK4 steps), sample
+        time, input disturbance.
+        """
         y_c = _f64(np.atleast_2d(y_c))
         n_runs, n_steps = y_c.shape
         plant_x0, state0, params = (_f64(np.atleast_2d(a)) for a in (plant_x0, state0, params))
         actuator = _f64(np.atleast_2d(actuator))
         noise = None if noise is None else _f64(noise)
         shapes = {"plant_x0": (n_runs, self.n_plant), "state0": (n_runs, self.nx),
-                  "params": (n_runs, self.np_), "actuator": (n_runs, 4)}
+                  "params": (n_runs, self.np_), "actuator": (n_runs, 5)}
         for what, arr in (("plant_x0", plant_x0), ("state0", state0), ("params", params),
                           ("actuator", actuator)):
             if arr.shape != shapes[what]:

@@ -47,6 +47,24 @@ def invert(g_hat: ca.Function, y, ybar, v, theta):
     return (v - g0) / gain
 
 
+def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance: float):
+    """``u`` with ``g_r_hat(y, ybar, u) = v`` by a fixed number of Newton iterations from u0.
+
+    The iteration count is fixed when the step is generated, so the C has no
+    loop with a data-dependent bound. Returns ``(u, converged)``, converged
+    being 1 when ``|g_r_hat(u) - v| <= tolerance (1 + |v|)`` (0 for NaN).
+    """
+    u = ca.SX.sym("u_newton")
+    g = g_hat(y, ybar, u, theta)
+    residual = ca.Function("residual", [u], [g - v, ca.jacobian(g, u)])
+    u_k = u0
+    for _ in range(iterations):
+        r, dr = residual(u_k)
+        u_k = u_k - r / dr
+    r, _ = residual(u_k)
+    return u_k, ca.fabs(r) <= tolerance * (1.0 + ca.fabs(v))
+
+
 def hedge(g_hat: ca.Function, y, ybar, delta_c, delta_c_hat, theta):
     """``v_h = g_r_hat(., delta_c) - g_r_hat(., delta_c_hat)`` (35)."""
     return g_hat(y, ybar, delta_c, theta) - g_hat(y, ybar, delta_c_hat, theta)

@@ -20,6 +20,10 @@ the pseudo-control it is computing.
 The hedge (35) is computed after the actuator estimate and enters the
 reference model's update from k to k+1, so v_rm(k) does not depend on v_h(k).
 
+Inversion (34): exact when the model is affine in u; otherwise a fixed
+number of Newton iterations from the last achievable command, falling back
+to holding that command when the residual test fails (status 8).
+
 Guard: when an input or runtime parameter is non-finite or out of range, or
 the updated state is not finite, the state is left unchanged and delta_c is
 held at the last achievable command; the status output says which.
@@ -50,6 +54,7 @@ STATE_BOUND = 1e12
 STATUS_INPUT_REJECTED = 1
 STATUS_UPDATE_REJECTED = 2
 STATUS_ACTUATOR_LIMITED = 4
+STATUS_INVERSION_FALLBACK = 8
 
 #: Runtime parameters besides the model's own (theta_hat), in order.
 BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
@@ -154,9 +159,6 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         raise DesignCheckError(f"the approximate model has relative degree {model.r}, "
                                f"the design declares {spec.relative_degree}")
     model.check()
-    if not inversion.is_affine(model):
-        raise DesignCheckError("the approximate model is not affine in u: "
-                               "non-affine inversion is not supported yet")
     n_ybar = int(model.ybar.numel())
     s_layout = state_layout(spec)
     p_layout = Layout(tuple((n, 1) for n in BASE_PARAMS + model.theta_names))
@@ -191,10 +193,16 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     # Pseudo-control (11) and approximate inversion (34).
     v = v_rm + v_dc - v_ad
     g_hat = inversion.pseudo_control_map(model, lin.b0, lin.a)
-    delta_c = inversion.invert(g_hat, y, ybar, v, theta)
+    prev = x["delta_c_hat"]
+    if inversion.is_affine(model):
+        delta_c, inverted = inversion.invert(g_hat, y, ybar, v, theta), ca.SX(1)
+    else:
+        delta_c, inverted = inversion.newton(g_hat, y, ybar, v, theta, prev,
+                                             spec.inversion.newton_iterations,
+                                             spec.inversion.tolerance)
+        delta_c = ca.if_else(inverted, delta_c, prev)  # fallback: hold the last command
     # Actuator estimate (rate, then magnitude) and hedge (35).
     step_max = p["rate_limit"] * ts
-    prev = x["delta_c_hat"]
     delta_c_hat = clamp(clamp(delta_c, prev - step_max, prev + step_max),
                         -p["magnitude_limit"], p["magnitude_limit"])
     v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, delta_c_hat, theta)
@@ -228,7 +236,8 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     ok = ca.logic_and(inputs_ok, update_ok)
     status = (STATUS_INPUT_REJECTED * ca.logic_not(inputs_ok)
               + STATUS_UPDATE_REJECTED * ca.logic_and(inputs_ok, ca.logic_not(update_ok))
-              + STATUS_ACTUATOR_LIMITED * ca.logic_and(ok, delta_c_hat != delta_c))
+              + STATUS_ACTUATOR_LIMITED * ca.logic_and(ok, delta_c_hat != delta_c)
+              + STATUS_INVERSION_FALLBACK * ca.logic_and(ok, ca.logic_not(inverted)))
     state_out = ca.if_else(ok, state_next, state)
     delta_out = ca.if_else(ok, delta_c, prev)
     diag = ca.vertcat(v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, status)

@@ -91,12 +91,21 @@ class ActuatorSpec:
 
 
 @dataclass(frozen=True)
+class InversionSpec:
+    """Approximate inversion (3)/(34): exact when the model is affine in u, else Newton."""
+
+    newton_iterations: int  # fixed at generation time; unused for an affine model
+    tolerance: float  # |g_r_hat(u) - v| <= tolerance (1 + |v|) counts as converged
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     """One whole controller design, as read from a design file."""
 
     name: str
     plant: str  # "module:function" returning a Plant
     model: str  # "module:function" returning an ApproximateModel
+    scenarios: str  # "module:function" returning a list of Scenario (one named "nominal")
     relative_degree: int
     sample_time: float  # controller sample time T_s, s
     plant_substeps: int  # RK4 steps of the simulated plant per controller sample
@@ -108,6 +117,7 @@ class DesignSpec:
     network: NetworkSpec
     adaptation: AdaptationSpec
     actuator: ActuatorSpec
+    inversion: InversionSpec
 
     @property
     def delay_samples(self) -> int:
@@ -126,8 +136,8 @@ def _convert(value, tp, where: str):
             raise DesignFileError(f"{where}: expected a table")
         return _build(tp, value, where)
     if tp == Poles:
-        if not isinstance(value, list) or not value:
-            raise DesignFileError(f"{where}: expected a non-empty list of poles")
+        if not isinstance(value, list):
+            raise DesignFileError(f"{where}: expected a list of poles")
         return tuple(p for i, v in enumerate(value) for p in _pole(v, f"{where}[{i}]"))
     if typing.get_origin(tp) is tuple:
         if not isinstance(value, list):
@@ -211,6 +221,8 @@ def _validate(spec: DesignSpec) -> None:
     need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
     need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
          "actuator limits must be > 0")
+    need(1 <= spec.inversion.newton_iterations <= 50, "inversion.newton_iterations: 1 to 50")
+    need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
 
 
 def load_design(path: str | Path) -> DesignSpec:

@@ -28,7 +28,7 @@ def simulate_batch(prepared, drivers, scenarios: list[Scenario]) -> list[History
         out = drivers.sim(
             plant_x0=[r["plant_x0"] for r in group], state0=[r["state0"] for r in group],
             params=[r["params"] for r in group], y_c=[r["y_c"] for r in group],
-            actuator=[[*r["limits"], r["delay"], ts] for r in group],
+            actuator=[[*r["limits"], r["delay"], ts, r["disturbance"]] for r in group],
             noise=np.stack([r["noise"] for r in group]),
         )
         wall = (time.perf_counter() - start) / len(group)

@@ -71,6 +71,7 @@ def setup(prepared, scenario: Scenario) -> dict:
         "delay": delay_substeps(delay, ts, subs), "limits": limits,
         "params": runtime_params(step, scenario), "noise": _noise(scenario, n, plant.n_ybar),
         "state0": step.initial_state(float(y0)), "plant_x0": np.zeros(plant.n),
+        "disturbance": scenario.input_disturbance,
     }
 
 
@@ -99,7 +100,7 @@ def simulate(prepared, backend, scenario: Scenario) -> History:
         w, v = state[sl["W"]], state[sl["V"]]
         rows["w"][k], rows["v"][k] = np.linalg.norm(w), np.linalg.norm(v)
         rows["w_max"][k], rows["v_max"][k] = np.max(np.abs(w)), np.max(np.abs(v))
-        x_next, y_next, ybar_next = plant_fn(x, line.push(applied))
+        x_next, y_next, ybar_next = plant_fn(x, line.push(applied + run["disturbance"]))
         x = np.array(x_next).ravel()
         y, ybar = float(y_next), np.array(ybar_next).ravel()
     wall = time.perf_counter() - start

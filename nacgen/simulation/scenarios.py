@@ -75,6 +75,9 @@ class Scenario:
         hedge's estimate, if not the design's.
     noise : Noise or None
         Measurement noise on y and ybar.
+    input_disturbance : float
+        A constant added to the achieved actuator command before the delay
+        (a persistent input disturbance, in input units).
     """
 
     name: str
@@ -87,6 +90,7 @@ class Scenario:
     input_delay: float | None = None
     actuator: tuple[float, float] | None = None
     noise: Noise | None = None
+    input_disturbance: float = 0.0
 
 
 #: +-10 deg pitch steps of the core issue.
@@ -95,7 +99,8 @@ STEPS = StepCommand((0.0, 1.0, 6.0, 11.0, 16.0), (0.0, 10.0, 0.0, -10.0, 0.0))
 TIGHT_ACTUATOR = (0.05, 0.5)
 
 
-def _library() -> list[Scenario]:
+def r50_pitch() -> list[Scenario]:
+    """The R-50 validation library (nominal, uncertainty corners, delay, limits, ...)."""
     nominal = Scenario("nominal", "+-10 deg steps at 1, 6, 11, 16 s; exact M_hat; "
                        "no saturation reached", 20.0, STEPS)
     out = [nominal]
@@ -121,14 +126,29 @@ def _library() -> list[Scenario]:
     return out
 
 
-SCENARIOS: dict[str, Scenario] = {s.name: s for s in _library()}
+def library(scenarios: list[Scenario]) -> dict[str, Scenario]:
+    """Scenarios by name; a library must hold one called ``nominal``."""
+    out = {s.name: s for s in scenarios}
+    if len(out) != len(scenarios) or "nominal" not in out:
+        raise NacgenError("a scenario library needs unique names and one called 'nominal'")
+    return out
 
 
-def get_scenario(name: str, nn: bool = True, duration: float | None = None) -> Scenario:
-    """The scenario called ``name``, with the network off if ``nn`` is False."""
-    if name not in SCENARIOS:
-        raise NacgenError(f"unknown scenario {name!r} (known: {', '.join(SCENARIOS)})")
-    scenario = SCENARIOS[name]
+#: The R-50 library, the default of :func:`get_scenario`.
+SCENARIOS: dict[str, Scenario] = library(r50_pitch())
+
+
+def get_scenario(name: str, nn: bool = True, duration: float | None = None,
+                 scenarios: dict[str, Scenario] | None = None) -> Scenario:
+    """The scenario called ``name`` (of ``scenarios``, default the R-50 library).
+
+    With ``nn`` False the network is switched off; ``duration`` replaces the
+    scenario's length.
+    """
+    scenarios = SCENARIOS if scenarios is None else scenarios
+    if name not in scenarios:
+        raise NacgenError(f"unknown scenario {name!r} (known: {', '.join(scenarios)})")
+    scenario = scenarios[name]
     if not nn:
         scenario = replace(scenario, nn=False)
     if duration is not None:

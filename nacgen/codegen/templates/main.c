@@ -18,7 +18,7 @@ static const double params[${name}_NP] = {${params}};
 int main(void) {
   double plant_x0[${name}_NX_PLANT] = {0};
   double y_c[N_STEPS];
-  double actuator[4] = {${magnitude}, ${rate}, ${delay}, ${ts}};
+  double actuator[5] = {${magnitude}, ${rate}, ${delay}, ${ts}, 0.0};
   double out_y[N_STEPS], out_delta_c[N_STEPS], out_applied[N_STEPS];
   double out_diag[N_STEPS * ${name}_NDIAG], out_norms[N_STEPS * 4];
   double out_state[${name}_NX];

@@ -67,6 +67,7 @@ static int one_run(long long n_steps, const double* plant_x0, const double* stat
   double line[${name}_MAX_DELAY + ${name}_SUBSTEPS];
   double y = 0.0, y_meas, delta_c = 0.0, position = 0.0;
   const double magnitude = actuator[0], rate = actuator[1], ts = actuator[3];
+  const double disturbance = actuator[4];
   const long long delay = (long long) actuator[2];
   const long long len = delay + ${name}_SUBSTEPS;
   const casadi_real* parg[2];
@@ -98,7 +99,7 @@ static int one_run(long long n_steps, const double* plant_x0, const double* stat
     norms_of(state + ${w_offset}, ${w_size}, out_norms + 4 * k);
     norms_of(state + ${v_offset}, ${v_size}, out_norms + 4 * k + 2);
     /* delay line: this sample's inputs are the first SUBSTEPS entries */
-    for (j = delay; j < len; ++j) line[j] = applied;
+    for (j = delay; j < len; ++j) line[j] = applied + disturbance;
     parg[0] = x;
     parg[1] = line;
     pres[0] = x_next;
@@ -120,7 +121,7 @@ int ${name}_sim(long long n_runs, long long n_steps, const double* plant_x0,
   for (r = 0; r < n_runs; ++r) {
     int status = one_run(n_steps, plant_x0 + r * ${name}_NX_PLANT, state0 + r * ${name}_NX,
         params + r * ${name}_NP, y_c + r * n_steps,
-        noise ? noise + r * n_steps * (${name}_NYBAR + 1) : 0, actuator + 4 * r,
+        noise ? noise + r * n_steps * (${name}_NYBAR + 1) : 0, actuator + 5 * r,
         out_y + r * n_steps, out_delta_c + r * n_steps, out_delta_applied + r * n_steps,
         out_diag + r * n_steps * ${name}_NDIAG, out_norms + 4 * r * n_steps,
         out_state + r * ${name}_NX);
