@@ -13,6 +13,7 @@ design file -> plant and model -> linear design -> symbolic step -> generated C
 
 from __future__ import annotations
 
+import functools
 import importlib
 import importlib.util
 from dataclasses import dataclass
@@ -49,6 +50,15 @@ class PreparedDesign:
         return get_scenario(name, nn=nn, duration=duration, scenarios=self.scenarios)
 
 
+@functools.lru_cache(maxsize=32)
+def _load_file(path: Path, mtime_ns: int):
+    """A plant module given by file, loaded once per version of the file."""
+    spec = importlib.util.spec_from_file_location(f"nacgen_user_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def resolve(reference: str, base: Path):
     """The object named by ``"package.module:attr"`` or ``"file.py:attr"`` (relative to base)."""
     module_name, sep, attr = reference.partition(":")
@@ -56,11 +66,9 @@ def resolve(reference: str, base: Path):
         raise DesignFileError(f"reference {reference!r} is not of the form 'module:function'")
     if module_name.endswith(".py"):
         path = (base / module_name).resolve()
-        spec = importlib.util.spec_from_file_location(path.stem, path)
-        if spec is None or not path.is_file():
+        if not path.is_file():
             raise DesignFileError(f"reference {reference!r}: no file {module_name}")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        module = _load_file(path, path.stat().st_mtime_ns)
     else:
         try:
             module = importlib.import_module(module_name)

@@ -56,12 +56,12 @@ def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance
     """
     u = ca.SX.sym("u_newton")
     g = g_hat(y, ybar, u, theta)
-    residual = ca.Function("residual", [u], [g - v, ca.jacobian(g, u)])
+    residual, slope = g - v, ca.jacobian(g, u)
     u_k = u0
     for _ in range(iterations):
-        r, dr = residual(u_k)
+        r, dr = ca.substitute([residual, slope], [u], [u_k])
         u_k = u_k - r / dr
-    r, _ = residual(u_k)
+    r = ca.substitute(residual, u, u_k)
     return u_k, ca.fabs(r) <= tolerance * (1.0 + ca.fabs(v))
 
 

@@ -133,6 +133,14 @@ def _all_within(x: ca.SX, bound: float) -> ca.SX:
     return ok
 
 
+def _shift_in(line: ca.SX, sample: ca.SX) -> ca.SX:
+    """A delay line advanced by one sample: ``[sample, line[0], ..., line[-2]]``."""
+    n = line.numel()
+    if n == 0:
+        return line
+    return ca.vertcat(sample, *[line[i] for i in range(n - 1)])
+
+
 def clamp(x, lo, hi):
     """``lo <= x <= hi`` by comparisons, so that NaN propagates (fmin/fmax would hide it)."""
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
@@ -223,8 +231,8 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         "x_rm": x_rm_next, "eta": eta_next, "E_hat": e_hat_next,
         "V": norm_bound(v_w + gate * v_dot, p["v_norm_bound"]),
         "W": norm_bound(w_w + gate * w_dot, p["w_norm_bound"]),
-        "v_hist": ca.vertcat(v, x["v_hist"][:-1]) if x["v_hist"].numel() else x["v_hist"],
-        "y_hist": ca.vertcat(y, x["y_hist"][:-1]) if x["y_hist"].numel() else x["y_hist"],
+        "v_hist": _shift_in(x["v_hist"], v),
+        "y_hist": _shift_in(x["y_hist"], y),
         "delta_c_hat": delta_c_hat,
     }
     state_next = s_layout.join_sx(new)
