@@ -11,7 +11,7 @@ from nacgen.simulation.scenarios import SCENARIOS, get_scenario
 from nacgen.validation import all_finite, validate
 from tests.conftest import ROOT
 
-COMMITTED = ROOT / "docs" / "validation" / "summary.json"
+COMMITTED = ROOT / "docs" / "validation" / "r50_pitch" / "summary.json"
 #: A headline run fails when its rms error exceeds the committed value by more than this.
 MARGIN = 0.10
 HEADLINE = ["nominal", "uncertain-q0.5-d0.5", "uncertain-q0.5-d1.5", "uncertain-q1.5-d0.5",

@@ -60,13 +60,14 @@ def plot_summary(rows: list[dict], path: str | Path, title: str = "") -> Path:
     for offset, nn, label in ((-0.2, True, "NN on"), (0.2, False, "NN off")):
         ax.bar(x + offset, [value.get((n, nn), np.nan) for n in names], width=0.4, label=label)
     ax.set_xticks(x, names, rotation=30, ha="right")
-    ax.set_yscale("log")
+    if any(v > 0 for v in value.values()):
+        ax.set_yscale("log")
     ax.set_ylabel("rms(y_rm - theta), deg")
     ax.axhline(1.0, color="k", lw=0.8, ls="--", label="1 deg")
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend()
     if title:
-        ax.set_title(title + " (limits-*: |delta_c| <= 0.05 rad; hedging on vs off)")
+        ax.set_title(title + " (limits-*: tight actuator limits, hedging on vs off)")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=90)
