@@ -10,6 +10,7 @@ from nacgen import codegen, pipeline
 from nacgen.build.backends import load_compiled
 from nacgen.build.compile import compile_library
 from nacgen.build.loader import CompiledFunction
+from nacgen.controller.step import BASE_PARAMS
 from nacgen.errors import BuildError
 from nacgen.simulation.scenarios import get_scenario
 
@@ -27,7 +28,7 @@ def random_inputs(step, n: int, seed: int = 7):
     for name, s in sl.items():
         states[s] += scale[name] * rng.uniform(-1, 1, size=(s.stop - s.start, n))
     y = rng.uniform(-0.3, 0.3, n)
-    ybar = rng.uniform(-1.0, 1.0, (1, n))
+    ybar = rng.uniform(-1.0, 1.0, (step.function.numel_in(2), n))
     y_c = rng.uniform(-0.3, 0.3, n)
     params = np.tile(step.default_params[:, None], (1, n))
     pl = step.param_layout.slices()
@@ -36,8 +37,9 @@ def random_inputs(step, n: int, seed: int = 7):
     for name, lo, hi in (("gamma_v", 0, 1), ("gamma_w", 0, 1), ("k", 0, 0.1),
                          ("magnitude_limit", 0.02, 0.5), ("rate_limit", 0.5, 5.0)):
         params[pl[name]] = rng.uniform(lo, hi, n)
-    for name in ("M_q_hat", "M_delta_hat"):
-        params[pl[name]] *= rng.uniform(0.5, 1.5, n)
+    for name in step.param_layout.names:
+        if name not in BASE_PARAMS:  # the model's uncertain parameters
+            params[pl[name]] *= rng.uniform(0.5, 1.5, n)
     return states, y, ybar, y_c, params
 
 

@@ -1,0 +1,146 @@
+"""Every committed design (r = 1, 2, 3): current generated files, compiled = symbolic, NN helps.
+
+Includes the non-affine inversion of the pendulum (Newton iterations in the C step):
+symbolic against compiled, convergence, and the hold fallback.
+"""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from nacgen import pipeline
+from nacgen.controller.step import STATUS_INVERSION_FALLBACK
+from nacgen.validation import all_finite, validate
+from tests.conftest import ROOT
+from tests.test_codegen import assert_close, random_inputs
+
+DESIGNS = {"r50_pitch": 3, "pendulum": 2, "roll_rate": 1}
+
+
+@pytest.fixture(scope="module", params=sorted(DESIGNS))
+def design(request):
+    return pipeline.prepare(ROOT / "design" / f"{request.param}.toml")
+
+
+@pytest.fixture(scope="module")
+def pendulum():
+    return pipeline.prepare(ROOT / "design" / "pendulum.toml")
+
+
+def test_relative_degree_and_sizes(design):
+    r = DESIGNS[design.spec.name]
+    assert design.spec.relative_degree == r
+    lin = design.linear
+    assert lin.abar.shape == (2 * r - 1, 2 * r - 1)
+    assert lin.compensator.a_c.shape == (r - 1, r - 1)
+    assert lin.k.shape == (2 * r - 1, r)
+    assert np.max(np.linalg.eigvals(lin.abar).real) < 0
+    assert design.spec.network.n1 >= design.plant.n
+
+
+def test_generated_files_are_current(design):
+    assert pipeline.check(design) == []
+
+
+def test_compiled_equals_symbolic(design):
+    fn = design.step.function
+    compiled = pipeline.backend(design, "compiled")
+    n = 300
+    states, y, ybar, y_c, params = random_inputs(design.step, n, seed=5)
+    sym = [np.array(s) for s in fn.map(n)(states, y[None, :], ybar, y_c[None, :], params)]
+    for i in range(n):
+        out = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
+        for j, name in enumerate(("state_next", "delta_c", "diag")):
+            assert_close(out[j], sym[j][:, i], f"{design.spec.name} {name} sample {i}")
+
+
+def test_network_helps_in_nominal(design):
+    c_drivers = pipeline.drivers(design)
+    runs = [design.scenario("nominal"), design.scenario("nominal", nn=False)]
+    (_, with_nn), (_, without) = pipeline.simulate_many(design, runs, c_drivers)
+    assert with_nn["finite"] and without["finite"]
+    assert with_nn["rms_error_deg"] < 0.8 * without["rms_error_deg"]
+
+
+def test_validate_short_horizon(design, tmp_path):
+    rows = validate(design, tmp_path, duration=1.0, progress=False)
+    assert all_finite(rows)
+    assert {r["scenario"] for r in rows} == set(design.scenarios)
+    assert (tmp_path / "summary.png").is_file()
+
+
+def _g_hat(design):
+    from nacgen.controller import inversion
+    return inversion.pseudo_control_map(design.model, design.linear.b0, design.linear.a)
+
+
+def test_pendulum_model_is_not_affine(pendulum):
+    from nacgen.controller import inversion
+    assert not inversion.is_affine(pendulum.model)
+    assert inversion.is_affine(pipeline.prepare(ROOT / "design" / "roll_rate.toml").model)
+
+
+def test_newton_converges_in_the_step(pendulum):
+    """delta_c from the step satisfies g_r_hat(y, ybar, delta_c) = v (to the tolerance)."""
+    step = pendulum.step
+    states, y, ybar, y_c, params = random_inputs(step, 200, seed=9)
+    g_hat = _g_hat(pendulum)
+    theta_slice = slice(len(step.param_layout.names) - 2, None)
+    compiled = pipeline.backend(pendulum, "compiled")
+    converged = 0
+    for i in range(200):
+        _, delta_c, diag = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
+        status = int(diag[-1])
+        if status & STATUS_INVERSION_FALLBACK:
+            continue
+        converged += 1
+        v = diag[0]
+        g = float(g_hat(y[i], ybar[:, i], delta_c, params[theta_slice, i]))
+        assert abs(g - v) <= pendulum.spec.inversion.tolerance * (1 + abs(v))
+    assert converged >= 190
+
+
+def test_newton_fallback_holds_last_command(pendulum):
+    """Zero control power: no root, Newton divides by zero; the step holds and says so."""
+    step = pendulum.step
+    compiled = pipeline.backend(pendulum, "compiled")
+    state = step.initial_state()
+    sl = step.state_layout.slices()
+    state[sl["delta_c_hat"]] = 0.25
+    params = step.params(thrust_hat=0.0)
+    state_next, delta_c, diag = compiled.step(state, 0.1, [0.0], 0.5, params)
+    assert delta_c == 0.25
+    assert int(diag[-1]) & STATUS_INVERSION_FALLBACK
+    assert np.all(np.isfinite(state_next))
+    sym = step.function(state, 0.1, 0.0, 0.5, params)
+    assert float(sym[1]) == 0.25
+
+
+def test_too_few_newton_iterations_fall_back(tmp_path):
+    """One Newton iteration from the last command misses a large step in v: fallback."""
+    plant = (ROOT / "design" / "pendulum_plant.py").as_posix()
+    text = (ROOT / "design" / "pendulum.toml").read_text()
+    text = text.replace('"pendulum_plant.py:', f'"{plant}:').replace(
+        "newton_iterations = 12", "newton_iterations = 1")
+    path = tmp_path / "design" / "p1.toml"
+    path.parent.mkdir()
+    path.write_text(text)
+    design = pipeline.prepare(path)
+    fn = design.step.function
+    state = design.step.initial_state()
+    out_1 = fn(state, 0.0, 0.0, 0.6, design.step.default_params)
+    assert int(np.array(out_1[2])[-1, 0]) & STATUS_INVERSION_FALLBACK
+    full = pipeline.prepare(ROOT / "design" / "pendulum.toml").step.function
+    out_12 = full(state, 0.0, 0.0, 0.6, design.step.default_params)
+    assert not int(np.array(out_12[2])[-1, 0]) & STATUS_INVERSION_FALLBACK
+    assert abs(float(out_12[1])) > 0.1
+
+
+def test_r1_design_has_no_compensator_state_and_no_ybar():
+    """r = 1: the compensator is a static gain and only y is measured (empty ybar)."""
+    design = pipeline.prepare(ROOT / "design" / "roll_rate.toml")
+    assert design.step.state_layout.slices()["eta"] == slice(1, 1)
+    assert design.step.function.numel_in(2) == 0
+    out = design.step.function(design.step.initial_state(), 0.0, ca.DM(0, 1), 0.1,
+                               design.step.default_params)
+    assert float(out[1]) > 0  # a positive roll-rate command gives positive aileron
