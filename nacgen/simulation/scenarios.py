@@ -123,7 +123,21 @@ def r50_pitch() -> list[Scenario]:
     out.append(replace(nominal, name="noise", noise=Noise(math.radians(0.1), math.radians(0.5), 3),
                        description="nominal with white noise: 0.1 deg on theta, "
                        "0.5 deg/s on q (seed 3)"))
+    out.append(replace(nominal, name="nominal-long-600s", duration=600.0,
+                       command=repeat(STEPS, 20.0, 30),
+                       description="the nominal steps repeated for 600 s"))
+    out.append(replace(nominal, name="limits-disturbed", duration=60.0, actuator=TIGHT_ACTUATOR,
+                       input_disturbance=0.02,
+                       noise=Noise(math.radians(0.1), math.radians(0.5), 5),
+                       description=f"tight limits {TIGHT_ACTUATOR}, a persistent 0.02 rad input "
+                       "disturbance and noise, 60 s"))
     return out
+
+
+def repeat(command: StepCommand, period: float, count: int) -> StepCommand:
+    """``command`` repeated ``count`` times, one period after another."""
+    times = tuple(t + i * period for i in range(count) for t in command.times)
+    return StepCommand(times, command.values_deg * count)
 
 
 def library(scenarios: list[Scenario]) -> dict[str, Scenario]:
