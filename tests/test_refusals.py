@@ -1,0 +1,76 @@
+"""Bad files and bad environments: one-line errors, no partial output, nothing lost."""
+
+import shutil
+
+import pytest
+
+from nacgen import codegen, pipeline
+from nacgen.build.compile import compile_library
+from nacgen.build.loader import CompiledFunction
+from nacgen.errors import BuildError, GenerationError
+
+
+def _sizes(fn):
+    return ([fn.numel_in(i) for i in range(fn.n_in())],
+            [fn.numel_out(i) for i in range(fn.n_out())])
+
+
+def test_interrupted_generate_keeps_the_old_folder(r50, tmp_path, monkeypatch):
+    out = tmp_path / "gen"
+    shutil.copytree(pipeline.generated_dir(r50), out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = {"n": 0}
+    real = type(out).write_bytes
+
+    def failing_write(self, data):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError(28, "No space left on device")
+        return real(self, data)
+
+    monkeypatch.setattr(type(out), "write_bytes", failing_write)
+    with pytest.raises(GenerationError, match="No space left on device"):
+        codegen.write(r50, out)
+    monkeypatch.undo()
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gen"]  # no temporary folder left
+
+
+def test_generate_replaces_a_stale_folder_whole(r50, tmp_path):
+    out = tmp_path / "gen"
+    out.mkdir()
+    (out / "leftover.c").write_text("/* from an older generation */\n")
+    codegen.write(r50, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted(codegen.file_names(r50.spec.name))
+
+
+def test_corrupted_library_file(r50, tmp_path):
+    bogus = tmp_path / "libr50_pitch_0000000000000000.so"
+    bogus.write_bytes(b"\x7fELF this is not a library")
+    with pytest.raises(BuildError, match="cannot load libr50_pitch_0000000000000000.so"):
+        CompiledFunction(bogus, r50.step.name, *_sizes(r50.step.function))
+
+
+def test_library_with_other_integer_size(r50, tmp_path):
+    """A library built with casadi_int = int (4 bytes) is refused after loading."""
+    src = pipeline.generated_dir(r50) / f"{r50.step.name}.c"
+    lib = compile_library([src], "int32", out_dir=tmp_path, extra=("-Dcasadi_int=int",))
+    with pytest.raises(BuildError, match="casadi_int is 4 bytes, expected 8"):
+        CompiledFunction(lib, r50.step.name, *_sizes(r50.step.function))
+
+
+def test_library_of_another_design(r50, tmp_path):
+    other = pipeline.prepare(pipeline.generated_dir(r50).parents[1] / "design" / "roll_rate.toml")
+    lib = compile_library([pipeline.generated_dir(other) / f"{other.step.name}.c"], "other",
+                          out_dir=tmp_path)
+    with pytest.raises(BuildError, match="lacks symbol"):
+        CompiledFunction(lib, r50.step.name, *_sizes(r50.step.function))
+
+
+def test_unwritable_build_folder(r50, tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("NACGEN_BUILD_DIR", str(blocker / "build"))
+    src = pipeline.generated_dir(r50) / f"{r50.step.name}.c"
+    with pytest.raises(BuildError, match="cannot write into build folder"):
+        compile_library([src], "x")
