@@ -1,0 +1,160 @@
+"""``nacgen new NAME``: a starter design file and plant module for a user to fill in.
+
+Adding a plant is a two-file job: ``design/NAME_plant.py`` (the true plant, the
+designer's approximate model and the scenarios, as CasADi expressions) and
+``design/NAME.toml`` (every design parameter). The starter works as written - a
+first-order plant with an unmodelled quadratic damping - so that ``nacgen generate``,
+``check``, ``simulate`` and ``validate`` run on it before any edit.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from nacgen.errors import GenerationError
+
+PLANT_TEMPLATE = '''"""Plant module of the {name} design (written by `nacgen new`; edit it).
+
+Three functions, referenced from {name}.toml:
+
+* plant()     -> nacgen.plant.Plant: the true plant (1), xdot = f(x, u), controlled
+                 output y = g(x), further measured outputs ybar, input delay;
+* model()     -> nacgen.plant.ApproximateModel: the designer's estimates of
+                 [y', ..., y^(r)] from (y, ybar, u) and uncertain parameters theta (3);
+                 only y^(r) may depend on u; if it is not affine in u, nacgen inverts
+                 it by Newton iterations (see [inversion] in {name}.toml);
+* scenarios() -> list of nacgen.simulation.scenarios.Scenario, one named "nominal".
+
+Everything else (integrator chain, G_d, compensator, Abar, P, K, network sizes,
+hedge) is derived from {name}.toml.
+"""
+
+import casadi as ca
+
+from nacgen.plant.model import ApproximateModel, Plant
+from nacgen.simulation.scenarios import Scenario, StepCommand
+
+# TODO: your plant's constants.
+DAMPING = -1.5       # 1/s
+QUADRATIC = 0.5      # unmodelled quadratic damping
+GAIN = 2.0           # control power
+INPUT_DELAY = 0.02   # s, a multiple of sample_time / plant_substeps
+
+
+def plant() -> Plant:
+    """TODO: the true plant. Here: y' = a y - c y|y| + b u, with y the only output."""
+    x = ca.SX.sym("x", 1)
+    u = ca.SX.sym("u")
+    y = x[0]
+    xdot = ca.vertcat(DAMPING * y - QUADRATIC * y * ca.fabs(y) + GAIN * u)
+    return Plant("{name}", x, u, xdot, y, ca.SX(0, 1), ("y",), INPUT_DELAY)
+
+
+def model() -> ApproximateModel:
+    """TODO: the designer's model. Here: y' ~ a_hat y + b_hat u (affine in u)."""
+    y, ybar, u = ca.SX.sym("y"), ca.SX(0, 1), ca.SX.sym("u")
+    theta = ca.SX.sym("theta", 2)
+    return ApproximateModel(y, ybar, u, theta, ("a_hat", "b_hat"), (DAMPING, GAIN),
+                            theta[0] * y + theta[1] * u)
+
+
+def scenarios() -> list[Scenario]:
+    """TODO: your scenarios; commands are in degrees of the output's unit."""
+    steps = StepCommand((0.0, 1.0, 4.0, 7.0), (0.0, 30.0, -30.0, 0.0))
+    return [
+        Scenario("nominal", "+-30 steps at 1, 4, 7 s", 10.0, steps),
+        Scenario("uncertain-b0.5", "b_hat = 0.5 b", 10.0, steps, params={{"b_hat": "x0.5"}}),
+        Scenario("limits-hedged", "|u| <= 0.3", 10.0, steps, actuator=(0.3, 5.0)),
+        Scenario("limits-unhedged", "|u| <= 0.3, no hedging", 10.0, steps, hedging=False,
+                 actuator=(0.3, 5.0)),
+    ]
+'''
+
+DESIGN_TEMPLATE = '''# {name}: written by `nacgen new`; edit with {name}_plant.py.
+# Every key is required; unknown keys are errors. Poles: a number, or [re, im] for re +- j im.
+
+name = "{name}"
+plant = "{name}_plant.py:plant"
+model = "{name}_plant.py:model"
+scenarios = "{name}_plant.py:scenarios"
+relative_degree = 1                        # TODO: r of y w.r.t. u (checked against the plant)
+sample_time = 0.01
+plant_substeps = 2
+
+[target]            # G_d = b0 / (s^r + a_(r-1) s^(r-1) + ... + a_0), (12)
+b0 = 1.0
+a = [0.0]                                  # a_0 ... a_(r-1): r entries
+
+[reference_model]   # (30): r poles, unit DC gain
+poles = [-4.0]
+
+[compensator]       # (17): r state-feedback poles, r - 1 reduced-observer poles
+feedback_poles = [-8.0]
+observer_poles = []
+
+[observer]          # (19): 2r - 1 poles of Abar - K Cbar
+poles = [-25.0]
+
+[lyapunov]          # Q of (27): 2r - 1 positive entries
+q_diag = [100.0]
+
+[network]           # (21), (25), (28)
+n1 = 2                                     # >= plant order n
+n2 = 6
+activation_potential = 1.0
+sample_spacing = 0.02                      # d, a multiple of sample_time
+y_scale = 1.0
+v_scale = 10.0
+init_scale = 0.1
+seed = 1
+
+[adaptation]        # (27) and the weight norm bounds
+gamma_v = 1.0
+gamma_w = 3.0
+k = 0.001
+v_norm_bound = 10.0
+w_norm_bound = 20.0
+
+[actuator]
+magnitude_limit = 2.0
+rate_limit = 100.0
+
+[inversion]         # Newton iterations when the model is not affine in u
+newton_iterations = 8
+tolerance = 1e-9
+'''
+
+
+def write_starter(name: str, folder: str | Path = "design") -> tuple[Path, Path]:
+    """Write ``<folder>/<name>.toml`` and ``<folder>/<name>_plant.py``; refuse to overwrite.
+
+    Raises
+    ------
+    GenerationError
+        ``name`` is not an identifier, a file exists, or the folder is not writable.
+    """
+    if not name.isidentifier():
+        raise GenerationError(f"design name must be a C/Python identifier, got {name!r}")
+    folder = Path(folder)
+    files = {folder / f"{name}.toml": DESIGN_TEMPLATE.format(name=name),
+             folder / f"{name}_plant.py": PLANT_TEMPLATE.format(name=name)}
+    existing = [str(p) for p in files if p.exists()]
+    if existing:
+        raise GenerationError(f"{existing[0]} exists: choose another name or remove it")
+    written = []
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        for path, text in files.items():
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            os.replace(tmp, path)
+            written.append(path)
+    except OSError as exc:
+        for path in written:
+            path.unlink()
+        raise GenerationError(f"cannot write into {folder} ({exc.strerror})") from None
+    toml_path, plant_path = files
+    return toml_path, plant_path
