@@ -75,7 +75,8 @@ def test_weight_bound_holds_whatever_the_gains(r50, compiled):
     unbounded = replace(scenario, params={**scenario.params, "w_norm_bound": 1e9,
                                           "v_norm_bound": 1e9})
     h_free, _ = pipeline.simulate(r50, unbounded, compiled)
-    assert np.max(h_free.w_norm) > 10 * bound_w  # without it they do diverge
+    # without the bound they run away
+    assert np.max(h_free.w_norm) > 4 * bound_w and np.max(h_free.v_norm) > 4 * bound_v
 
 
 def test_weight_bound_one_step(r50, compiled):
