@@ -15,7 +15,8 @@ COMMITTED = ROOT / "docs" / "validation" / "r50_pitch" / "summary.json"
 #: A headline run fails when its rms error exceeds the committed value by more than this.
 MARGIN = 0.10
 HEADLINE = ["nominal", "uncertain-q0.5-d0.5", "uncertain-q0.5-d1.5", "uncertain-q1.5-d0.5",
-            "uncertain-q1.5-d1.5", "delay-0.06", "limits-hedged", "doublet", "sine", "noise"]
+            "uncertain-q1.5-d1.5", "delay-0.06", "limits-hedged", "doublet", "sine", "noise",
+            "nominal-long-600s", "limits-disturbed"]
 PREFIXES = ("nominal", "uncertain", "delay", "limits", "doublet", "sine", "noise")
 
 
@@ -41,9 +42,17 @@ def committed():
     return {(r["scenario"], r["nn"]): r for r in rows}
 
 
+@pytest.fixture(scope="module")
+def headline_runs(r50):
+    """The headline scenarios in compiled code (equal to the Python loop: test_drivers.py)."""
+    scenarios = [r50.scenario(name) for name in HEADLINE]
+    runs = pipeline.simulate_many(r50, scenarios, pipeline.drivers(r50))
+    return {name: summary for name, (_, summary) in zip(HEADLINE, runs, strict=True)}
+
+
 @pytest.mark.parametrize("name", HEADLINE)
-def test_headline_scenario_does_not_regress(r50, compiled, committed, name):
-    _, summary = pipeline.simulate(r50, get_scenario(name), compiled)
+def test_headline_scenario_does_not_regress(headline_runs, committed, name):
+    summary = headline_runs[name]
     reference = committed[(name, True)]["rms_error_deg"]
     assert summary["finite"]
     assert summary["rms_error_deg"] <= reference * (1 + MARGIN), (
