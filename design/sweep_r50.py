@@ -14,6 +14,8 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from nacgen import pipeline
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
@@ -90,14 +92,24 @@ def gain_table(spec) -> list[str]:
     return lines
 
 
+def last_100s(design, drivers, params) -> float:
+    """rms error (deg) of the last 100 s of the 600 s run, in compiled code."""
+    scenario = replace(design.scenario("nominal-long-600s"), params=params)
+    (history, _), = pipeline.simulate_many(design, [scenario], drivers)
+    e = np.degrees(history.diagnostic("y_rm") - history.y)[-10_000:]
+    return float(np.sqrt(np.mean(e ** 2)))
+
+
 def k_table(spec) -> list[str]:
     design = pipeline.prepare_spec(spec, DESIGN)
     controller = pipeline.backend(design, "compiled")
-    lines = ["| k | nominal | worst corner | delay 0.06 |", "|---|---|---|---|"]
-    for k in (0.0, 0.01, 0.1, 0.5, 1.0, 2.0):
+    drivers = pipeline.drivers(design)
+    lines = ["| k | nominal | worst corner | delay 0.06 | 600 s run, last 100 s |",
+             "|---|---|---|---|---|"]
+    for k in (0.0, 0.01, 0.1, 0.5, 1.0, 2.0, 3.0, 5.0):
         m = measure(design, controller, {"k": k})
         lines.append(f"| {k:g} | {fmt(m['nominal'])} | {fmt(m['worst corner'])} "
-                     f"| {fmt(m['delay 0.06'])} |")
+                     f"| {fmt(m['delay 0.06'])} | {fmt(last_100s(design, drivers, {'k': k}))} |")
     return lines
 
 
