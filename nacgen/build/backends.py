@@ -39,7 +39,16 @@ class SymbolicStep:
 
 
 class CompiledStep:
-    """The generated C step called through ctypes, with preallocated buffers."""
+    """The generated C step called through ctypes, with preallocated buffers.
+
+    Two ways to call it:
+
+    * :meth:`step` is pure, like :class:`SymbolicStep`: copies in, copies out;
+    * :meth:`advance` keeps the controller state in the C-side buffers (two of
+      them, alternating as input and output, so nothing is copied): set it with
+      :meth:`reset`, set the parameters with :meth:`set_params`, then call
+      ``advance(y, ybar, y_c)`` once per sample, as an embedded caller would.
+    """
 
     name = "compiled"
 
@@ -48,6 +57,13 @@ class CompiledStep:
         self._state, self._y, self._ybar, self._yc, self._params = compiled.inputs
         self._state_next, self._delta, self._diag = compiled.outputs
         self._n_ybar = compiled._sizes_in[2]
+        # advance(): state alternates between the two buffers, tables prebuilt for both
+        inputs, outputs = compiled.inputs, compiled.outputs
+        tables = (compiled.pointer_table(inputs, outputs),
+                  compiled.pointer_table([outputs[0], *inputs[1:]], [inputs[0], *outputs[1:]]))
+        self._calls = tuple((*t, compiled._iw, compiled._w, 0) for t in tables)
+        self._fn = compiled._fn
+        self._parity = 0
 
     def step(self, state, y, ybar, y_c, params):
         self._state[:] = state
@@ -57,6 +73,31 @@ class CompiledStep:
         self._params[:] = params
         self.compiled.call()
         return self._state_next.copy(), float(self._delta[0]), self._diag.copy()
+
+    def reset(self, state) -> None:
+        """Load the controller state for :meth:`advance`."""
+        self._state[:] = state
+        self._parity = 0
+
+    def set_params(self, params) -> None:
+        """Runtime parameters for :meth:`advance`."""
+        self._params[:] = params
+
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the controller state after the last :meth:`advance`."""
+        return (self._state if self._parity == 0 else self._state_next).copy()
+
+    def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
+        """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
+        self._y[0] = y
+        if self._n_ybar:
+            self._ybar[:self._n_ybar] = ybar
+        self._yc[0] = y_c
+        if self._fn(*self._calls[self._parity]):
+            raise BuildError(f"{self.compiled.name} returned an error code")
+        self._parity ^= 1
+        return float(self._delta[0]), self._diag
 
 
 def build(design_name: str, generated_dir: str | Path) -> Path:
