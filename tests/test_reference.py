@@ -1,0 +1,91 @@
+"""The numpy reference step against the symbolic CasADi step, and its guard."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from nacgen.errors import DesignCheckError
+from nacgen.reference import ReferenceStep
+from tests.test_codegen import N_RANDOM, assert_close, random_inputs
+
+
+@pytest.fixture(scope="module")
+def reference(r50):
+    return ReferenceStep(r50)
+
+
+def test_matches_symbolic_step_on_random_inputs(r50, reference):
+    states, y, ybar, y_c, params = random_inputs(r50.step, N_RANDOM)
+    sym = r50.step.function.map(N_RANDOM)(states, y[None, :], ybar, y_c[None, :], params)
+    sym = [np.array(s) for s in sym]
+    statuses = set()
+    for i in range(N_RANDOM):
+        state_next, delta_c, diag = reference.step(states[:, i], y[i], ybar[:, i], y_c[i],
+                                                   params[:, i])
+        assert_close(state_next, sym[0][:, i], f"state_next, sample {i}")
+        assert_close(delta_c, sym[1][0, i], f"delta_c, sample {i}")
+        assert_close(diag, sym[2][:, i], f"diag, sample {i}")
+        statuses.add(int(diag[-1]))
+    assert {0, 4} <= statuses  # saturated and unsaturated samples
+
+
+def _nominal_inputs(r50):
+    return r50.step.initial_state(0.01), 0.02, np.array([0.05]), 0.1, r50.step.params()
+
+
+@pytest.mark.parametrize("where", ["y", "ybar", "y_c", "gamma_v", "M_q_hat"])
+def test_nan_input_leaves_state_unchanged(r50, reference, symbolic, where):
+    state, y, ybar, y_c, params = _nominal_inputs(r50)
+    if where == "y":
+        y = np.nan
+    elif where == "ybar":
+        ybar = np.array([np.nan])
+    elif where == "y_c":
+        y_c = np.nan
+    else:
+        params = r50.step.params(**{where: np.nan})
+    state_next, delta_c, diag = reference.step(state, y, ybar, y_c, params)
+    np.testing.assert_array_equal(state_next, state)
+    assert delta_c == state[r50.step.state_layout.slices()["delta_c_hat"]][0]
+    assert diag[-1] == 1 and not diag[:-1].any()
+    sym = symbolic.step(state, y, ybar, y_c, params)
+    np.testing.assert_array_equal(state_next, sym[0])
+    assert delta_c == sym[1]
+    np.testing.assert_array_equal(diag, sym[2])
+
+
+@pytest.mark.parametrize("overrides", [{"nn_enabled": 2.0}, {"rate_limit": 0.0},
+                                       {"gamma_w": -1.0}, {"k": 1e13}])
+def test_out_of_range_parameter_rejected(r50, reference, symbolic, overrides):
+    state, y, ybar, y_c, _ = _nominal_inputs(r50)
+    params = r50.step.params(**overrides)
+    ref = reference.step(state, y, ybar, y_c, params)
+    sym = symbolic.step(state, y, ybar, y_c, params)
+    assert ref[2][-1] == sym[2][-1] == 1
+    np.testing.assert_array_equal(ref[0], state)
+
+
+def test_diverged_update_rejected(r50, reference, symbolic):
+    state, y, ybar, y_c, params = _nominal_inputs(r50)
+    state = state.copy()
+    state[r50.step.state_layout.slices()["eta"]] = 1e13  # beyond STATE_BOUND after the update
+    ref = reference.step(state, y, ybar, y_c, params)
+    sym = symbolic.step(state, y, ybar, y_c, params)
+    assert ref[2][-1] == sym[2][-1] == 2
+    np.testing.assert_array_equal(ref[0], state)
+    assert ref[1] == sym[1]
+
+
+def test_unknown_model_is_refused(r50):
+    other = dataclasses.replace(r50, spec=dataclasses.replace(r50.spec, model="x:y"))
+    with pytest.raises(DesignCheckError, match="no numpy model for 'x:y'"):
+        ReferenceStep(other)
+
+
+def test_wrong_numpy_model_is_refused(r50):
+    def wrong(y, ybar, theta):
+        return np.array([ybar[0], theta[0] * ybar[0], 0.0]), theta[1]
+
+    with pytest.raises(DesignCheckError, match="differs from the design's model"):
+        ReferenceStep(r50, derivatives=wrong)
