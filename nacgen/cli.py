@@ -91,6 +91,15 @@ def cmd_validate(args) -> int:
     return 0 if all_finite(rows) else 1
 
 
+def cmd_bench(args) -> int:
+    from nacgen.bench import format_report, run_bench
+
+    design = pipeline.prepare(args.design)
+    result = run_bench(design, repeats=args.repeats)
+    print(json.dumps(result, indent=2) if args.json else format_report(result))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="nacgen", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -125,6 +134,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="validate-out", help="output folder")
     p.add_argument("--duration", type=float, help="cap every scenario at this many seconds")
     p.set_defaults(func=cmd_validate)
+
+    p = with_design("bench", "time the step and the closed loop in every backend")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--repeats", type=int, default=5, help="timed repetitions (median reported)")
+    p.set_defaults(func=cmd_bench)
 
     p = with_design("demo", "generate, build, run nominal with and without the NN",
                     default=DEFAULT_DESIGN)

@@ -64,3 +64,20 @@ def test_driver_rejects_excessive_delay(r50, drivers):
     with pytest.raises(BuildError, match="error code 1"):
         drivers.sim(np.zeros((1, 6)), x0[None], r50.step.default_params[None], np.zeros((1, 5)),
                     [[0.3, 3.0, 5000, 0.01, 0.0]])
+
+
+def test_advance_equals_pure_steps(r50):
+    """CompiledStep.advance (state kept in the C buffers) = a sequence of pure step() calls."""
+    fast, pure = pipeline.backend(r50, "compiled"), pipeline.backend(r50, "compiled")
+    params = r50.step.params(gamma_w=0.5)
+    state = r50.step.initial_state()
+    fast.reset(state)
+    fast.set_params(params)
+    for k in range(60):
+        y, y_c = 0.003 * k, 0.1 if k > 5 else 0.0
+        delta_fast, diag_fast = fast.advance(y, [0.01], y_c)
+        state, delta_pure, diag_pure = pure.step(state, y, [0.01], y_c, params)
+        assert delta_fast == delta_pure
+        np.testing.assert_array_equal(diag_fast, diag_pure)
+    np.testing.assert_array_equal(fast.state, state)
+    assert not np.array_equal(state, r50.step.initial_state())
