@@ -53,7 +53,8 @@ from nacgen.simulation.scenarios import get_scenario
 
 #: Keys of :func:`run_bench` that hold one positive number each (when measured).
 TIMING_KEYS = ("ctypes_step_us", "ctypes_advance_us", "c_loop_step_us", "casadi_step_us",
-               "numpy_step_us", "batch_step_us", "batch_over_c_loop", "n_instructions", "c_closed_loop_ms")
+               "numpy_step_us", "batch_step_us", "batch_over_c_loop", "n_instructions",
+               "c_closed_loop_ms")
 #: Keys that are null when valgrind is not available.
 CALLGRIND_KEYS = ("instructions_per_step", "floor_step_us", "c_loop_over_floor", "implied_ipc")
 #: Backends of ``closed_loop_runs_per_s``.
