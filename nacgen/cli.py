@@ -100,6 +100,14 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_new(args) -> int:
+    from nacgen.starter import write_starter
+
+    design, plant = write_starter(args.name, args.dir)
+    print(f"wrote {design} and {plant}; next: nacgen generate {design}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="nacgen", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -139,6 +147,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=int, default=5, help="timed repetitions (median reported)")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("new", help="write a starter design file and plant module")
+    p.add_argument("name", help="design name (an identifier)")
+    p.add_argument("--dir", default="design", help="folder of the two files (default: design)")
+    p.set_defaults(func=cmd_new)
 
     p = with_design("demo", "generate, build, run nominal with and without the NN",
                     default=DEFAULT_DESIGN)

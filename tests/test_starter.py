@@ -1,0 +1,36 @@
+"""nacgen new: the starter design works through every command before any edit."""
+
+import json
+
+from tests.test_cli import assert_one_line_error, run
+
+
+def test_new_design_runs_through_every_command(tmp_path):
+    folder = tmp_path / "design"
+    proc = run("new", "my_plant", "--dir", folder)
+    assert proc.returncode == 0, proc.stderr
+    design = folder / "my_plant.toml"
+    assert design.is_file() and (folder / "my_plant_plant.py").is_file()
+    assert run("generate", design).returncode == 0
+    assert (tmp_path / "generated" / "my_plant" / "my_plant_step.c").is_file()
+    assert run("check", design).returncode == 0
+    proc = run("simulate", design, "--json")
+    assert proc.returncode == 0, proc.stderr
+    with_nn = json.loads(proc.stdout)
+    without = json.loads(run("simulate", design, "--json", "--no-nn").stdout)
+    assert with_nn["finite"] and with_nn["rms_error_deg"] < without["rms_error_deg"]
+    out = tmp_path / "validation"
+    assert run("validate", design, "--out", out, "--duration", "2").returncode == 0
+    assert (out / "summary.json").is_file()
+
+
+def test_new_refuses_to_overwrite(tmp_path):
+    assert run("new", "p", "--dir", tmp_path).returncode == 0
+    before = (tmp_path / "p.toml").read_text()
+    assert_one_line_error(run("new", "p", "--dir", tmp_path), "exists")
+    assert (tmp_path / "p.toml").read_text() == before
+
+
+def test_new_refuses_a_bad_name(tmp_path):
+    assert_one_line_error(run("new", "my-plant", "--dir", tmp_path), "identifier")
+    assert list(tmp_path.iterdir()) == []
