@@ -65,9 +65,9 @@ def setup(prepared, scenario: Scenario) -> dict:
     delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
     limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
     y0, _ = plant.output_function()(np.zeros(plant.n))
+    t = np.arange(n) * ts
     return {
-        "n": n, "t": np.arange(n) * ts, "y_c": np.array([scenario.command(k * ts)
-                                                          for k in range(n)]),
+        "n": n, "t": t, "y_c": scenario.command.sample(t),
         "delay": delay_substeps(delay, ts, subs), "limits": limits,
         "params": runtime_params(step, scenario), "noise": _noise(scenario, n, plant.n_ybar),
         "state0": step.initial_state(float(y0)), "plant_x0": np.zeros(plant.n),

@@ -24,8 +24,13 @@ class StepCommand:
 
     def __call__(self, t: float) -> float:
         """The command at time t, in radians."""
-        idx = int(np.searchsorted(self.times, t, side="right")) - 1
-        return math.radians(self.values_deg[idx]) if idx >= 0 else 0.0
+        return float(self.sample(np.array([t]))[0])
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """The command at the times ``t``, in radians."""
+        idx = np.searchsorted(self.times, t, side="right") - 1
+        values = np.radians(np.concatenate([[0.0], self.values_deg]))
+        return values[idx + 1]
 
 
 @dataclass(frozen=True)
@@ -38,9 +43,12 @@ class SineCommand:
 
     def __call__(self, t: float) -> float:
         """The command at time t, in radians."""
-        if t < self.start:
-            return 0.0
-        return math.radians(self.amplitude_deg) * math.sin(self.omega * (t - self.start))
+        return float(self.sample(np.array([t]))[0])
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """The command at the times ``t``, in radians."""
+        wave = math.radians(self.amplitude_deg) * np.sin(self.omega * (t - self.start))
+        return np.where(t < self.start, 0.0, wave)
 
 
 @dataclass(frozen=True)
