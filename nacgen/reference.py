@@ -36,6 +36,7 @@ from nacgen.controller.step import (
     STATE_BOUND,
     STATUS_ACTUATOR_LIMITED,
     STATUS_INPUT_REJECTED,
+    STATUS_INVERSION_FALLBACK,
     STATUS_UPDATE_REJECTED,
     network_sizes,
 )
@@ -211,7 +212,8 @@ class ReferenceStep:
         # Pseudo-control (11), inversion (34), actuator estimate, hedge (35).
         v = v_rm + v_dc - v_ad
         base, gain = self.derivatives(y, ybar, theta)
-        delta_c = (v - self._g(y, base, gain, 0.0)) / (gain / self._b0)
+        inverted = gain != 0  # zero control power: no inverse, hold the last command
+        delta_c = (v - self._g(y, base, gain, 0.0)) / (gain / self._b0) if inverted else prev
         step_max = params[p["rate_limit"]] * self._ts
         limit = params[p["magnitude_limit"]]
         delta_c_hat = _clamp(_clamp(delta_c, prev - step_max, prev + step_max), -limit, limit)
@@ -245,7 +247,8 @@ class ReferenceStep:
         ok = inputs_ok and update_ok
         status = float(STATUS_INPUT_REJECTED * (not inputs_ok)
                        + STATUS_UPDATE_REJECTED * (inputs_ok and not update_ok)
-                       + STATUS_ACTUATOR_LIMITED * (ok and delta_c_hat != delta_c))
+                       + STATUS_ACTUATOR_LIMITED * (ok and delta_c_hat != delta_c)
+                       + STATUS_INVERSION_FALLBACK * (ok and not inverted))
         if not ok:
             diag = np.zeros(len(DIAGNOSTICS))
             diag[-1] = status

@@ -18,6 +18,7 @@ from nacgen.controller.step import (
     INPUT_BOUND,
     PARAM_BOUND,
     STATUS_INPUT_REJECTED,
+    STATUS_INVERSION_FALLBACK,
     STATUS_UPDATE_REJECTED,
 )
 
@@ -79,12 +80,18 @@ def test_inputs_just_inside_the_bounds_are_accepted(r50, compiled):
     assert not int(diag[-1]) & STATUS_INPUT_REJECTED
 
 
-def test_zero_control_power_is_an_update_rejection(r50, compiled, symbolic):
-    """M_delta_hat = 0 makes the inversion (34) divide by zero: the update is refused."""
+def test_zero_control_power_holds_the_command(r50, compiled, symbolic):
+    """M_delta_hat = 0: (34) has no inverse; delta_c holds (status 8), the rest updates."""
     state = _state(r50)
-    for backend in (compiled, symbolic):
-        _assert_rejected(backend.step(state, 0.01, [0.02], 0.1, r50.step.params(M_delta_hat=0.0)),
-                         state, STATUS_UPDATE_REJECTED)
+    params = r50.step.params(M_delta_hat=0.0)
+    outs = [backend.step(state, 0.01, [0.02], 0.1, params) for backend in (compiled, symbolic)]
+    for a, b in zip(*outs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    state_next, delta_c, diag = outs[0]
+    assert delta_c == 0.0123
+    assert int(diag[-1]) & STATUS_INVERSION_FALLBACK
+    assert not int(diag[-1]) & (STATUS_INPUT_REJECTED | STATUS_UPDATE_REJECTED)
+    assert np.all(np.isfinite(state_next)) and not np.array_equal(state_next, state)
 
 
 def test_diverged_state_is_an_update_rejection(r50, compiled):

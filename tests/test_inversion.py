@@ -17,7 +17,8 @@ def g_hat():
 def test_inverse_is_34(g_hat, m_q, m_d):
     b0, tau = 25.0, r50.TAU
     v, q = ca.SX.sym("v"), ca.SX.sym("q")
-    u = inversion.invert(g_hat, ca.SX(0.1), q, v, ca.vertcat(m_q, m_d))
+    u, inverted = inversion.invert(g_hat, ca.SX(0.1), q, v, ca.vertcat(m_q, m_d))
+    assert float(ca.evalf(inverted)) == 1.0
     f = ca.Function("u", [v, q], [u])
     for vv, qv in [(0.3, -0.2), (-1.5, 0.7), (0.0, 0.0)]:
         expected = tau / m_d * (b0 * vv - m_q * (m_q + b0) * qv)

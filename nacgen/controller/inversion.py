@@ -34,25 +34,32 @@ def is_affine(model: ApproximateModel) -> bool:
     return not ca.depends_on(gain, model.u)
 
 
-def invert(g_hat: ca.Function, y, ybar, v, theta):
+def _plain(d):
+    return d
+
+
+def invert(g_hat: ca.Function, y, ybar, v, theta, divisor=_plain):
     """``u = g_r_hat^{-1}(y, ybar, v)`` for a map affine in u, symbolically (34).
 
-    ``u = (v - g_r_hat(., 0)) / (d g_r_hat / d u)``. A zero gain gives a
-    non-finite u, which the step's guard catches.
+    ``u = (v - g_r_hat(., 0)) / (d g_r_hat / d u)``. Returns ``(u, inverted)``,
+    inverted being 0 where the gain is 0 (no inverse); ``divisor`` maps the gain
+    before the division (the step passes one that avoids dividing by zero).
     """
     u = ca.SX.sym("u_inv")
     g = g_hat(y, ybar, u, theta)
     gain = ca.substitute(ca.jacobian(g, u), u, 0)
     g0 = ca.substitute(g, u, 0)
-    return (v - g0) / gain
+    return (v - g0) / divisor(gain), gain != 0
 
 
-def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance: float):
+def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance: float,
+           divisor=_plain):
     """``u`` with ``g_r_hat(y, ybar, u) = v`` by a fixed number of Newton iterations from u0.
 
     The iteration count is fixed when the step is generated, so the C has no
     loop with a data-dependent bound. Returns ``(u, converged)``, converged
     being 1 when ``|g_r_hat(u) - v| <= tolerance (1 + |v|)`` (0 for NaN).
+    ``divisor`` maps each slope before the division.
     """
     u = ca.SX.sym("u_newton")
     g = g_hat(y, ybar, u, theta)
@@ -60,7 +67,7 @@ def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance
     u_k = u0
     for _ in range(iterations):
         r, dr = ca.substitute([residual, slope], [u], [u_k])
-        u_k = u_k - r / dr
+        u_k = u_k - r / divisor(dr)
     r = ca.substitute(residual, u, u_k)
     return u_k, ca.fabs(r) <= tolerance * (1.0 + ca.fabs(v))
 

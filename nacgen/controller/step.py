@@ -21,8 +21,12 @@ The hedge (35) is computed after the actuator estimate and enters the
 reference model's update from k to k+1, so v_rm(k) does not depend on v_h(k).
 
 Inversion (34): exact when the model is affine in u; otherwise a fixed
-number of Newton iterations from the last achievable command, falling back
-to holding that command when the residual test fails (status 8).
+number of Newton iterations from the last achievable command. When there is
+no inverse (zero control power) or the Newton residual test fails, delta_c
+holds that command (status 8); the rest of the state updates as usual.
+
+No division in the generated C divides by zero, not even in a branch that
+``if_else`` discards (every divisor goes through :func:`safe_divisor`).
 
 Guard: when an input or runtime parameter is non-finite or out of range, or
 the updated state is not finite, the state is left unchanged and delta_c is
@@ -146,10 +150,16 @@ def clamp(x, lo, hi):
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
 
 
+def safe_divisor(d):
+    """``d``, or 1 where it is 0: SX ``if_else`` evaluates both branches, so a quotient
+    that a branch discards must still not divide by zero (the C must be free of it)."""
+    return ca.if_else(d != 0, d, 1.0)
+
+
 def norm_bound(x, bound):
     """``x`` scaled onto ``||x||_F <= bound`` when outside (NaN propagates to the guard)."""
     norm = ca.sqrt(ca.sumsqr(x))
-    return x * ca.if_else(norm > bound, bound / norm, 1.0)
+    return x * ca.if_else(norm > bound, bound / safe_divisor(norm), 1.0)
 
 
 def _mu(spec: DesignSpec, y, v_hist, y_hist) -> ca.SX:
@@ -203,12 +213,12 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     g_hat = inversion.pseudo_control_map(model, lin.b0, lin.a)
     prev = x["delta_c_hat"]
     if inversion.is_affine(model):
-        delta_c, inverted = inversion.invert(g_hat, y, ybar, v, theta), ca.SX(1)
+        delta_c, inverted = inversion.invert(g_hat, y, ybar, v, theta, safe_divisor)
     else:
         delta_c, inverted = inversion.newton(g_hat, y, ybar, v, theta, prev,
                                              spec.inversion.newton_iterations,
-                                             spec.inversion.tolerance)
-        delta_c = ca.if_else(inverted, delta_c, prev)  # fallback: hold the last command
+                                             spec.inversion.tolerance, safe_divisor)
+    delta_c = ca.if_else(inverted, delta_c, prev)  # fallback: hold the last command
     # Actuator estimate (rate, then magnitude) and hedge (35).
     step_max = p["rate_limit"] * ts
     delta_c_hat = clamp(clamp(delta_c, prev - step_max, prev + step_max),
