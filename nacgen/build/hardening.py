@@ -1,0 +1,655 @@
+"""Hardening of a design's generated C: extra-strict builds, sanitizers, source checks.
+
+* :func:`build_strict` compiles the library (step, plant, drivers) and the
+  stand-alone ``NAME_main.c`` with :data:`HARDENED_FLAGS` (gcc, or clang), and
+  refuses any diagnostic output;
+* :func:`build_sanitized` builds the same two with AddressSanitizer and
+  UndefinedBehaviorSanitizer (:func:`sanitizer_flags`); :func:`sanitizer_runtime`
+  finds the runtime libraries a non-instrumented host (Python) must preload;
+* :func:`check_sources` reads the sources: no heap functions, no recursion,
+  no mutable static (or global) objects.
+
+Every compiler run is checked; a failure raises :class:`~nacgen.errors.BuildError`
+with a one-line message. Builds go to ``$NACGEN_BUILD_DIR/hardening/`` under a
+name that hashes the compiler (path and version), the flags and every source,
+so an existing build is reused only for identical inputs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from nacgen.build.compile import build_dir
+from nacgen.codegen.generate import c_sources, file_names
+from nacgen.errors import BuildError
+
+#: Warnings of the hardened build, all errors. ``-Wno-unused-parameter`` is the one
+#: accepted deviation: CasADi's generated functions take ``iw``, ``w`` and ``mem``
+#: (the work arrays and memory slot of its calling convention) whether they use
+#: them or not, and the drivers keep that signature.
+HARDENED_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow",
+                  "-Wdouble-promotion", "-Wno-unused-parameter")
+#: Optimisation of the strict build (the level the library is used at).
+STRICT_OPT = ("-O2",)
+#: The sanitizers of :func:`build_sanitized`.
+SANITIZERS = "address,undefined,float-divide-by-zero"
+#: Runtime libraries of gcc's sanitizers, ASan first (it must be loaded first).
+SANITIZER_RUNTIMES = ("libasan.so", "libubsan.so")
+#: Text by which the sanitizers report an error on stderr.
+SANITIZER_MARKERS = ("runtime error", "AddressSanitizer", "UndefinedBehaviorSanitizer",
+                     "LeakSanitizer")
+#: Functions of the heap, forbidden in generated code.
+HEAP_FUNCTIONS = ("malloc", "calloc", "realloc", "free")
+
+_C_KEYWORDS = frozenset({
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
+    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
+    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
+    "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary"})
+
+
+@dataclass(frozen=True)
+class DesignSources:
+    """The generated C of one design.
+
+    Attributes
+    ----------
+    name : str
+        The design name, prefix of every file.
+    library : tuple of Path
+        Sources of the shared library: step, plant, drivers.
+    main : Path
+        The stand-alone closed-loop program.
+    headers : tuple of Path
+        The generated headers.
+    """
+
+    name: str
+    library: tuple[Path, ...]
+    main: Path
+    headers: tuple[Path, ...]
+
+    @property
+    def folder(self) -> Path:
+        """The folder holding the sources."""
+        return self.main.parent
+
+    @property
+    def all_files(self) -> tuple[Path, ...]:
+        """Every generated C source and header."""
+        return (*self.library, self.main, *self.headers)
+
+
+@dataclass(frozen=True)
+class HardenedBuild:
+    """A shared library and an executable built from one design with one set of flags."""
+
+    library: Path
+    executable: Path
+    flags: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One violation found by :func:`check_sources`."""
+
+    path: Path
+    line: int
+    check: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.path.name}:{self.line}: {self.check}: {self.message}"
+
+
+# ---------------------------------------------------------------------------- sources
+
+
+def design_sources(folder: str | Path, name: str | None = None) -> DesignSources:
+    """The generated C of the design in ``folder`` (named like the folder by default).
+
+    Raises
+    ------
+    BuildError
+        A generated C file is missing.
+    """
+    folder = Path(folder)
+    name = folder.name if name is None else name
+    headers = tuple(folder / f for f in file_names(name) if f.endswith(".h"))
+    sources = DesignSources(name, tuple(folder / f for f in c_sources(name)),
+                            folder / f"{name}_main.c", headers)
+    for path in sources.all_files:
+        if not path.is_file():
+            raise BuildError(f"{path} not found: run 'nacgen generate' first")
+    return sources
+
+
+# ---------------------------------------------------------------------------- compilers
+
+
+def find_compiler(name: str) -> str:
+    """The full path of compiler ``name`` (``gcc``, ``clang``...) on PATH.
+
+    Raises
+    ------
+    BuildError
+        It is not installed.
+    """
+    path = shutil.which(name)
+    if path is None:
+        raise BuildError(f"C compiler {name!r} not found on PATH")
+    return path
+
+
+def available_compilers(names: Sequence[str] = ("gcc", "clang")) -> tuple[str, ...]:
+    """Those of ``names`` that are installed."""
+    return tuple(n for n in names if shutil.which(n) is not None)
+
+
+def _first_line(text: str, prefer: str = "error") -> str:
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    preferred = [ln for ln in lines if prefer in ln]
+    return (preferred or lines or [""])[0]
+
+
+def run_checked(cmd: Sequence[str], what: str, env: dict[str, str] | None = None,
+                timeout: float | None = None, cwd: str | Path | None = None
+                ) -> subprocess.CompletedProcess:
+    """Run ``cmd``, capturing its output; raise unless it exits with 0.
+
+    Raises
+    ------
+    BuildError
+        The program is missing, times out or exits non-zero; the message names
+        ``what``, the exit code and the first error line of its output. The
+        full output is attached as ``output``.
+    """
+    try:
+        proc = subprocess.run(list(cmd), capture_output=True, text=True, check=False, env=env,
+                              timeout=timeout, cwd=cwd)
+    except OSError as exc:
+        raise BuildError(f"{what}: cannot run {cmd[0]} ({exc.strerror})") from None
+    except subprocess.TimeoutExpired:
+        raise BuildError(f"{what}: {cmd[0]} timed out after {timeout} s") from None
+    if proc.returncode != 0:
+        first = _first_line(proc.stderr) or _first_line(proc.stdout)
+        err = BuildError(f"{what} failed (exit code {proc.returncode}): {first}")
+        err.output = proc.stderr + proc.stdout
+        raise err
+    return proc
+
+
+def compiler_version(cc: str) -> str:
+    """The first line of ``cc --version``."""
+    return _first_line(run_checked([find_compiler(cc), "--version"], f"{cc} --version").stdout,
+                       prefer="version")
+
+
+def compile_checked(cc: str, flags: Sequence[str], output: Path, inputs: Sequence[Path],
+                    what: str, libs: Sequence[str] = ()) -> Path:
+    """Run ``cc flags -o output inputs libs``; the compiler must be silent, not only succeed.
+
+    Raises
+    ------
+    BuildError
+        The compiler fails, or prints anything (a warning that ``-Werror`` does
+        not cover, a linker note...).
+    """
+    cmd = [find_compiler(cc), *flags, "-o", str(output), *map(str, inputs), *libs]
+    proc = run_checked(cmd, what)
+    noise = (proc.stderr + proc.stdout).strip()
+    if noise:
+        raise BuildError(f"{what} is not warning-free: {_first_line(noise, prefer='warning')}")
+    return output
+
+
+def _digest(cc: str, flags: Sequence[str], files: Iterable[Path]) -> str:
+    digest = hashlib.sha256()
+    for part in (find_compiler(cc), compiler_version(cc), *flags):
+        digest.update(part.encode() + b"\0")
+    for path in files:
+        try:
+            digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+        except OSError as exc:
+            raise BuildError(f"cannot read {path} ({exc.strerror})") from None
+    return digest.hexdigest()[:16]
+
+
+def build_design(sources: DesignSources, cc: str, flags: Sequence[str], variant: str,
+                 out_dir: str | Path | None = None) -> HardenedBuild:
+    """Compile ``lib<name>.so`` and the executable ``<name>_main`` with ``flags``.
+
+    Each source is compiled once (position-independent) into an object; the
+    library links the step, plant and drivers, the executable adds ``main``.
+    Outputs appear only once everything succeeded; identical inputs reuse them.
+
+    Parameters
+    ----------
+    sources : DesignSources
+        The generated C.
+    cc : str
+        The compiler (``gcc``, ``clang``).
+    flags : sequence of str
+        Flags of every compile and link (language, warnings, optimisation...).
+    variant : str
+        Name of the build folder's kind (``strict``, ``sanitized``).
+    out_dir : path, optional
+        Parent folder of the build; ``$NACGEN_BUILD_DIR/hardening`` by default.
+
+    Raises
+    ------
+    BuildError
+        A compile or link fails or is not silent.
+    """
+    flags = tuple(flags)
+    parent = Path(out_dir) if out_dir is not None else build_dir() / "hardening"
+    folder = parent / f"{sources.name}-{cc}-{variant}-{_digest(cc, flags, sources.all_files)}"
+    result = HardenedBuild(folder / f"lib{sources.name}.so", folder / f"{sources.name}_main",
+                           flags)
+    if result.library.is_file() and result.executable.is_file():
+        return result
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=parent))
+    except OSError as exc:
+        raise BuildError(f"cannot write into build folder {parent} ({exc.strerror})") from None
+    try:
+        objects = {}
+        for src in (*sources.library, sources.main):
+            objects[src] = compile_checked(
+                cc, (*flags, "-fPIC", "-I", str(sources.folder), "-c"), tmp / f"{src.stem}.o",
+                [src], f"{cc} ({variant}) on {src.name}")
+        lib_objects = [objects[s] for s in sources.library]
+        compile_checked(cc, (*flags, "-shared"), tmp / result.library.name, lib_objects,
+                        f"{cc} ({variant}) linking the library", libs=("-lm",))
+        compile_checked(cc, flags, tmp / result.executable.name,
+                        [objects[sources.main], *lib_objects],
+                        f"{cc} ({variant}) linking {sources.main.name}", libs=("-lm",))
+        for obj in objects.values():
+            obj.unlink()
+        if folder.exists():
+            shutil.rmtree(folder)
+        os.replace(tmp, folder)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return result
+
+
+def build_strict(sources: DesignSources, cc: str = "gcc",
+                 out_dir: str | Path | None = None) -> HardenedBuild:
+    """The library and executable with :data:`HARDENED_FLAGS` and ``-O2``, warning-free."""
+    return build_design(sources, cc, (*HARDENED_FLAGS, *STRICT_OPT), "strict", out_dir)
+
+
+def build_strict_all(sources: DesignSources, compilers: Sequence[str] = ("gcc", "clang"),
+                     out_dir: str | Path | None = None) -> dict[str, HardenedBuild]:
+    """:func:`build_strict` with gcc, and with each other of ``compilers`` that is installed.
+
+    Raises
+    ------
+    BuildError
+        gcc is missing, or a build fails or is not warning-free.
+    """
+    find_compiler("gcc")
+    return {cc: build_strict(sources, cc, out_dir)
+            for cc in ("gcc", *(c for c in available_compilers(compilers) if c != "gcc"))}
+
+
+# ---------------------------------------------------------------------------- sanitizers
+
+
+def sanitizer_flags(sanitizers: str = SANITIZERS) -> tuple[str, ...]:
+    """Flags of a sanitizer build: every report fatal, debug information, ``-O1``."""
+    return (f"-fsanitize={sanitizers}", "-fno-sanitize-recover=all", "-g", "-O1")
+
+
+def build_sanitized(sources: DesignSources, cc: str = "gcc", sanitizers: str = SANITIZERS,
+                    out_dir: str | Path | None = None,
+                    extra: Sequence[str] = ()) -> HardenedBuild:
+    """The library and executable with :data:`HARDENED_FLAGS` and :func:`sanitizer_flags`.
+
+    ``extra`` flags come last (e.g. ``-fsanitize-recover=float-divide-by-zero`` to
+    collect every report of one kind instead of stopping at the first).
+    """
+    flags = (*HARDENED_FLAGS, *sanitizer_flags(sanitizers), *extra)
+    return build_design(sources, cc, flags, "sanitized", out_dir)
+
+
+def sanitizer_runtime(cc: str = "gcc",
+                      names: Sequence[str] = SANITIZER_RUNTIMES) -> tuple[Path, ...]:
+    """The sanitizer runtime libraries of ``cc``, as ``cc -print-file-name=NAME`` finds them.
+
+    Raises
+    ------
+    BuildError
+        The compiler does not know a library (it then prints the bare name back).
+    """
+    found = []
+    for name in names:
+        proc = run_checked([find_compiler(cc), f"-print-file-name={name}"],
+                           f"{cc} -print-file-name={name}")
+        path = Path(proc.stdout.strip())
+        if not path.is_absolute() or not path.exists():
+            raise BuildError(f"{cc} has no sanitizer runtime {name} (install its libasan/"
+                             f"libubsan package)")
+        found.append(path.resolve())
+    return tuple(found)
+
+
+def sanitizer_env(runtimes: Sequence[Path], base: dict[str, str] | None = None
+                  ) -> dict[str, str]:
+    """An environment that preloads ``runtimes`` into a non-instrumented program (Python).
+
+    Leak detection is off: the Python interpreter itself does not free everything
+    at exit. Reports go to stderr, with a stack trace; whether one stops the program
+    is the build's choice (``-fno-sanitize-recover``).
+    """
+    env = dict(os.environ if base is None else base)
+    env["LD_PRELOAD"] = " ".join(str(p) for p in runtimes)
+    env["ASAN_OPTIONS"] = "detect_leaks=0"
+    env["UBSAN_OPTIONS"] = "print_stacktrace=1"
+    return env
+
+
+def sanitizer_reports(stderr: str) -> list[str]:
+    """The lines of ``stderr`` in which a sanitizer reports an error."""
+    return [ln.strip() for ln in stderr.splitlines()
+            if any(marker in ln for marker in SANITIZER_MARKERS)]
+
+
+# ---------------------------------------------------------------------------- source checks
+
+
+def strip_c(text: str) -> str:
+    """``text`` without comments, string/character contents and preprocessor lines.
+
+    Newlines are kept, so offsets map to the original line numbers. Groups under
+    ``#ifdef __cplusplus`` (or ``#if defined(__cplusplus)``) are removed (the C
+    compiler never sees them); the ``#else`` part of such a group is kept.
+    """
+    return _drop_directives(_blank_comments_and_literals(text))
+
+
+def _blank_comments_and_literals(text: str) -> str:
+    out: list[str] = []
+    i, n = 0, len(text)
+    while i < n:
+        c = text[i]
+        if text.startswith("/*", i):
+            end = text.find("*/", i + 2)
+            end = n if end < 0 else end + 2
+            out.append(re.sub(r"[^\n]", " ", text[i:end]))
+            i = end
+        elif text.startswith("//", i):
+            end = text.find("\n", i)
+            end = n if end < 0 else end
+            out.append(" " * (end - i))
+            i = end
+        elif c in "\"'":
+            j = i + 1
+            while j < n and text[j] != c and text[j] != "\n":
+                j += 2 if text[j] == "\\" else 1
+            out.append(c + re.sub(r"[^\n]", " ", text[i + 1:j]) + (c if j < n else ""))
+            i = j + 1
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out)
+
+
+def _drop_directives(text: str) -> str:
+    lines = text.split("\n")
+    stack: list[tuple[bool, bool]] = []  # (is a __cplusplus group, keeping the lines)
+    continued = False
+    for k, line in enumerate(lines):
+        directive = continued or line.lstrip().startswith("#")
+        if directive:
+            if not continued:
+                _track_conditional(line.strip().lstrip("#").strip(), stack)
+            continued = line.rstrip().endswith("\\")
+            lines[k] = ""
+        elif not all(keep for _, keep in stack):
+            lines[k] = ""
+    return "\n".join(lines)
+
+
+def _track_conditional(directive: str, stack: list[tuple[bool, bool]]) -> None:
+    word = directive.split(None, 1)[0] if directive else ""
+    rest = directive[len(word):].strip()
+    cplusplus = "__cplusplus" in rest
+    if word in ("if", "ifdef", "ifndef"):
+        if cplusplus and (word == "ifdef" or re.fullmatch(r"defined\s*\(?\s*__cplusplus\s*\)?",
+                                                           rest)):
+            stack.append((True, False))
+        elif cplusplus and word == "ifndef":
+            stack.append((True, True))
+        else:
+            stack.append((False, True))
+    elif word in ("else", "elif") and stack and stack[-1][0]:
+        stack[-1] = (True, not stack[-1][1])
+    elif word == "endif" and stack:
+        stack.pop()
+
+
+def _line(code: str, pos: int) -> int:
+    return code.count("\n", 0, pos) + 1
+
+
+def _matching(code: str, pos: int) -> int:
+    """Index just past the bracket closing the one at ``pos``."""
+    pairs = {"{": "}", "(": ")", "[": "]"}
+    opening, depth = code[pos], 0
+    for j in range(pos, len(code)):
+        if code[j] == opening:
+            depth += 1
+        elif code[j] == pairs[opening]:
+            depth -= 1
+            if depth == 0:
+                return j + 1
+    return len(code)
+
+
+def _outside_brackets(text: str) -> str:
+    """``text`` with the contents of every (), [] and {} removed, brackets kept."""
+    out, depth = [], 0
+    for c in text:
+        if c in "([{":
+            if depth == 0:
+                out.append(c)
+            depth += 1
+        elif c in ")]}":
+            depth -= 1
+            if depth == 0:
+                out.append(c)
+        elif depth == 0:
+            out.append(c)
+    return "".join(out)
+
+
+@dataclass(frozen=True)
+class FunctionDefinition:
+    """A function definition found in (stripped) C code."""
+
+    name: str
+    line: int
+    body: str
+    body_offset: int
+    is_static: bool
+
+
+def _is_function_head(head: str) -> bool:
+    """A declaration head ``... name(params)`` (no initializer, not a type definition)."""
+    flat = _outside_brackets(head).strip()
+    return (bool(re.search(r"[A-Za-z_]\w*\s*\(\)$", flat)) and "=" not in flat
+            and not re.match(r"(typedef|struct|union|enum)\b", flat))
+
+
+def _function_name(head: str) -> str:
+    flat = _outside_brackets(head)
+    return re.findall(r"([A-Za-z_]\w*)\s*\(\)", flat)[-1]
+
+
+def _top_level(code: str) -> list[tuple[str, int, str | None]]:
+    """File-scope items: ``(head, offset, body)``; ``body`` is None for a declaration."""
+    items: list[tuple[str, int, str | None]] = []
+    start = i = 0
+    while i < len(code):
+        c = code[i]
+        if c == "{":
+            end = _matching(code, i)
+            head = code[start:i]
+            if _is_function_head(head):
+                items.append((head, start, code[i + 1:end - 1]))
+                start = end
+            i = end
+            continue
+        if c in "([":
+            i = _matching(code, i)
+            continue
+        if c == ";":
+            if code[start:i].strip():
+                items.append((code[start:i], start, None))
+            start = i + 1
+        i += 1
+    return items
+
+
+def function_definitions(code: str) -> list[FunctionDefinition]:
+    """The function definitions of stripped C code (see :func:`strip_c`), in order."""
+    defs = []
+    for head, offset, body in _top_level(code):
+        if body is not None:
+            lead = len(head) - len(head.lstrip())
+            defs.append(FunctionDefinition(_function_name(head), _line(code, offset + lead), body,
+                                           offset + len(head) + 1,
+                                           bool(re.match(r"\s*static\b", head))))
+    return defs
+
+
+def called_names(body: str) -> set[str]:
+    """Identifiers called (``name(``) in a function body, C keywords excluded."""
+    return {m for m in re.findall(r"\b([A-Za-z_]\w*)\s*\(", body) if m not in _C_KEYWORDS}
+
+
+def heap_findings(path: Path, code: str) -> list[Finding]:
+    """Every use of a heap function (:data:`HEAP_FUNCTIONS`) in stripped code."""
+    pattern = re.compile(r"\b(" + "|".join(HEAP_FUNCTIONS) + r")\b")
+    return [Finding(path, _line(code, m.start()), "heap", f"uses {m.group(1)}")
+            for m in pattern.finditer(code)]
+
+
+def recursion_findings(codes: dict[Path, str]) -> list[Finding]:
+    """Functions that can call themselves, directly or through other functions.
+
+    The call graph spans all files: a call resolves to a ``static`` function of
+    the same file, else to the external function of that name. Calls through
+    function pointers are not seen.
+    """
+    defs = {}
+    for path, code in codes.items():
+        for fn in function_definitions(code):
+            defs[(path if fn.is_static else None, fn.name)] = (path, fn)
+
+    def resolve(path: Path, name: str):
+        for key in ((path, name), (None, name)):
+            if key in defs:
+                return key
+        return None
+
+    graph = {key: {k for n in called_names(fn.body) if (k := resolve(path, n)) is not None}
+             for key, (path, fn) in defs.items()}
+    findings = []
+    for key, (path, fn) in defs.items():
+        seen, todo = set(), list(graph[key])
+        while todo:
+            node = todo.pop()
+            if node == key:
+                how = "itself" if key in graph[key] else "itself through other functions"
+                findings.append(Finding(path, fn.line, "recursion", f"{fn.name} calls {how}"))
+                break
+            if node not in seen:
+                seen.add(node)
+                todo.extend(graph[node])
+    return findings
+
+
+def _const_object(declaration: str) -> bool:
+    """Whether the declared object is const (``const`` after the last ``*`` of a pointer)."""
+    text = _outside_brackets(declaration.split("=", 1)[0])
+    if "*" in text:
+        return bool(re.search(r"\bconst\b", text.rsplit("*", 1)[1]))
+    return bool(re.search(r"\bconst\b", text))
+
+
+def _object_declaration(head: str) -> bool:
+    """A declaration of an object (not a prototype, typedef or bare type definition)."""
+    flat = _outside_brackets(head.split("=", 1)[0]).strip()
+    if re.match(r"(typedef)\b", flat) or re.search(r"[A-Za-z_]\w*\s*\(\)\s*$", flat):
+        return False
+    return not re.fullmatch(r"(struct|union|enum)\s*\w*\s*(\{\})?", flat)
+
+
+def _summary(declaration: str) -> str:
+    text = " ".join(declaration.split("=", 1)[0].split()).rstrip(";")
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def static_state_findings(path: Path, code: str) -> list[Finding]:
+    """Mutable objects of static storage duration: non-const file-scope objects, whether
+    ``static``, external or ``extern``, and ``static`` objects inside functions."""
+    findings = []
+    for head, offset, body in _top_level(code):
+        if body is None and _object_declaration(head) and not _const_object(head):
+            lead = len(head) - len(head.lstrip())
+            findings.append(Finding(path, _line(code, offset + lead), "static-state",
+                                    f"mutable file-scope object: {_summary(head)}"))
+    for fn in function_definitions(code):
+        for m in re.finditer(r"\bstatic\b[^;]*;", fn.body):
+            if not _const_object(m.group(0)):
+                findings.append(Finding(path, _line(code, fn.body_offset + m.start()),
+                                        "static-state",
+                                        f"mutable static object in {fn.name}: "
+                                        f"{_summary(m.group(0))}"))
+    return findings
+
+
+def check_sources(paths: Iterable[str | Path]) -> list[Finding]:
+    """All findings of the heap, recursion and static-state checks on C files ``paths``.
+
+    Raises
+    ------
+    BuildError
+        A file cannot be read.
+    """
+    codes = {}
+    for p in map(Path, paths):
+        try:
+            codes[p] = strip_c(p.read_text())
+        except (OSError, UnicodeDecodeError) as exc:
+            raise BuildError(f"cannot read {p} ({exc})") from None
+    findings = []
+    for path, code in codes.items():
+        findings += heap_findings(path, code) + static_state_findings(path, code)
+    return findings + recursion_findings(codes)
+
+
+def require_clean_sources(paths: Iterable[str | Path]) -> None:
+    """Raise unless :func:`check_sources` finds nothing.
+
+    Raises
+    ------
+    BuildError
+        The first finding and how many there are.
+    """
+    findings = check_sources(paths)
+    if findings:
+        raise BuildError(f"{len(findings)} source check finding(s), first: {findings[0]}")
