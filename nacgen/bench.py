@@ -55,6 +55,8 @@ from nacgen.simulation.scenarios import get_scenario
 TIMING_KEYS = ("ctypes_step_us", "ctypes_advance_us", "c_loop_step_us", "casadi_step_us",
                "numpy_step_us", "batch_step_us", "batch_over_c_loop", "n_instructions",
                "c_closed_loop_ms")
+#: Consecutive NAME_step_batch calls per timing (as the step loop runs many steps per call).
+BATCH_CALLS = 20
 #: Keys that are null when valgrind is not available.
 CALLGRIND_KEYS = ("instructions_per_step", "floor_step_us", "c_loop_over_floor", "implied_ipc")
 #: Backends of ``closed_loop_runs_per_s``.
@@ -321,6 +323,11 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
             compiled.advance(y, ybar, y_c)
 
     b_state, b_y, b_ybar, b_yc, b_params = sample_inputs(step, state, batch)
+    b_out = drivers.step_batch(b_state, b_y, b_ybar, b_yc, b_params)  # buffers, reused
+
+    def batches():
+        for _ in range(BATCH_CALLS):
+            drivers.step_batch(b_state, b_y, b_ybar, b_yc, b_params, out=b_out)
     medians = _interleaved({
         "ctypes_step_us": calls_of(compiled),
         "ctypes_advance_us": (advances, calls),
@@ -328,8 +335,7 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
         "numpy_step_us": calls_of(reference),
         "c_loop_step_us": (lambda: drivers.step_loop(loop_steps, state, y, ybar, y_c, params),
                            loop_steps),
-        "batch_step_us": (lambda: drivers.step_batch(b_state, b_y, b_ybar, b_yc, b_params),
-                          batch),
+        "batch_step_us": (batches, batch * BATCH_CALLS),
     }, repeats)
     result: dict = {"design": prepared.spec.name}
     result.update({key: 1e6 * t for key, t in medians.items()})

@@ -91,7 +91,9 @@ class CompiledStep:
     def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
         """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
         self._y[0] = y
-        if self._n_ybar:
+        if self._n_ybar == 1:
+            self._ybar[0] = ybar[0]
+        elif self._n_ybar:
             self._ybar[:self._n_ybar] = ybar
         self._yc[0] = y_c
         if self._fn(*self._calls[self._parity]):

@@ -97,13 +97,23 @@ class CompiledDrivers:
                                _ptr(delta)), "step loop")
         return state, float(delta[0])
 
-    def step_batch(self, state, y, ybar, y_c, params):
-        """One step of n controllers: arrays with one row per controller."""
+    def step_batch(self, state, y, ybar, y_c, params, out=None):
+        """One step of n controllers: arrays with one row per controller.
+
+        ``out`` may pass ``(state_next, delta_c, diag)`` arrays of shapes
+        (n, NX), (n,), (n, NDIAG) to be filled (a campaign reuses them instead of
+        allocating about 1.3 kB per controller and call); they are returned.
+        """
         state, params = _f64(np.atleast_2d(state)), _f64(np.atleast_2d(params))
         n = state.shape[0]
         y, y_c = _f64(y), _f64(y_c)
         ybar = _f64(np.reshape(ybar, (n, self.n_ybar))) if self.n_ybar else np.zeros((n, 1))
-        out = (np.zeros((n, self.nx)), np.zeros(n), np.zeros((n, self.n_diag)))
+        if out is None:
+            out = (np.zeros((n, self.nx)), np.zeros(n), np.zeros((n, self.n_diag)))
+        shapes = ((n, self.nx), (n,), (n, self.n_diag))
+        if any(o.shape != sh or o.dtype != np.float64 or not o.flags.c_contiguous
+               for o, sh in zip(out, shapes, strict=True)):
+            raise ValueError(f"out must be contiguous float64 arrays of shapes {shapes}")
         self._check(self._batch(n, _ptr(state), _ptr(y), _ptr(ybar), _ptr(y_c), _ptr(params),
                                 *map(_ptr, out)), "step batch")
         return out
