@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nacgen.build import hardening
+from nacgen.build import hardening, source_checks
 from nacgen.errors import BuildError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -305,12 +305,12 @@ def test_main_is_clean_under_valgrind(sources):
 
 
 def test_generated_sources_pass_the_static_checks(sources):
-    findings = hardening.check_sources(sources.all_files)
+    findings = source_checks.check_sources(sources.all_files)
     assert findings == [], "\n".join(map(str, findings))
-    hardening.require_clean_sources(sources.all_files)
+    source_checks.require_clean_sources(sources.all_files)
     # the parser sees the functions it must check
-    code = hardening.strip_c(sources.library[0].read_text())
-    names = {fn.name for fn in hardening.function_definitions(code)}
+    code = source_checks.strip_c(sources.library[0].read_text())
+    names = {fn.name for fn in source_checks.function_definitions(code)}
     assert {"r50_pitch_step", "casadi_f0", "r50_pitch_step_work"} <= names
 
 
@@ -343,11 +343,11 @@ def test_static_checks_find_the_bad_snippets(tmp_path, name):
     src = tmp_path / "bad.c"
     src.write_text(text)
     found: dict[str, list[int]] = {}
-    for f in hardening.check_sources([src]):
+    for f in source_checks.check_sources([src]):
         found.setdefault(f.check, []).append(f.line)
     assert {k: sorted(v) for k, v in found.items()} == expected
     with pytest.raises(BuildError, match=r"source check finding\(s\), first: bad\.c:") as info:
-        hardening.require_clean_sources([src])
+        source_checks.require_clean_sources([src])
     assert "\n" not in str(info.value)
 
 
