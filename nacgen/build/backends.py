@@ -56,7 +56,7 @@ class CompiledStep:
         self.compiled = compiled
         self._state, self._y, self._ybar, self._yc, self._params = compiled.inputs
         self._state_next, self._delta, self._diag = compiled.outputs
-        self._n_ybar = compiled._sizes_in[2]
+        self._n_ybar = compiled.sizes_in[2]
         # advance(): state alternates between the two buffers, tables prebuilt for both
         inputs, outputs = compiled.inputs, compiled.outputs
         tables = (compiled.pointer_table(inputs, outputs),

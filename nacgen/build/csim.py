@@ -36,9 +36,9 @@ class CompiledDrivers:
     """
 
     def __init__(self, step: CompiledFunction, design_name: str, n_plant: int):
-        lib = step._lib
+        lib = step.lib
         self.library: Path = step.library
-        self.nx, _, self.n_ybar, _, self.np_ = step._sizes_in
+        self.nx, _, self.n_ybar, _, self.np_ = step.sizes_in
         self.n_diag = step.outputs[2].size
         self.n_plant = n_plant
         try:

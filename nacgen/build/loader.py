@@ -52,7 +52,7 @@ class CompiledFunction:
             lib = ctypes.CDLL(str(self.library))
         except OSError as exc:
             raise BuildError(f"cannot load {self.library.name}: {exc}") from None
-        self._lib = lib
+        self.lib = lib
         self.name = name
         try:
             self._check_config(lib, name)
@@ -108,7 +108,7 @@ class CompiledFunction:
         self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
         self._w = (ctypes.c_double * max(sz_w, 1))()
         self._arg, self._res = self.pointer_table(self.inputs, self.outputs)
-        self._sizes_in = sizes_in
+        self.sizes_in = tuple(sizes_in)
         fn = getattr(lib, name)
         # The exact types of the tables passed: ctypes then converts by an identity
         # check (about 0.6 us less per call than POINTER(POINTER(c_double)) would cost).
