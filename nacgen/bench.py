@@ -49,7 +49,6 @@ from nacgen.controller.step import BASE_PARAMS
 from nacgen.errors import NacgenError
 from nacgen.reference import ReferenceStep
 from nacgen.simulation import closed_loop
-from nacgen.simulation.scenarios import get_scenario
 
 #: Keys of :func:`run_bench` that hold one positive number each (when measured).
 TIMING_KEYS = ("ctypes_step_us", "ctypes_advance_us", "c_loop_step_us", "casadi_step_us",
@@ -148,16 +147,24 @@ def machine_info() -> dict:
     return info
 
 
-def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5):
-    """n controllers around ``base_state``: perturbed states, varied gains, limits and theta."""
+def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5,
+                  vary_flags: bool = False):
+    """n controllers around ``base_state``: perturbed states, varied gains, limits and theta.
+
+    One row per controller: ``(states, y, ybar, y_c, params)`` in realistic ranges;
+    with ``vary_flags`` the network and hedging flags are drawn too (0 or 1).
+    """
     rng = np.random.default_rng(seed)
     states = np.tile(base_state, (n, 1))
     scale = {"x_rm": 0.3, "eta": 0.5, "E_hat": 0.5, "V": 0.3, "W": 1.0, "v_hist": 2.0,
              "y_hist": 0.3, "delta_c_hat": 0.2}
     for name, s in step.state_layout.slices().items():
-        states[:, s] += scale.get(name, 0.1) * rng.uniform(-1, 1, (n, s.stop - s.start))
+        states[:, s] += scale[name] * rng.uniform(-1, 1, (n, s.stop - s.start))
     params = np.tile(step.default_params, (n, 1))
     pl = step.param_layout.slices()
+    if vary_flags:
+        for flag in ("nn_enabled", "hedging_enabled"):
+            params[:, pl[flag]] = rng.integers(0, 2, (n, 1))
     for name, lo, hi in (("gamma_v", 0, 1), ("gamma_w", 0, 1), ("k", 0, 0.1),
                          ("magnitude_limit", 0.02, 0.5), ("rate_limit", 0.5, 5.0)):
         params[:, pl[name]] = rng.uniform(lo, hi, (n, 1))
@@ -228,8 +235,8 @@ def _closed_loop(prepared, backends: dict, drivers, duration: float, repeats: in
 
     Each repetition runs every backend once, in turn; medians over the repetitions.
     """
-    scenario = get_scenario("nominal", duration=duration)
-    warm = get_scenario("nominal", duration=min(duration, 1.0))
+    scenario = prepared.scenario("nominal", duration=duration)
+    warm = prepared.scenario("nominal", duration=min(duration, 1.0))
     runs = {**{k: (lambda b=b, sc=scenario: [closed_loop.simulate(prepared, b, sc)], 1)
                for k, b in backends.items()},
             "c": (lambda sc=scenario: [h for h, _ in

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from nacgen import codegen, pipeline
+from nacgen.bench import sample_inputs
 from nacgen.build.backends import load_compiled
 from nacgen.build.compile import compile_library
 from nacgen.build.loader import CompiledFunction
-from nacgen.controller.step import BASE_PARAMS
 from nacgen.errors import BuildError
 from nacgen.simulation.scenarios import get_scenario
 
@@ -18,29 +18,14 @@ N_RANDOM = 1000
 
 
 def random_inputs(step, n: int, seed: int = 7):
-    """n random states, measurements, commands and runtime parameters in realistic ranges."""
-    rng = np.random.default_rng(seed)
-    sl = step.state_layout.slices()
-    x0 = step.initial_state()
-    states = np.tile(x0[:, None], (1, n))
-    scale = {"x_rm": 0.3, "eta": 0.5, "E_hat": 0.5, "V": 0.3, "W": 1.0, "v_hist": 2.0,
-             "y_hist": 0.3, "delta_c_hat": 0.2}
-    for name, s in sl.items():
-        states[s] += scale[name] * rng.uniform(-1, 1, size=(s.stop - s.start, n))
-    y = rng.uniform(-0.3, 0.3, n)
-    ybar = rng.uniform(-1.0, 1.0, (step.function.numel_in(2), n))
-    y_c = rng.uniform(-0.3, 0.3, n)
-    params = np.tile(step.default_params[:, None], (1, n))
-    pl = step.param_layout.slices()
-    params[pl["nn_enabled"]] = rng.integers(0, 2, n)
-    params[pl["hedging_enabled"]] = rng.integers(0, 2, n)
-    for name, lo, hi in (("gamma_v", 0, 1), ("gamma_w", 0, 1), ("k", 0, 0.1),
-                         ("magnitude_limit", 0.02, 0.5), ("rate_limit", 0.5, 5.0)):
-        params[pl[name]] = rng.uniform(lo, hi, n)
-    for name in step.param_layout.names:
-        if name not in BASE_PARAMS:  # the model's uncertain parameters
-            params[pl[name]] *= rng.uniform(0.5, 1.5, n)
-    return states, y, ybar, y_c, params
+    """n random states, measurements, commands and parameters, one column per sample.
+
+    The generator of the benchmark (``nacgen.bench.sample_inputs``) around the
+    initial state, with the network and hedging flags drawn too.
+    """
+    rows = sample_inputs(step, step.initial_state(), n, seed=seed, vary_flags=True)
+    states, y, ybar, y_c, params = rows
+    return states.T.copy(), y, ybar.T.copy(), y_c, params.T.copy()
 
 
 def assert_close(compiled, symbolic, what: str):
@@ -49,19 +34,25 @@ def assert_close(compiled, symbolic, what: str):
     assert not bad.any(), f"{what}: {bad.sum()} entries differ beyond 1e-12 relative"
 
 
-def test_one_step_matches_on_random_inputs(r50, compiled):
-    fn = r50.step.function
-    states, y, ybar, y_c, params = random_inputs(r50.step, N_RANDOM)
-    sym = fn.map(N_RANDOM)(states, y[None, :], ybar, y_c[None, :], params)
+def assert_matches_symbolic(step, backend, n: int, seed: int = 7) -> set[int]:
+    """``backend.step`` against the symbolic step (mapped) on n random inputs, to 1e-12.
+
+    Returns the status values seen, so a caller can check which branches ran.
+    """
+    states, y, ybar, y_c, params = random_inputs(step, n, seed)
+    sym = step.function.map(n)(states, y[None, :], ybar, y_c[None, :], params)
     sym = [np.array(s) for s in sym]
     statuses = set()
-    for i in range(N_RANDOM):
-        state_next, delta_c, diag = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i],
-                                                  params[:, i])
-        assert_close(state_next, sym[0][:, i], f"state_next, sample {i}")
-        assert_close(delta_c, sym[1][0, i], f"delta_c, sample {i}")
-        assert_close(diag, sym[2][:, i], f"diag, sample {i}")
-        statuses.add(int(diag[-1]))
+    for i in range(n):
+        out = backend.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
+        for j, name in enumerate(("state_next", "delta_c", "diag")):
+            assert_close(out[j], sym[j][:, i], f"{step.name} {name}, sample {i}")
+        statuses.add(int(out[2][-1]))
+    return statuses
+
+
+def test_one_step_matches_on_random_inputs(r50, compiled):
+    statuses = assert_matches_symbolic(r50.step, compiled, N_RANDOM)
     # the samples exercise both the saturated and the unsaturated branch
     assert {0, 4} <= statuses
 

@@ -12,7 +12,7 @@ from nacgen import pipeline
 from nacgen.controller.step import STATUS_INVERSION_FALLBACK
 from nacgen.validation import all_finite, validate
 from tests.conftest import ROOT
-from tests.test_codegen import assert_close, random_inputs
+from tests.test_codegen import assert_matches_symbolic, random_inputs
 
 DESIGNS = {"r50_pitch": 3, "pendulum": 2, "roll_rate": 1}
 
@@ -43,15 +43,7 @@ def test_generated_files_are_current(design):
 
 
 def test_compiled_equals_symbolic(design):
-    fn = design.step.function
-    compiled = pipeline.backend(design, "compiled")
-    n = 300
-    states, y, ybar, y_c, params = random_inputs(design.step, n, seed=5)
-    sym = [np.array(s) for s in fn.map(n)(states, y[None, :], ybar, y_c[None, :], params)]
-    for i in range(n):
-        out = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
-        for j, name in enumerate(("state_next", "delta_c", "diag")):
-            assert_close(out[j], sym[j][:, i], f"{design.spec.name} {name} sample {i}")
+    assert_matches_symbolic(design.step, pipeline.backend(design, "compiled"), 300, seed=5)
 
 
 def test_network_helps_in_nominal(design):

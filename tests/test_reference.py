@@ -7,7 +7,7 @@ import pytest
 
 from nacgen.errors import DesignCheckError
 from nacgen.reference import ReferenceStep
-from tests.test_codegen import N_RANDOM, assert_close, random_inputs
+from tests.test_codegen import N_RANDOM, assert_matches_symbolic
 
 
 @pytest.fixture(scope="module")
@@ -16,17 +16,7 @@ def reference(r50):
 
 
 def test_matches_symbolic_step_on_random_inputs(r50, reference):
-    states, y, ybar, y_c, params = random_inputs(r50.step, N_RANDOM)
-    sym = r50.step.function.map(N_RANDOM)(states, y[None, :], ybar, y_c[None, :], params)
-    sym = [np.array(s) for s in sym]
-    statuses = set()
-    for i in range(N_RANDOM):
-        state_next, delta_c, diag = reference.step(states[:, i], y[i], ybar[:, i], y_c[i],
-                                                   params[:, i])
-        assert_close(state_next, sym[0][:, i], f"state_next, sample {i}")
-        assert_close(delta_c, sym[1][0, i], f"delta_c, sample {i}")
-        assert_close(diag, sym[2][:, i], f"diag, sample {i}")
-        statuses.add(int(diag[-1]))
+    statuses = assert_matches_symbolic(r50.step, reference, N_RANDOM)
     assert {0, 4} <= statuses  # saturated and unsaturated samples
 
 
