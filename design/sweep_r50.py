@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from nacgen import pipeline
-from nacgen.build.csim import CompiledDrivers
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
+from nacgen.native.drivers import CompiledDrivers
 from nacgen.simulation.scenarios import get_scenario
 
 DESIGN = Path(__file__).with_name("r50_pitch.toml")

@@ -1,7 +1,7 @@
 """nacgen: neural-network augmented adaptive flight control, from equations to verified C.
 
 The stages, one subpackage each: :mod:`nacgen.plant` -> :mod:`nacgen.design`
--> :mod:`nacgen.controller` -> :mod:`nacgen.codegen` -> :mod:`nacgen.build`
+-> :mod:`nacgen.controller` -> :mod:`nacgen.codegen` -> :mod:`nacgen.native`
 -> :mod:`nacgen.simulation`; :mod:`nacgen.pipeline` strings them together and
 :mod:`nacgen.cli` is the command line over it.
 """

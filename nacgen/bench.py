@@ -43,10 +43,10 @@ import casadi as ca
 import numpy as np
 
 from nacgen import pipeline
-from nacgen.build.compile import STRICT_FLAGS, compiler
 from nacgen.codegen.generate import c_sources
 from nacgen.controller.step import BASE_PARAMS
 from nacgen.errors import NacgenError
+from nacgen.native.toolchain import STRICT_FLAGS, compile_c, compiler_version
 from nacgen.reference import ReferenceStep
 from nacgen.simulation import closed_loop
 
@@ -139,10 +139,8 @@ def machine_info() -> dict:
     try:
         if hasattr(os, "sched_getaffinity"):
             info["usable_cores"] = len(os.sched_getaffinity(0))
-        proc = subprocess.run([compiler(), "--version"], capture_output=True, text=True,
-                              check=False)
-        info["compiler"] = proc.stdout.splitlines()[0] if proc.stdout else None
-    except (OSError, NacgenError):  # machine info is best effort
+        info["compiler"] = compiler_version()
+    except NacgenError:  # machine info is best effort
         info.setdefault("compiler", None)
     return info
 
@@ -214,15 +212,12 @@ def callgrind_instructions(prepared, state, y, ybar, y_c, params, n1: int = 1000
             (folder / "bench_main.c").write_text(source)
             program = folder / "bench_step_loop"
             flags = [f for f in STRICT_FLAGS if f != "-shared"]
-            cmd = [compiler(), *flags, f"-I{gen}", "-o", str(program), str(folder / "bench_main.c"),
-                   *(str(gen / f) for f in c_sources(name)), "-lm"]
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            if proc.returncode != 0:
-                raise RuntimeError(f"compiling the callgrind program failed: {proc.stderr[:300]}")
+            compile_c([folder / "bench_main.c", *(gen / f for f in c_sources(name))], program,
+                      (*flags, f"-I{gen}"), "compiling the callgrind program")
             totals = {n: _callgrind_total(program, n, folder) for n in (n1, n2)}
         version = subprocess.run(["valgrind", "--version"], capture_output=True, text=True,
                                  check=False).stdout.strip()
-    except (OSError, RuntimeError) as exc:
+    except (OSError, RuntimeError, NacgenError) as exc:
         return {"instructions_per_step": None, "reason": str(exc)}
     return {"instructions_per_step": (totals[n2] - totals[n1]) / (n2 - n1),
             "callgrind_totals": {str(k): v for k, v in totals.items()}, "valgrind": version,

@@ -21,7 +21,21 @@ class DesignCheckError(NacgenError):
 
 
 class BuildError(NacgenError):
-    """Compiling or loading the generated C failed."""
+    """Building, running or loading native code failed.
+
+    Attributes
+    ----------
+    output : str
+        The whole output of the failing program (empty when there was none).
+    """
+
+    def __init__(self, message: str, output: str = ""):
+        super().__init__(message)
+        self.output = output
+
+
+class CompileError(BuildError):
+    """The C compiler failed or was not silent; ``output`` holds what it printed."""
 
 
 class GenerationError(NacgenError):

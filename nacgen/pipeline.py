@@ -20,12 +20,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from nacgen import codegen
-from nacgen.build.backends import make_backend
-from nacgen.build.csim import CompiledDrivers
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError
+from nacgen.native.backends import make_backend
+from nacgen.native.drivers import CompiledDrivers
 from nacgen.plant.model import ApproximateModel, Plant, relative_degree
 from nacgen.simulation import closed_loop
 from nacgen.simulation.batch import simulate_batch

@@ -73,7 +73,7 @@ def test_unreadable_design():
 def test_compiler_failure_one_line(tmp_path):
     env = {**os.environ, "CC": "false", "NACGEN_BUILD_DIR": str(tmp_path)}
     proc = run("simulate", R50, "--duration", "0.1", env=env)
-    assert_one_line_error(proc, "C compiler failed")
+    assert_one_line_error(proc, "C compiler on r50_pitch_step.c failed")
     assert list(tmp_path.iterdir()) == []
 
 

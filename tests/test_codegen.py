@@ -8,10 +8,10 @@ import pytest
 
 from nacgen import codegen, pipeline
 from nacgen.bench import sample_inputs
-from nacgen.build.backends import load_compiled
-from nacgen.build.compile import compile_library
-from nacgen.build.loader import CompiledFunction
 from nacgen.errors import BuildError
+from nacgen.native.backends import load_compiled
+from nacgen.native.library import compile_library
+from nacgen.native.loader import CompiledFunction
 from nacgen.simulation.scenarios import get_scenario
 
 N_RANDOM = 1000
@@ -135,7 +135,7 @@ def test_loader_refuses_wrong_sizes(r50, compiled):
 def test_compiler_error_carries_message(tmp_path):
     src = tmp_path / "broken.c"
     src.write_text("int broken(void) { return undefined_symbol; }\n")
-    with pytest.raises(BuildError, match="C compiler failed on broken.c: .*undefined_symbol"):
+    with pytest.raises(BuildError, match="C compiler on broken.c failed .*undefined_symbol"):
         compile_library([src], "broken", out_dir=tmp_path)
     assert list(tmp_path.iterdir()) == [src]  # no partial library left
 

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nacgen.build import hardening, source_checks
 from nacgen.errors import BuildError
+from nacgen.native import toolchain
+from nacgen.verify import hardening, source_checks
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "design" / "r50_pitch.toml"
@@ -43,7 +44,7 @@ def _require(tool: str) -> None:
 
 
 def _run_main(executable: Path, env=None) -> tuple[float, float, float]:
-    proc = hardening.run_checked([str(executable)], executable.name, env=env, timeout=120)
+    proc = toolchain.run_checked([str(executable)], executable.name, env=env, timeout=120)
     match = MAIN_OUTPUT.search(proc.stdout)
     assert match, f"unexpected output of {executable.name}: {proc.stdout!r}"
     values = tuple(float(v) for v in match.groups())
@@ -59,7 +60,7 @@ def test_strict_build_is_warning_free(sources, cc):
     _require(cc)
     build = hardening.build_strict(sources, cc)
     assert "-Wshadow" in build.flags and "-Wdouble-promotion" in build.flags
-    nm = hardening.run_checked(["nm", "-D", "--defined-only", str(build.library)], "nm")
+    nm = toolchain.run_checked(["nm", "-D", "--defined-only", str(build.library)], "nm")
     exported = set(re.findall(r"\bT (\w+)$", nm.stdout, re.MULTILINE))
     assert {"r50_pitch_step", "r50_pitch_plant", "r50_pitch_sim"} <= exported
     theta, _, _ = _run_main(build.executable)
@@ -67,7 +68,7 @@ def test_strict_build_is_warning_free(sources, cc):
 
 
 def test_strict_builds_of_gcc_and_clang_agree(sources):
-    if hardening.available_compilers() != ("gcc", "clang"):
+    if toolchain.available_compilers() != ("gcc", "clang"):
         pytest.skip("needs gcc and clang (CI installs clang: apt-get install -y clang)")
     builds = hardening.build_strict_all(sources)
     assert list(builds) == ["gcc", "clang"]
@@ -85,8 +86,8 @@ def test_strict_flags_turn_warnings_into_errors(tmp_path, snippet, warning):
     src = tmp_path / "bad.c"
     src.write_text(snippet + "\n")
     with pytest.raises(BuildError, match=re.escape(f"[-Werror={warning}]")) as info:
-        hardening.compile_checked("gcc", (*hardening.HARDENED_FLAGS, "-c"), tmp_path / "bad.o",
-                                  [src], "strict compile")
+        toolchain.compile_c([src], tmp_path / "bad.o", (*toolchain.HARDENED_FLAGS, "-c"),
+                            "strict compile", cc="gcc", libs=())
     assert "\n" not in str(info.value)
     assert not (tmp_path / "bad.o").exists()
 
@@ -96,7 +97,8 @@ def test_compiler_output_is_an_error_even_on_success(tmp_path):
     src = tmp_path / "warn.c"
     src.write_text("#warning not silent\nint f(void) { return 0; }\n")
     with pytest.raises(BuildError, match="not warning-free: .*not silent"):
-        hardening.compile_checked("gcc", ("-std=c99", "-c"), tmp_path / "warn.o", [src], "cc")
+        toolchain.compile_c([src], tmp_path / "warn.o", ("-std=c99", "-c"), "cc", cc="gcc",
+                            libs=())
 
 
 # ---------------------------------------------------------------------------- sanitizers
@@ -154,8 +156,8 @@ def exercise(prepared, step, drivers) -> dict[str, np.ndarray]:
 
 def load(prepared, library: Path):
     """The step and drivers of ``library``, as :func:`nacgen.pipeline.drivers` builds them."""
-    from nacgen.build.csim import CompiledDrivers
-    from nacgen.build.loader import CompiledFunction
+    from nacgen.native.drivers import CompiledDrivers
+    from nacgen.native.loader import CompiledFunction
 
     fn = prepared.step.function
     step = CompiledFunction(library, fn.name(), [fn.numel_in(i) for i in range(fn.n_in())],
@@ -278,8 +280,8 @@ def test_sanitizers_catch_errors(tmp_path, body, report):
     _require("gcc")
     src = tmp_path / "bad.c"
     src.write_text(f"int main(void) {{ {body} }}\n")
-    exe = hardening.compile_checked("gcc", ("-std=c99", *hardening.sanitizer_flags()),
-                                    tmp_path / "bad", [src], "cc")
+    exe = toolchain.compile_c([src], tmp_path / "bad", ("-std=c99", *hardening.sanitizer_flags()),
+                              "cc", cc="gcc", libs=())
     proc = subprocess.run([str(exe)], env=hardening.sanitizer_env([]), capture_output=True,
                           text=True, timeout=60, check=False)
     assert proc.returncode != 0
@@ -357,17 +359,17 @@ def test_bad_snippets_are_valid_c(tmp_path):
     for i, (text, _) in enumerate(BAD_SNIPPETS.values()):
         src = tmp_path / f"s{i}.c"
         src.write_text(text)
-        hardening.run_checked(["gcc", "-std=c99", "-fsyntax-only", str(src)], src.name)
+        toolchain.run_checked(["gcc", "-std=c99", "-fsyntax-only", str(src)], src.name)
 
 
 def test_build_errors_are_one_line(tmp_path):
     _require("gcc")
     with pytest.raises(BuildError, match="not found"):
         hardening.design_sources(tmp_path / "nothing")
-    with pytest.raises(BuildError, match="not found on PATH"):
-        hardening.find_compiler("no-such-cc-anywhere")
+    with pytest.raises(BuildError, match="not found"):
+        toolchain.find_compiler("no-such-cc-anywhere")
     with pytest.raises(BuildError, match=r"exit code 3") as info:
-        hardening.run_checked([sys.executable, "-c", "import sys; sys.exit(3)"], "python")
+        toolchain.run_checked([sys.executable, "-c", "import sys; sys.exit(3)"], "python")
     assert "\n" not in str(info.value)
 
 

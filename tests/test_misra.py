@@ -10,14 +10,15 @@ from pathlib import Path
 
 import pytest
 
-from nacgen.build import misra
 from nacgen.errors import BuildError
+from nacgen.verify import misra
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated" / "r50_pitch"
 RECORD = ROOT / "docs" / "misra" / "r50_pitch.json"
 MARKDOWN = RECORD.with_suffix(".md")
 REGENERATE = misra.regenerate_command("r50_pitch")
+RATIONALE = misra.load_rationale(RECORD.parent)
 
 
 def _require_cppcheck() -> None:
@@ -59,7 +60,7 @@ def test_no_recorded_count_grows(record, current):
 
 
 def test_markdown_record_matches_the_counts(record):
-    assert MARKDOWN.read_text() == misra.render_markdown(record, REGENERATE), \
+    assert MARKDOWN.read_text() == misra.render_markdown(record, REGENERATE, RATIONALE), \
         f"docs/misra/r50_pitch.md is not rendered from the .json: {REGENERATE}"
 
 
@@ -110,6 +111,6 @@ def test_parse_output_rejects_failed_analysis():
 
 def test_every_recorded_rule_has_a_rationale(record):
     rules = {r for counts in record["files"].values() for r in counts}
-    assert rules <= set(misra.RATIONALE)
+    assert rules <= set(RATIONALE)
     with pytest.raises(BuildError, match="no rationale for rule"):
-        misra.render_markdown({**record, "files": {"x.c": {"99.9": 1}}}, REGENERATE)
+        misra.render_markdown({**record, "files": {"x.c": {"99.9": 1}}}, REGENERATE, RATIONALE)

@@ -5,9 +5,9 @@ import shutil
 import pytest
 
 from nacgen import codegen, pipeline
-from nacgen.build.compile import compile_library
-from nacgen.build.loader import CompiledFunction
 from nacgen.errors import BuildError, GenerationError
+from nacgen.native.library import compile_library
+from nacgen.native.loader import CompiledFunction
 
 
 def _sizes(fn):

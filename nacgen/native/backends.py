@@ -4,7 +4,7 @@
 
 * :class:`SymbolicStep` evaluates the CasADi Function;
 * :class:`CompiledStep` calls the generated C, compiled by
-  :func:`~nacgen.build.compile.compile_library`, through ctypes.
+  :func:`~nacgen.native.library.compile_library`, through ctypes.
 """
 
 from __future__ import annotations
@@ -14,10 +14,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from nacgen.build.compile import compile_library
-from nacgen.build.loader import CompiledFunction
-from nacgen.codegen.generate import c_sources
 from nacgen.errors import BuildError
+from nacgen.native.library import build
+from nacgen.native.loader import CompiledFunction
 
 
 def _sizes(fn: ca.Function) -> tuple[list[int], list[int]]:
@@ -100,15 +99,6 @@ class CompiledStep:
             raise BuildError(f"{self.compiled.name} returned an error code")
         self._parity ^= 1
         return float(self._delta[0]), self._diag
-
-
-def build(design_name: str, generated_dir: str | Path) -> Path:
-    """Compile the generated C of a design (cached by content hash); the library's path."""
-    sources = [Path(generated_dir) / f for f in c_sources(design_name)]
-    for source in sources:
-        if not source.is_file():
-            raise BuildError(f"{source} not found: run 'nacgen generate' first")
-    return compile_library(sources, design_name)
 
 
 def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledStep:

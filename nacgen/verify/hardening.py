@@ -7,7 +7,7 @@
   UndefinedBehaviorSanitizer (:func:`sanitizer_flags`); :func:`sanitizer_runtime`
   finds the runtime libraries a non-instrumented host (Python) must preload;
 * the source checks (no heap, no recursion, no mutable static state) are in
-  :mod:`nacgen.build.source_checks`.
+  :mod:`nacgen.verify.source_checks`.
 
 Every compiler run is checked; a failure raises :class:`~nacgen.errors.BuildError`
 with a one-line message. Builds go to ``$NACGEN_BUILD_DIR/hardening/`` under a
@@ -17,25 +17,25 @@ so an existing build is reused only for identical inputs.
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
-import subprocess
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from nacgen.build.compile import build_dir
 from nacgen.codegen.generate import c_sources, file_names
 from nacgen.errors import BuildError
+from nacgen.native.library import build_dir, source_digest
+from nacgen.native.toolchain import (
+    HARDENED_FLAGS,
+    available_compilers,
+    compile_c,
+    compiler_version,
+    find_compiler,
+    run_checked,
+)
 
-#: Warnings of the hardened build, all errors. ``-Wno-unused-parameter`` is the one
-#: accepted deviation: CasADi's generated functions take ``iw``, ``w`` and ``mem``
-#: (the work arrays and memory slot of its calling convention) whether they use
-#: them or not, and the drivers keep that signature.
-HARDENED_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow",
-                  "-Wdouble-promotion", "-Wno-unused-parameter")
 #: Optimisation of the strict build (the level the library is used at).
 STRICT_OPT = ("-O2",)
 #: The sanitizers of :func:`build_sanitized`.
@@ -109,95 +109,9 @@ def design_sources(folder: str | Path, name: str | None = None) -> DesignSources
     return sources
 
 
-# ---------------------------------------------------------------------------- compilers
-
-
-def find_compiler(name: str) -> str:
-    """The full path of compiler ``name`` (``gcc``, ``clang``...) on PATH.
-
-    Raises
-    ------
-    BuildError
-        It is not installed.
-    """
-    path = shutil.which(name)
-    if path is None:
-        raise BuildError(f"C compiler {name!r} not found on PATH")
-    return path
-
-
-def available_compilers(names: Sequence[str] = ("gcc", "clang")) -> tuple[str, ...]:
-    """Those of ``names`` that are installed."""
-    return tuple(n for n in names if shutil.which(n) is not None)
-
-
-def _first_line(text: str, prefer: str = "error") -> str:
-    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    preferred = [ln for ln in lines if prefer in ln]
-    return (preferred or lines or [""])[0]
-
-
-def run_checked(cmd: Sequence[str], what: str, env: dict[str, str] | None = None,
-                timeout: float | None = None, cwd: str | Path | None = None
-                ) -> subprocess.CompletedProcess:
-    """Run ``cmd``, capturing its output; raise unless it exits with 0.
-
-    Raises
-    ------
-    BuildError
-        The program is missing, times out or exits non-zero; the message names
-        ``what``, the exit code and the first error line of its output. The
-        full output is attached as ``output``.
-    """
-    try:
-        proc = subprocess.run(list(cmd), capture_output=True, text=True, check=False, env=env,
-                              timeout=timeout, cwd=cwd)
-    except OSError as exc:
-        raise BuildError(f"{what}: cannot run {cmd[0]} ({exc.strerror})") from None
-    except subprocess.TimeoutExpired:
-        raise BuildError(f"{what}: {cmd[0]} timed out after {timeout} s") from None
-    if proc.returncode != 0:
-        first = _first_line(proc.stderr) or _first_line(proc.stdout)
-        err = BuildError(f"{what} failed (exit code {proc.returncode}): {first}")
-        err.output = proc.stderr + proc.stdout
-        raise err
-    return proc
-
-
-def compiler_version(cc: str) -> str:
-    """The first line of ``cc --version``."""
-    return _first_line(run_checked([find_compiler(cc), "--version"], f"{cc} --version").stdout,
-                       prefer="version")
-
-
-def compile_checked(cc: str, flags: Sequence[str], output: Path, inputs: Sequence[Path],
-                    what: str, libs: Sequence[str] = ()) -> Path:
-    """Run ``cc flags -o output inputs libs``; the compiler must be silent, not only succeed.
-
-    Raises
-    ------
-    BuildError
-        The compiler fails, or prints anything (a warning that ``-Werror`` does
-        not cover, a linker note...).
-    """
-    cmd = [find_compiler(cc), *flags, "-o", str(output), *map(str, inputs), *libs]
-    proc = run_checked(cmd, what)
-    noise = (proc.stderr + proc.stdout).strip()
-    if noise:
-        raise BuildError(f"{what} is not warning-free: {_first_line(noise, prefer='warning')}")
-    return output
-
-
-def _digest(cc: str, flags: Sequence[str], files: Iterable[Path]) -> str:
-    digest = hashlib.sha256()
-    for part in (find_compiler(cc), compiler_version(cc), *flags):
-        digest.update(part.encode() + b"\0")
-    for path in files:
-        try:
-            digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-        except OSError as exc:
-            raise BuildError(f"cannot read {path} ({exc.strerror})") from None
-    return digest.hexdigest()[:16]
+def _digest(cc: str, flags: Sequence[str], files: Sequence[Path]) -> str:
+    parts = (find_compiler(cc), compiler_version(cc), *flags, *(p.name for p in files))
+    return source_digest(parts, files)[:16]
 
 
 def build_design(sources: DesignSources, cc: str, flags: Sequence[str], variant: str,
@@ -241,15 +155,14 @@ def build_design(sources: DesignSources, cc: str, flags: Sequence[str], variant:
     try:
         objects = {}
         for src in (*sources.library, sources.main):
-            objects[src] = compile_checked(
-                cc, (*flags, "-fPIC", "-I", str(sources.folder), "-c"), tmp / f"{src.stem}.o",
-                [src], f"{cc} ({variant}) on {src.name}")
+            objects[src] = compile_c(
+                [src], tmp / f"{src.stem}.o", (*flags, "-fPIC", "-I", str(sources.folder), "-c"),
+                f"{cc} ({variant}) on {src.name}", cc=cc, libs=())
         lib_objects = [objects[s] for s in sources.library]
-        compile_checked(cc, (*flags, "-shared"), tmp / result.library.name, lib_objects,
-                        f"{cc} ({variant}) linking the library", libs=("-lm",))
-        compile_checked(cc, flags, tmp / result.executable.name,
-                        [objects[sources.main], *lib_objects],
-                        f"{cc} ({variant}) linking {sources.main.name}", libs=("-lm",))
+        compile_c(lib_objects, tmp / result.library.name, (*flags, "-shared"),
+                  f"{cc} ({variant}) linking the library", cc=cc)
+        compile_c([objects[sources.main], *lib_objects], tmp / result.executable.name, flags,
+                  f"{cc} ({variant}) linking {sources.main.name}", cc=cc)
         for obj in objects.values():
             obj.unlink()
         if folder.exists():

@@ -7,9 +7,12 @@ cppcheck reports a message once per line. cppcheck's own style findings are
 counted too, as ``cppcheck/<id>``.
 
 The deviation record, ``docs/misra/<name>.json`` (counts) and ``<name>.md`` (the
-table with a rationale per rule, :data:`RATIONALE`), is written by::
+table with a rationale per rule), is written by::
 
-    python -m nacgen.build.misra generated/r50_pitch --out docs/misra
+    python -m nacgen.verify.misra generated/<name> --out docs/misra
+
+The rationales are data, not code: ``rationale.toml`` in the record's folder
+(:data:`RATIONALE_FILE`), one entry per rule.
 
 Choices (measured on r50_pitch with cppcheck 2.10):
 
@@ -36,13 +39,15 @@ import re
 import shutil
 import sys
 import tempfile
+import tomllib
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from nacgen.build.hardening import design_sources, run_checked
 from nacgen.errors import BuildError, NacgenError
+from nacgen.native.toolchain import run_checked
+from nacgen.verify.hardening import design_sources
 
 #: cppcheck's arguments besides the addon and the files (see the module docstring).
 CPPCHECK_ARGS = ("--std=c99", "--enable=style", "--max-configs=1",
@@ -58,81 +63,29 @@ _PLACEHOLDER = "Text of MISRA C:2012 rule {} not available"
 ANALYSIS_FAILURES = frozenset({"syntaxError", "internalError", "internalAstError",
                                "cppcheckError", "preprocessorErrorDirective", "unknownMacro"})
 _ADDON_FAILURES = ("Did not find addon", "Failed to execute addon", "Bailing out from analysis")
+#: The rationales of the rules, beside the record they explain.
+RATIONALE_FILE = "rationale.toml"
 
-#: Why each rule is acceptable in this generated code, or what would remove it.
-RATIONALE = {
-    "2.2": "Dead code (an operation without effect): CasADi's `*_work_bytes` helpers write "
-           "`*sz_iw = 0*sizeof(casadi_int)` and `1*sizeof(...)`; in the drivers "
-           "`ybar + i * r50_pitch_NYBAR` multiplies by NYBAR = 1. Constant sizes of the "
-           "generator's template, kept for generality; harmless.",
-    "2.5": "Unused macros: CasADi's symbol-prefix boilerplate (`CASADI_NAMESPACE_CONCAT`, "
-           "`_CASADI_NAMESPACE_CONCAT`, used only when `CASADI_CODEGEN_PREFIX` is defined); "
-           "reported for the plant file. Harmless; removable only in CasADi.",
-    "2.7": "Unused parameters `iw`, `w`, `mem` of CasADi's calling convention (the work "
-           "arrays and memory slot are the same for every generated function, used or not); "
-           "the same accepted deviation as `-Wno-unused-parameter`.",
-    "8.4": "External functions defined without a prior declaration in scope: CasADi's .c does "
-           "not include its own generated header, and its helpers `casadi_fabs`/`casadi_sq` "
-           "have external linkage (renamed per file by the `CASADI_PREFIX` macro, so no "
-           "clash). Fix: compile through a unit that includes `NAME_step.h` first, or make the "
-           "helpers static in CasADi.",
-    "8.9": "File-scope objects used in one function only: CasADi's `static const` sparsity "
-           "patterns `casadi_sN` (read by `*_sparsity_in/out`) and main.c's constant initial "
-           "state and parameters. Advisory; const data, no state.",
-    "10.3": "Assignment to a different essential type: CasADi's SX code keeps every "
-            "intermediate in a `casadi_real` (double), also comparisons and logic results "
-            "(`a=(a<=b)`, `a=(a&&b)`, `a=(!a)`) and conditionals `a=(c?x:0)` with an integer "
-            "0. The values are exactly 0.0/1.0 and the conversions are defined by C99; the "
-            "generator has no option to type these temporaries (fix only in CasADi, or a "
-            "post-processing pass that writes `0.0` and casts).",
-    "10.4": "Operands of different essential type: CasADi's conditionals `a=(c?x:0)` mix a "
-            "double and the integer constant 0 (most lines of the step), and its "
-            "`*_work_bytes` writes `*sz_arg = 5*sizeof(const casadi_real*)` (signed constant "
-            "times size_t). Exact conversions of small constants; fix only in CasADi (`0.`, "
-            "`5u`).",
-    "11.9": "Null pointer written as `0`: CasADi's output guards `if (res[0]!=0)` and, in "
-            "nacgen's drivers (templates/sim.c), the absent noise pointer `noise ? ... : 0`. "
-            "Equivalent to NULL in C99; the drivers could use NULL (template change).",
-    "12.1": "Operator precedence left implicit in nacgen's drivers (templates/sim.c), e.g. "
-            "`achieved < position - step` and `out_y + r * n_steps`. Advisory; fix: add "
-            "parentheses in the template.",
-    "12.3": "cppcheck's misra addon reports comma-separated declarations (`casadi_real a000, "
-            "a001, ...;` from CasADi, `double s = 0.0, m = 0.0;` in the drivers and main) as "
-            "12.3. No flagged line uses the comma operator. Fix if wanted: one declaration "
-            "per line (CasADi for the generated part, the templates for the rest).",
-    "14.4": "Controlling expression not essentially Boolean: pointer tests `if (sz_arg)` in "
-            "CasADi's `*_work` functions, integer tests `if (status)` / `if (call_step(...))` "
-            "in the drivers. Fix: explicit `!= NULL` / `!= 0` (CasADi template; nacgen "
-            "template).",
-    "15.5": "More than one exit point: CasADi's lookup functions return from each `case` of a "
-            "`switch`; nacgen's drivers return an error code as soon as a call fails "
-            "(`if (call_step(...)) return 2;`), `actuator_apply` returns early on a non-finite "
-            "command, main on an error. Advisory; each early return is an error exit or a "
-            "guard. Fix (templates): a status variable and one return.",
-    "15.6": "Body of an `if` or loop not a compound statement: CasADi writes each output as "
-            "`if (res[0]!=0) res[0][0]=a003;` and sizes as `if (sz_arg) *sz_arg = 5;` (fix "
-            "only in CasADi); nacgen's templates have one-line `for`/`if` bodies (fix: braces "
-            "in sim.c, main.c).",
-    "16.6": "A `switch` with only a `default` clause: CasADi's `*_default_in` returns 0 for "
-            "every input. Harmless; fix in CasADi.",
-    "17.7": "Return value discarded: `memcpy` in the drivers, `printf` in main. Fix: "
-            "`(void) memcpy(...)` in the templates.",
-    "18.4": "Pointer arithmetic with `+`: the drivers address run r's rows as "
-            "`out_y + r * n_steps`, `plant_x0 + r * r50_pitch_NX_PLANT`. Bounds follow from the "
-            "documented array shapes (and ASan runs the drivers). Fix: `&out_y[r * n_steps]` "
-            "in the template.",
-    "20.10": "The `##` operator: CasADi's `CASADI_PREFIX(ID)` pastes the function's prefix onto "
-             "internal names (`r50_pitch_step_ ## ID`). A fixed compile-time rename that keeps "
-             "the static helpers of two generated files apart; removable only in CasADi.",
-    "21.1": "`#define` of a reserved identifier: CasADi's `_CASADI_NAMESPACE_CONCAT` (leading "
-            "underscore and capital), in the `#ifdef CASADI_CODEGEN_PREFIX` branch that this "
-            "build does not take; fix only in CasADi.",
-    "21.6": "`<stdio.h>` in main.c: the stand-alone test program prints its result. Not part of "
-            "the library (step, plant and drivers use no I/O).",
-    "cppcheck/variableScope": "cppcheck style: a variable of the drivers' `one_run` "
-                              "(`y_meas`) could be declared in the loop. Style only.",
-}
 
+def load_rationale(folder: str | Path) -> dict[str, str]:
+    """``{rule: rationale}`` from ``<folder>/rationale.toml``.
+
+    Raises
+    ------
+    BuildError
+        The file is missing or not TOML with a ``[rules]`` table of strings.
+    """
+    path = Path(folder) / RATIONALE_FILE
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise BuildError(f"cannot read {path} ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise BuildError(f"{path}: not valid TOML ({exc})") from None
+    rules = table.get("rules")
+    if not isinstance(rules, dict) or not all(isinstance(v, str) for v in rules.values()):
+        raise BuildError(f"{path}: expected a [rules] table of strings")
+    return rules
 
 @dataclass(frozen=True)
 class CppcheckFinding:
@@ -304,25 +257,25 @@ def make_record(folder: str | Path, name: str | None = None) -> dict:
 
 def regenerate_command(name: str) -> str:
     """The command that rewrites the committed record of design ``name``."""
-    return f"python -m nacgen.build.misra generated/{name} --out docs/misra"
+    return f"python -m nacgen.verify.misra generated/{name} --out docs/misra"
 
 
-def render_markdown(record: dict, regenerate: str) -> str:
+def render_markdown(record: dict, regenerate: str, rationale: dict[str, str]) -> str:
     """The deviation record as Markdown: the table of counts per file and the rationales.
 
     Raises
     ------
     BuildError
-        A rule has no entry in :data:`RATIONALE` (write one before recording it).
+        A rule has no entry in ``rationale`` (write one before recording it).
     """
     files = list(record["files"])
     rules = sorted({r for counts in record["files"].values() for r in counts}, key=rule_key)
     own = sorted({r for f, counts in record["files"].items()
                   if f.endswith(("_sim.c", "_main.c")) for r in counts}, key=rule_key)
-    missing = [r for r in rules if r not in RATIONALE]
+    missing = [r for r in rules if r not in rationale]
     if missing:
         raise BuildError(f"no rationale for rule(s) {', '.join(missing)}: add them to "
-                         f"nacgen.build.misra.RATIONALE")
+                         f"{RATIONALE_FILE} beside the record")
     lines = [
         f"# MISRA C:2012 deviation record: {record['design']}",
         "",
@@ -335,7 +288,7 @@ def render_markdown(record: dict, regenerate: str) -> str:
         f"Tool: {record['tool']} with its misra addon, run in a temporary copy of the files as",
         "`" + " ".join(record["command"]) + "`",
         f"(`{ADDON_CONFIG}` runs `misra.py` with a rules file of placeholder texts, so that",
-        "each rule has its own message; see `nacgen/build/misra.py`). A count is the number of",
+        "each rule has its own message; see `nacgen/verify/misra.py`). A count is the number of",
         "lines with a finding of the rule. Rules prefixed `cppcheck/` are cppcheck's own style",
         "findings. `tests/test_misra.py` fails when a rule appears that is not recorded for a",
         "file, or when a recorded count grows.",
@@ -350,7 +303,7 @@ def render_markdown(record: dict, regenerate: str) -> str:
     ]
     for rule in rules:
         counts = [str(record["files"][f].get(rule, "")) for f in files]
-        lines.append(f"| {rule} | " + " | ".join(counts) + f" | {RATIONALE[rule]} |")
+        lines.append(f"| {rule} | " + " | ".join(counts) + f" | {rationale[rule]} |")
     totals = [str(sum(record["files"][f].values())) for f in files]
     lines += ["| total | " + " | ".join(totals) + " | |", ""]
     return "\n".join(lines)
@@ -361,7 +314,8 @@ def write_record(folder: str | Path, out_dir: str | Path, name: str | None = Non
     """Write ``<out_dir>/<name>.json`` and ``.md`` for the design in ``folder``."""
     record = make_record(folder, name)
     out_dir = Path(out_dir)
-    markdown = render_markdown(record, regenerate_command(record["design"]))
+    markdown = render_markdown(record, regenerate_command(record["design"]),
+                               load_rationale(out_dir))
     out_dir.mkdir(parents=True, exist_ok=True)
     json_path, md_path = out_dir / f"{record['design']}.json", out_dir / f"{record['design']}.md"
     json_path.write_text(json.dumps(record, indent=1) + "\n")
@@ -370,8 +324,8 @@ def write_record(folder: str | Path, out_dir: str | Path, name: str | None = Non
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m nacgen.build.misra FOLDER [--out DIR] [--name NAME]``: write the record."""
-    parser = argparse.ArgumentParser(prog="python -m nacgen.build.misra",
+    """``python -m nacgen.verify.misra FOLDER [--out DIR] [--name NAME]``: write the record."""
+    parser = argparse.ArgumentParser(prog="python -m nacgen.verify.misra",
                                      description="Write the MISRA deviation record of a design.")
     parser.add_argument("folder", help="generated folder, e.g. generated/r50_pitch")
     parser.add_argument("--out", default="docs/misra", help="record folder (docs/misra)")

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from nacgen.build.loader import CompiledFunction
 from nacgen.errors import BuildError
+from nacgen.native.loader import CompiledFunction
 
 _real_p = ctypes.POINTER(ctypes.c_double)
 _ll = ctypes.c_longlong

@@ -1,0 +1,133 @@
+"""The C toolchain: finding a compiler, running it, and the one compile routine.
+
+Every C build nacgen makes goes through :func:`compile_c`: the shared library
+of a design (:mod:`nacgen.native.library`), the hardening builds (extra-strict,
+sanitizers: :mod:`nacgen.verify.hardening`) and the benchmark's callgrind
+program. It runs the compiler, checks its return code, and (by default) refuses
+any output: a build that prints a warning ``-Werror`` does not cover, or a
+linker note, fails like an error. A failure is a :class:`CompileError` that
+carries the compiler's whole output.
+
+Flags (:data:`STRICT_FLAGS`): C99, ``-O2 -fPIC -shared -Wall -Wextra -pedantic
+-Werror``. The one accepted deviation is ``-Wno-unused-parameter``: CasADi's
+generated functions take ``iw``, ``w`` and ``mem`` whether or not they use
+them (CasADi's own tests build with the same flag). ``-ffast-math`` is never
+used: it would delete the step's finiteness checks.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from collections.abc import Sequence
+from pathlib import Path
+
+from nacgen.errors import BuildError, CompileError
+
+#: Flags of the shared library that Python loads.
+STRICT_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-pedantic",
+                "-Werror", "-Wno-unused-parameter")
+#: Warnings of the hardened builds, all errors (:mod:`nacgen.verify.hardening`).
+HARDENED_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow",
+                  "-Wdouble-promotion", "-Wno-unused-parameter")
+
+
+def find_compiler(name: str | None = None) -> str:
+    """The full path of compiler ``name``; by default ``$CC``, else ``cc``.
+
+    Raises
+    ------
+    BuildError
+        It is not installed.
+    """
+    name = name or os.environ.get("CC", "cc")
+    path = shutil.which(name)
+    if path is None:
+        raise BuildError(f"C compiler {name!r} not found (set CC or install gcc/clang)")
+    return path
+
+
+def available_compilers(names: Sequence[str] = ("gcc", "clang")) -> tuple[str, ...]:
+    """Those of ``names`` that are installed."""
+    return tuple(n for n in names if shutil.which(n) is not None)
+
+
+def first_line(text: str, prefer: str = "error:") -> str:
+    """The first line of ``text`` containing ``prefer``, else its first non-empty line."""
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    preferred = [ln for ln in lines if prefer in ln]
+    return (preferred or lines or [""])[0]
+
+
+def run_checked(cmd: Sequence[str], what: str, env: dict[str, str] | None = None,
+                timeout: float | None = None, cwd: str | Path | None = None,
+                error: type[BuildError] = BuildError) -> subprocess.CompletedProcess:
+    """Run ``cmd``, capturing its output; raise unless it exits with 0.
+
+    Raises
+    ------
+    BuildError
+        (or ``error``) The program is missing, times out or exits non-zero; the
+        message names ``what``, the exit code and the first error line of its
+        output. The full output is the exception's ``output``.
+    """
+    try:
+        proc = subprocess.run(list(cmd), capture_output=True, text=True, check=False, env=env,
+                              timeout=timeout, cwd=cwd)
+    except OSError as exc:
+        raise error(f"{what}: cannot run {cmd[0]} ({exc.strerror})") from None
+    except subprocess.TimeoutExpired:
+        raise error(f"{what}: {cmd[0]} timed out after {timeout} s") from None
+    if proc.returncode != 0:
+        first = first_line(proc.stderr) or first_line(proc.stdout)
+        detail = f": {first}" if first else " and printed nothing"
+        raise error(f"{what} failed (exit code {proc.returncode}){detail}",
+                    output=proc.stderr + proc.stdout)
+    return proc
+
+
+def compiler_version(cc: str | None = None) -> str:
+    """The first line of ``cc --version``."""
+    path = find_compiler(cc)
+    return first_line(run_checked([path, "--version"], f"{Path(path).name} --version").stdout,
+                      prefer="version")
+
+
+def compile_c(inputs: Sequence[str | Path], output: str | Path, flags: Sequence[str],
+              what: str, cc: str | None = None, libs: Sequence[str] = ("-lm",),
+              silent: bool = True) -> Path:
+    """Run ``cc flags -o output inputs libs``: the one compile routine of nacgen.
+
+    Parameters
+    ----------
+    inputs : sequence of path
+        C sources or objects.
+    output : path
+        The object, library or executable to write (``flags`` say which:
+        ``-c``, ``-shared`` or neither).
+    flags : sequence of str
+        Language, warnings, optimisation, include folders.
+    what : str
+        What is being built, for the error message.
+    cc : str, optional
+        The compiler; :func:`find_compiler`'s default otherwise.
+    libs : sequence of str
+        Libraries, after the inputs (``-lm``; pass ``()`` with ``-c``).
+    silent : bool
+        Refuse any compiler output, not only a failure.
+
+    Raises
+    ------
+    CompileError
+        The compiler is missing, fails, or (``silent``) prints anything; the
+        message is one line, the whole compiler output is ``output``.
+    """
+    path = find_compiler(cc)
+    cmd = [path, *flags, "-o", str(output), *map(str, inputs), *libs]
+    proc = run_checked(cmd, what, error=CompileError)
+    noise = (proc.stderr + proc.stdout).strip()
+    if silent and noise:
+        raise CompileError(f"{what} is not warning-free: {first_line(noise, prefer='warning:')}",
+                           output=noise)
+    return Path(output)

@@ -1,0 +1,1 @@
+"""Verification of the generated C: hardened builds, sanitizers, source checks, MISRA record."""
