@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import casadi as ca
 
+from nacgen.controller.guard import clamp, safe_divisor
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
 
 def pseudo_control_map(model: ApproximateModel, b0: float, a) -> ca.Function:
-    """``g_r_hat(y, ybar, u, theta) -> v`` of (3), as a CasADi Function."""
+    """``g_r_hat(y, ybar, u, p_hat) -> v`` of (3), as a CasADi Function."""
     r = model.r
     if len(a) != r:
         raise DesignCheckError(f"target.a has {len(a)} entries, the model's relative degree is {r}")
@@ -24,8 +25,8 @@ def pseudo_control_map(model: ApproximateModel, b0: float, a) -> ca.Function:
     total = d[r - 1] + a[0] * model.y
     for i in range(1, r):
         total += a[i] * d[i - 1]
-    return ca.Function("g_r_hat", [model.y, model.ybar, model.u, model.theta], [total / b0],
-                       ["y", "ybar", "u", "theta"], ["v"])
+    return ca.Function("g_r_hat", [model.y, model.ybar, model.u, model.parameters], [total / b0],
+                       ["y", "ybar", "u", "p_hat"], ["v"])
 
 
 def is_affine(model: ApproximateModel) -> bool:
@@ -38,7 +39,7 @@ def _plain(d):
     return d
 
 
-def invert(g_hat: ca.Function, y, ybar, v, theta, divisor=_plain):
+def invert(g_hat: ca.Function, y, ybar, v, p_hat, divisor=_plain):
     """``u = g_r_hat^{-1}(y, ybar, v)`` for a map affine in u, symbolically (34).
 
     ``u = (v - g_r_hat(., 0)) / (d g_r_hat / d u)``. Returns ``(u, inverted)``,
@@ -46,13 +47,13 @@ def invert(g_hat: ca.Function, y, ybar, v, theta, divisor=_plain):
     before the division (the step passes one that avoids dividing by zero).
     """
     u = ca.SX.sym("u_inv")
-    g = g_hat(y, ybar, u, theta)
+    g = g_hat(y, ybar, u, p_hat)
     gain = ca.substitute(ca.jacobian(g, u), u, 0)
     g0 = ca.substitute(g, u, 0)
     return (v - g0) / divisor(gain), gain != 0
 
 
-def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance: float,
+def newton(g_hat: ca.Function, y, ybar, v, p_hat, u0, iterations: int, tolerance: float,
            divisor=_plain):
     """``u`` with ``g_r_hat(y, ybar, u) = v`` by a fixed number of Newton iterations from u0.
 
@@ -62,7 +63,7 @@ def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance
     ``divisor`` maps each slope before the division.
     """
     u = ca.SX.sym("u_newton")
-    g = g_hat(y, ybar, u, theta)
+    g = g_hat(y, ybar, u, p_hat)
     residual, slope = g - v, ca.jacobian(g, u)
     u_k = u0
     for _ in range(iterations):
@@ -72,6 +73,29 @@ def newton(g_hat: ca.Function, y, ybar, v, theta, u0, iterations: int, tolerance
     return u_k, ca.fabs(r) <= tolerance * (1.0 + ca.fabs(v))
 
 
-def hedge(g_hat: ca.Function, y, ybar, delta_c, delta_c_hat, theta):
+def hedge(g_hat: ca.Function, y, ybar, delta_c, delta_c_hat, p_hat):
     """``v_h = g_r_hat(., delta_c) - g_r_hat(., delta_c_hat)`` (35)."""
-    return g_hat(y, ybar, delta_c, theta) - g_hat(y, ybar, delta_c_hat, theta)
+    return g_hat(y, ybar, delta_c, p_hat) - g_hat(y, ybar, delta_c_hat, p_hat)
+
+
+def approximate_inversion(model: ApproximateModel, g_hat: ca.Function, y, ybar, v, p_hat,
+                          prev, iterations: int, tolerance: float):
+    """delta_c of (3)/(34): exact when the model is affine in u, else Newton from ``prev``.
+
+    When there is no inverse (zero control power) or Newton's residual test
+    fails, delta_c holds ``prev``, the last achievable command. Returns
+    ``(delta_c, inverted)``.
+    """
+    if is_affine(model):
+        delta_c, inverted = invert(g_hat, y, ybar, v, p_hat, safe_divisor)
+    else:
+        delta_c, inverted = newton(g_hat, y, ybar, v, p_hat, prev, iterations, tolerance,
+                                   safe_divisor)
+    return ca.if_else(inverted, delta_c, prev), inverted
+
+
+def actuator_estimate(delta_c, prev, rate_limit, magnitude_limit, sample_time: float):
+    """delta_c_hat of Fig. 5: delta_c after the known rate limit, then the magnitude limit."""
+    step_max = rate_limit * sample_time
+    return clamp(clamp(delta_c, prev - step_max, prev + step_max), -magnitude_limit,
+                 magnitude_limit)

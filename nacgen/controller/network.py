@@ -1,8 +1,8 @@
-"""The single-hidden-layer network (21), (26), (28) and its weight laws (27).
+"""The single-hidden-layer network (21), (26), (28), its input (25) and weight laws (27).
 
 Shapes, with ``n_mu`` the length of the input mu (25) including its bias 1:
-``V`` is n_mu x n2 (its first row holds the hidden biases b_v theta_v),
-``W`` is (n2 + 1) x 1 (its first entry is the output bias b_w theta_w).
+``V`` is n_mu x n2 (its first row holds the hidden biases b_v θ_v),
+``W`` is (n2 + 1) x 1 (its first entry is the output bias b_w θ_w).
 The hidden vector is augmented with that bias entry: ``sigma_bar = [1; sigma]``,
 and ``sigma'`` is (n2 + 1) x n2 with a zero first row (READING-NOTES).
 """
@@ -10,6 +10,8 @@ and ``sigma'`` is (n2 + 1) x n2 with a zero first row (READING-NOTES).
 from __future__ import annotations
 
 import casadi as ca
+
+from nacgen.controller.guard import safe_divisor
 
 
 def sigmoid(z, a: float):
@@ -49,3 +51,38 @@ def weight_rates(v_w, w_w, mu, xi, v0, w0, gamma_v, gamma_w, k, a: float):
     w_dot = -gamma_w * ((sigma_bar - ca.mtimes(sigma_prime, ca.mtimes(v_w.T, mu))) * xi
                         + k * (w_w - w0))
     return v_dot, w_dot
+
+
+def network_input(y, v_hist, y_hist, r: int, n1: int, spacing: int, y_scale: float,
+                  v_scale: float) -> ca.SX:
+    """mu of (25) with (8): ``[1, v(k-1), v(k-1-m), ..., y(k), y(k-m), ...]``, normalised.
+
+    n1 samples of y and n1 - r of v, ``m = spacing`` samples apart. The newest v
+    is v(k-1), where (25) has v(t): that breaks the algebraic loop v -> mu ->
+    v_ad -> v (the network never sees the pseudo-control it is computing).
+    """
+    v_samples = [v_hist[i * spacing] for i in range(n1 - r)]
+    y_samples = [y] + [y_hist[i * spacing - 1] for i in range(1, n1)]
+    return ca.vertcat(1.0, *[s / v_scale for s in v_samples], *[s / y_scale for s in y_samples])
+
+
+def shift_in(line: ca.SX, sample: ca.SX) -> ca.SX:
+    """A delay line of (25) advanced by one sample: ``[sample, line[0], ..., line[-2]]``."""
+    n = line.numel()
+    if n == 0:
+        return line
+    return ca.vertcat(sample, *[line[i] for i in range(n - 1)])
+
+
+def norm_bound(x, bound):
+    """``x`` scaled onto ``||x||_F <= bound`` when outside (NaN propagates to the guard)."""
+    norm = ca.sqrt(ca.sumsqr(x))
+    return x * ca.if_else(norm > bound, bound / safe_divisor(norm), 1.0)
+
+
+def weight_update(v_w, w_w, v_dot, w_dot, gate, v_bound, w_bound):
+    """(V, W) after one explicit Euler step of (27), each projected onto its norm ball.
+
+    ``gate`` is ``nn_enabled * T_s``: the weights are frozen when the network is off.
+    """
+    return norm_bound(v_w + gate * v_dot, v_bound), norm_bound(w_w + gate * w_dot, w_bound)

@@ -40,27 +40,14 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from nacgen.controller import inversion, network
+from nacgen.controller import guard, inversion, linear_parts, network
 from nacgen.controller.layout import Layout
 from nacgen.design.linear import LinearDesign, canonical
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
-#: Inputs y, ybar, y_c beyond this magnitude are rejected by the guard.
-INPUT_BOUND = 1e6
-#: Runtime parameters beyond this magnitude are rejected by the guard.
-PARAM_BOUND = 1e12
-#: An updated state entry beyond this magnitude counts as diverged.
-STATE_BOUND = 1e12
-
-#: Status bits (the ``status`` diagnostic is their sum).
-STATUS_INPUT_REJECTED = 1
-STATUS_UPDATE_REJECTED = 2
-STATUS_ACTUATOR_LIMITED = 4
-STATUS_INVERSION_FALLBACK = 8
-
-#: Runtime parameters besides the model's own (theta_hat), in order.
+#: Runtime parameters besides the model's own estimates, in order.
 BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
                "w_norm_bound", "magnitude_limit", "rate_limit")
 #: Diagnostics output, in order.
@@ -129,57 +116,22 @@ def initial_weights(spec: DesignSpec) -> tuple[np.ndarray, np.ndarray]:
     return v0, np.zeros(spec.network.n2 + 1)
 
 
-def _all_within(x: ca.SX, bound: float) -> ca.SX:
-    """1 when every entry is finite and within +-bound (false for NaN: no fmin/fmax)."""
-    ok = ca.SX(1)
-    for i in range(x.numel()):
-        ok = ca.logic_and(ok, ca.fabs(x[i]) <= bound)
-    return ok
-
-
-def _shift_in(line: ca.SX, sample: ca.SX) -> ca.SX:
-    """A delay line advanced by one sample: ``[sample, line[0], ..., line[-2]]``."""
-    n = line.numel()
-    if n == 0:
-        return line
-    return ca.vertcat(sample, *[line[i] for i in range(n - 1)])
-
-
-def clamp(x, lo, hi):
-    """``lo <= x <= hi`` by comparisons, so that NaN propagates (fmin/fmax would hide it)."""
-    return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
-
-
-def safe_divisor(d):
-    """``d``, or 1 where it is 0: SX ``if_else`` evaluates both branches, so a quotient
-    that a branch discards must still not divide by zero (the C must be free of it)."""
-    return ca.if_else(d != 0, d, 1.0)
-
-
-def norm_bound(x, bound):
-    """``x`` scaled onto ``||x||_F <= bound`` when outside (NaN propagates to the guard)."""
-    norm = ca.sqrt(ca.sumsqr(x))
-    return x * ca.if_else(norm > bound, bound / safe_divisor(norm), 1.0)
-
-
-def _mu(spec: DesignSpec, y, v_hist, y_hist) -> ca.SX:
-    """Network input (25): ``[1, v(k-1), v(k-1-m), ..., y(k), y(k-m), ...]``, normalised."""
-    r, n1, m = spec.relative_degree, spec.network.n1, spec.delay_samples
-    v_samples = [v_hist[i * m] for i in range(n1 - r)]
-    y_samples = [y] + [y_hist[i * m - 1] for i in range(1, n1)]
-    return ca.vertcat(1.0, *[s / spec.network.v_scale for s in v_samples],
-                      *[s / spec.network.y_scale for s in y_samples])
-
-
 def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> ControllerStep:
-    """The controller step of ``spec`` as an SX Function named ``<name>_step``."""
+    """The controller step of ``spec`` as an SX Function named ``<name>_step``.
+
+    One sample of the paper's loop, in this order: reference model and its
+    pseudo-control (30)/(13), tracking error and compensator (17), network input
+    (25) and output (21)/(28), pseudo-control (11), approximate inversion (34),
+    actuator estimate and hedge (35), linear updates with the observer (19)-(20),
+    weight laws (27), then the guard.
+    """
     if model.r != spec.relative_degree:
         raise DesignCheckError(f"the approximate model has relative degree {model.r}, "
                                f"the design declares {spec.relative_degree}")
     model.check()
     n_ybar = int(model.ybar.numel())
     s_layout = state_layout(spec)
-    p_layout = Layout(tuple((n, 1) for n in BASE_PARAMS + model.theta_names))
+    p_layout = Layout(tuple((n, 1) for n in BASE_PARAMS + model.parameter_names))
     v0, w0 = initial_weights(spec)
     n_mu, n2, ts = v0.shape[0], spec.network.n2, spec.sample_time
 
@@ -190,72 +142,48 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     params = ca.SX.sym("params", p_layout.size)
     x = s_layout.split(state)
     p = p_layout.split(params)
-    theta = ca.vertcat(*[p[n] for n in model.theta_names])
+    p_hat = ca.vertcat(*[p[n] for n in model.parameter_names])
     v_w = ca.reshape(x["V"], n_mu, n2)
     w_w = x["W"]
+    rm, comp, net = lin.reference_model, lin.compensator, spec.network
 
-    # Reference model (30) and its pseudo-control (13): v_rm = (y_rm^(r) + a . x_rm) / b0.
-    rm = lin.reference_model
     x_rm = x["x_rm"]
-    f_rm = -ca.mtimes(ca.DM(rm.alpha[None, :]), x_rm) + rm.alpha[0] * y_c
-    v_rm = (f_rm + ca.mtimes(ca.DM(lin.a[None, :]), x_rm)) / lin.b0
-    # Tracking error and compensator (17).
+    v_rm = linear_parts.reference_model_pseudo_control(rm, lin, x_rm, y_c)
     e = x_rm[0] - y
-    comp = lin.compensator
     eta = x["eta"]
-    v_dc = ca.mtimes(ca.DM(comp.c_c), eta) + float(comp.d_c[0, 0]) * e
-    # Network (21), (25), (28).
-    mu = _mu(spec, y, x["v_hist"], x["y_hist"])
-    a_sig = spec.network.activation_potential
-    v_ad = p["nn_enabled"] * network.output(v_w, w_w, mu, a_sig)
-    # Pseudo-control (11) and approximate inversion (34).
+    v_dc = linear_parts.compensator_output(comp, eta, e)
+    mu = network.network_input(y, x["v_hist"], x["y_hist"], spec.relative_degree, net.n1,
+                               spec.delay_samples, net.y_scale, net.v_scale)
+    v_ad = p["nn_enabled"] * network.output(v_w, w_w, mu, net.activation_potential)
     v = v_rm + v_dc - v_ad
     g_hat = inversion.pseudo_control_map(model, lin.b0, lin.a)
     prev = x["delta_c_hat"]
-    if inversion.is_affine(model):
-        delta_c, inverted = inversion.invert(g_hat, y, ybar, v, theta, safe_divisor)
-    else:
-        delta_c, inverted = inversion.newton(g_hat, y, ybar, v, theta, prev,
-                                             spec.inversion.newton_iterations,
-                                             spec.inversion.tolerance, safe_divisor)
-    delta_c = ca.if_else(inverted, delta_c, prev)  # fallback: hold the last command
-    # Actuator estimate (rate, then magnitude) and hedge (35).
-    step_max = p["rate_limit"] * ts
-    delta_c_hat = clamp(clamp(delta_c, prev - step_max, prev + step_max),
-                        -p["magnitude_limit"], p["magnitude_limit"])
-    v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, delta_c_hat, theta)
-    # Linear updates: reference model with hedge, compensator, observer (20).
-    x_rm_next = ca.mtimes(ca.DM(rm.discrete.phi), x_rm) + ca.mtimes(
-        ca.DM(rm.discrete.gamma), ca.vertcat(y_c, v_h))
-    eta_next = ca.mtimes(ca.DM(comp.discrete.phi), eta) + ca.mtimes(ca.DM(comp.discrete.gamma), e)
+    delta_c, inverted = inversion.approximate_inversion(
+        model, g_hat, y, ybar, v, p_hat, prev, spec.inversion.newton_iterations,
+        spec.inversion.tolerance)
+    delta_c_hat = inversion.actuator_estimate(delta_c, prev, p["rate_limit"],
+                                              p["magnitude_limit"], ts)
+    v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, delta_c_hat, p_hat)
     e_hat = x["E_hat"]
-    z = ca.vertcat(e, eta)
-    e_hat_next = ca.mtimes(ca.DM(lin.observer.phi), e_hat) + ca.mtimes(
-        ca.DM(lin.observer.gamma), z)
-    # Weight laws (27), one Euler step; frozen when the network is off.
-    xi = ca.mtimes(ca.mtimes(e_hat.T, ca.DM(lin.p)), ca.DM(lin.bbar))
+    xi = linear_parts.training_signal(lin, e_hat)
     v_dot, w_dot = network.weight_rates(v_w, w_w, mu, xi, ca.DM(v0), ca.DM(w0), p["gamma_v"],
-                                        p["gamma_w"], p["k"], a_sig)
-    gate = p["nn_enabled"] * ts
-    new = {
-        "x_rm": x_rm_next, "eta": eta_next, "E_hat": e_hat_next,
-        "V": norm_bound(v_w + gate * v_dot, p["v_norm_bound"]),
-        "W": norm_bound(w_w + gate * w_dot, p["w_norm_bound"]),
-        "v_hist": _shift_in(x["v_hist"], v),
-        "y_hist": _shift_in(x["y_hist"], y),
+                                        p["gamma_w"], p["k"], net.activation_potential)
+    v_next, w_next = network.weight_update(v_w, w_w, v_dot, w_dot, p["nn_enabled"] * ts,
+                                           p["v_norm_bound"], p["w_norm_bound"])
+    state_next = s_layout.join_sx({
+        "x_rm": linear_parts.reference_model_update(rm, x_rm, y_c, v_h),
+        "eta": linear_parts.compensator_update(comp, eta, e),
+        "E_hat": linear_parts.observer_update(lin, e_hat, e, eta),
+        "V": v_next, "W": w_next,
+        "v_hist": network.shift_in(x["v_hist"], v),
+        "y_hist": network.shift_in(x["y_hist"], y),
         "delta_c_hat": delta_c_hat,
-    }
-    state_next = s_layout.join_sx(new)
+    })
 
-    # Guard.
-    inputs_ok = ca.logic_and(_all_within(ca.vertcat(y, ybar, y_c), INPUT_BOUND),
-                             _range_ok(p))
-    update_ok = ca.logic_and(_all_within(state_next, STATE_BOUND), _all_within(delta_c, 1e300))
+    inputs_ok = guard.inputs_ok(y, ybar, y_c, p)
+    update_ok = guard.update_ok(state_next, delta_c)
     ok = ca.logic_and(inputs_ok, update_ok)
-    status = (STATUS_INPUT_REJECTED * ca.logic_not(inputs_ok)
-              + STATUS_UPDATE_REJECTED * ca.logic_and(inputs_ok, ca.logic_not(update_ok))
-              + STATUS_ACTUATOR_LIMITED * ca.logic_and(ok, delta_c_hat != delta_c)
-              + STATUS_INVERSION_FALLBACK * ca.logic_and(ok, ca.logic_not(inverted)))
+    status = guard.status_word(inputs_ok, update_ok, ok, delta_c_hat != delta_c, inverted)
     state_out = ca.if_else(ok, state_next, state)
     delta_out = ca.if_else(ok, delta_c, prev)
     diag = ca.vertcat(v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, status)
@@ -264,25 +192,18 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     fn = ca.Function(f"{spec.name}_step", [state, y, ybar, y_c, params],
                      [ca.densify(state_out), ca.densify(delta_out), ca.densify(diag)],
                      ["state", "y", "ybar", "y_c", "params"], ["state_next", "delta_c", "diag"])
-    defaults = p_layout.join({
+    return ControllerStep(fn, s_layout, p_layout, v0, w0, default_params(spec, model, p_layout),
+                          spec.delay_samples)
+
+
+def default_params(spec: DesignSpec, model: ApproximateModel, layout: Layout) -> np.ndarray:
+    """The runtime parameters' defaults: the design file's values and the model's nominal."""
+    return layout.join({
         "nn_enabled": 1.0, "hedging_enabled": 1.0,
         "gamma_v": spec.adaptation.gamma_v, "gamma_w": spec.adaptation.gamma_w,
         "k": spec.adaptation.k, "v_norm_bound": spec.adaptation.v_norm_bound,
         "w_norm_bound": spec.adaptation.w_norm_bound,
         "magnitude_limit": spec.actuator.magnitude_limit,
         "rate_limit": spec.actuator.rate_limit,
-        **dict(zip(model.theta_names, model.theta_nominal, strict=True)),
+        **dict(zip(model.parameter_names, model.parameter_nominal, strict=True)),
     })
-    return ControllerStep(fn, s_layout, p_layout, v0, w0, defaults, spec.delay_samples)
-
-
-def _range_ok(p: dict) -> ca.SX:
-    """Runtime parameters finite and in range: flags in [0, 1], gains >= 0, limits > 0."""
-    ok = _all_within(ca.vertcat(*p.values()), PARAM_BOUND)
-    for flag in ("nn_enabled", "hedging_enabled"):
-        ok = ca.logic_and(ok, ca.logic_and(p[flag] >= 0, p[flag] <= 1))
-    for gain in ("gamma_v", "gamma_w", "k"):
-        ok = ca.logic_and(ok, p[gain] >= 0)
-    for limit in ("magnitude_limit", "rate_limit", "v_norm_bound", "w_norm_bound"):
-        ok = ca.logic_and(ok, p[limit] > 0)
-    return ok
