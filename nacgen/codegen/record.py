@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 
 import casadi as ca
 import control as ct
 import numpy as np
 
-from nacgen.controller.step import DIAGNOSTICS
+from nacgen import __version__
+from nacgen.controller.status import Status
+from nacgen.controller.step import DIAGNOSTICS, ControllerStep
+from nacgen.design.linear import LinearDesign
+from nacgen.design.spec import DesignSpec
+from nacgen.errors import GenerationError
+from nacgen.plant.model import Plant, Signal
 
 
 def _matrix(m) -> list:
@@ -36,18 +43,23 @@ def _spec_dict(spec) -> dict:
     return plain(dataclasses.asdict(spec))
 
 
-def design_record(prepared) -> dict:
-    """A JSON-ready dict of the design behind ``prepared`` (a PreparedDesign)."""
-    lin, step = prepared.linear, prepared.step
+def _signal(signal: Signal) -> dict:
+    return {"name": signal.name, "unit": signal.unit, "scale": signal.scale}
+
+
+def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: ControllerStep,
+                  output: Signal) -> dict:
+    """A JSON-ready dict of a design: spec, plant facts, every matrix, the step's layouts."""
     rm, comp = lin.reference_model, lin.compensator
     obs = lin.abar - lin.k @ lin.cbar
     return {
-        "name": prepared.spec.name,
+        "generated_by": f"nacgen {__version__}: do not edit; regenerate with 'nacgen generate'",
+        "name": spec.name,
         "versions": {"casadi": ca.__version__, "control": ct.__version__},
-        "spec": _spec_dict(prepared.spec),
-        "plant": {"name": prepared.plant.name, "n": prepared.plant.n,
-                  "input_delay": prepared.plant.input_delay,
-                  "state_names": list(prepared.plant.state_names)},
+        "spec": _spec_dict(spec),
+        "plant": {"name": plant.name, "n": plant.n, "input_delay": plant.input_delay,
+                  "state_names": list(plant.state_names), "output": _signal(output),
+                  "input": _signal(plant.input_signal)},
         "g_d": {"num": _matrix(np.ravel(lin.g_d.num[0][0])),
                 "den": _matrix(np.ravel(lin.g_d.den[0][0]))},
         "reference_model": {"alpha": _matrix(rm.alpha), "A": _matrix(rm.a), "B": _matrix(rm.b),
@@ -66,10 +78,45 @@ def design_record(prepared) -> dict:
                  "param_layout": step.param_layout.to_record(),
                  "default_params": _matrix(step.default_params),
                  "initial_state": _matrix(step.initial_state()),
-                 "diagnostics": list(DIAGNOSTICS)},
+                 "diagnostics": list(DIAGNOSTICS),
+                 "status_bits": {bit.name: int(bit) for bit in Status}},
     }
 
 
+def _non_finite(obj, where: str = "") -> str | None:
+    """The path of the first non-finite number in a JSON-ready object, if any."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return where or "(top)"
+    if isinstance(obj, dict):
+        items = obj.items()
+    elif isinstance(obj, (list, tuple)):
+        items = ((f"[{i}]", v) for i, v in enumerate(obj))
+    else:
+        return None
+    for key, value in items:
+        found = _non_finite(value, f"{where}.{key}" if not str(key).startswith("[")
+                            else f"{where}{key}")
+        if found:
+            return found
+    return None
+
+
 def dumps(record: dict) -> str:
-    """Deterministic JSON text of a record."""
-    return json.dumps(record, indent=1, sort_keys=True) + "\n"
+    """Deterministic, strict JSON text of a record (``generated_by`` first).
+
+    Raises
+    ------
+    GenerationError
+        A number of the record is NaN or infinite (it would not be valid JSON).
+    """
+    bad = _non_finite(record)
+    if bad:
+        raise GenerationError(f"the design record holds a non-finite number at {bad.lstrip('.')}: "
+                              "a design value overflows (check the design file)")
+    head = {"generated_by": record["generated_by"]} if "generated_by" in record else {}
+    rest = {k: v for k, v in record.items() if k != "generated_by"}
+    text = json.dumps(rest, indent=1, sort_keys=True, allow_nan=False)
+    if head:
+        first = json.dumps(head, indent=1, allow_nan=False)
+        text = first[:-2] + ",\n" + text[2:]
+    return text + "\n"

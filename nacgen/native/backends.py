@@ -10,11 +10,13 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 import casadi as ca
 import numpy as np
 
-from nacgen.errors import BuildError
+from nacgen.errors import BuildError, NacgenError
+from nacgen.native.arrays import as_input, as_scalar
 from nacgen.native.library import build
 from nacgen.native.loader import CompiledFunction
 
@@ -33,6 +35,7 @@ class SymbolicStep:
         self.function = function
 
     def step(self, state, y, ybar, y_c, params):
+        """One sample: ``(state_next, delta_c, diag)``."""
         out = self.function.call([state, y, ybar, y_c, params])
         return np.array(out[0]).ravel(), float(out[1]), np.array(out[2]).ravel()
 
@@ -60,27 +63,28 @@ class CompiledStep:
         inputs, outputs = compiled.inputs, compiled.outputs
         tables = (compiled.pointer_table(inputs, outputs),
                   compiled.pointer_table([outputs[0], *inputs[1:]], [inputs[0], *outputs[1:]]))
-        self._calls = tuple((*t, compiled._iw, compiled._w, 0) for t in tables)
-        self._fn = compiled._fn
+        self._calls = tuple((*t, compiled.iw, compiled.w, 0) for t in tables)
+        self._fn = compiled.c_function
         self._parity = 0
 
     def step(self, state, y, ybar, y_c, params):
-        self._state[:] = state
-        self._y[0] = y
-        self._ybar[:self._n_ybar] = ybar
-        self._yc[0] = y_c
-        self._params[:] = params
+        """One sample: ``(state_next, delta_c, diag)``; every argument checked first."""
+        self._state[:] = as_input("state", state, self._state.shape, contiguous=False)
+        self._y[0] = as_scalar("y", y)
+        self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
+        self._yc[0] = as_scalar("y_c", y_c)
+        self._params[:] = as_input("params", params, self._params.shape, contiguous=False)
         self.compiled.call()
         return self._state_next.copy(), float(self._delta[0]), self._diag.copy()
 
     def reset(self, state) -> None:
         """Load the controller state for :meth:`advance`."""
-        self._state[:] = state
+        self._state[:] = as_input("state", state, self._state.shape, contiguous=False)
         self._parity = 0
 
     def set_params(self, params) -> None:
         """Runtime parameters for :meth:`advance`."""
-        self._params[:] = params
+        self._params[:] = as_input("params", params, self._params.shape, contiguous=False)
 
     @property
     def state(self) -> np.ndarray:
@@ -89,12 +93,10 @@ class CompiledStep:
 
     def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
         """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
-        self._y[0] = y
-        if self._n_ybar == 1:
-            self._ybar[0] = ybar[0]
-        elif self._n_ybar:
-            self._ybar[:self._n_ybar] = ybar
-        self._yc[0] = y_c
+        self._y[0] = as_scalar("y", y)
+        if self._n_ybar:
+            self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
+        self._yc[0] = as_scalar("y_c", y_c)
         if self._fn(*self._calls[self._parity]):
             raise BuildError(f"{self.compiled.name} returned an error code")
         self._parity ^= 1
@@ -109,10 +111,17 @@ def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledS
     return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out))
 
 
-def make_backend(kind: str, function: ca.Function, generated_dir: str | Path):
-    """``"compiled"`` or ``"symbolic"`` backend of ``function``."""
+def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
+                 generated_dir: str | Path):
+    """``"compiled"`` or ``"symbolic"`` backend of ``function``.
+
+    Raises
+    ------
+    NacgenError
+        An unknown kind.
+    """
     if kind == "symbolic":
         return SymbolicStep(function)
     if kind == "compiled":
         return load_compiled(function, generated_dir)
-    raise ValueError(f"unknown backend {kind!r} (compiled or symbolic)")
+    raise NacgenError(f"unknown backend {kind!r} (compiled or symbolic)")

@@ -1,25 +1,75 @@
-"""ctypes wrappers of the generated C drivers (``NAME_sim.h``): whole runs, step loops, batches."""
+"""ctypes wrappers of the generated C drivers (``NAME_sim.h``): whole runs, step loops, batches.
+
+Every array is checked against the layouts before its pointer reaches the C
+(:mod:`nacgen.native.arrays`); the run settings are a ``ctypes.Structure``
+built from the same field list as the C struct
+(:data:`nacgen.codegen.interface.RUN_SETTINGS_FIELDS`), and a non-zero return
+code is reported with its meaning (:data:`~nacgen.codegen.interface.DRIVER_ERRORS`).
+"""
 
 from __future__ import annotations
 
 import ctypes
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from nacgen.errors import BuildError
+from nacgen.codegen.interface import NORMS, RUN_SETTINGS_FIELDS, driver_error_message
+from nacgen.errors import BuildError, NacgenError
+from nacgen.native.arrays import as_count, as_input, as_output, as_rows, as_scalar
 from nacgen.native.loader import CompiledFunction
 
 _real_p = ctypes.POINTER(ctypes.c_double)
 _ll = ctypes.c_longlong
+_CTYPES = {"double": ctypes.c_double, "long long": ctypes.c_longlong}
+#: Largest count of runs, steps or controllers in one call.
+MAX_COUNT = 2 ** 40
+
+
+class RunSettings(ctypes.Structure):
+    """``NAME_run_settings`` of the generated header: one closed-loop run's settings."""
+
+    _fields_ = [(name, _CTYPES[ctype]) for name, ctype, _ in RUN_SETTINGS_FIELDS]
+
+
+_NORM_COLUMN = {name: i for i, (name, _) in enumerate(NORMS)}
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Outputs of ``NAME_sim`` for n runs of m steps (row = run)."""
+
+    y: np.ndarray  # (n, m)
+    delta_c: np.ndarray  # (n, m)
+    delta_applied: np.ndarray  # (n, m)
+    diag: np.ndarray  # (n, m, NDIAG)
+    norms: np.ndarray  # (n, m, NNORMS)
+    state: np.ndarray  # (n, NX), the final controller states
+
+    def norm(self, name: str) -> np.ndarray:
+        """One column of the per-step norms by name (``W_NORM``, ``V_MAX_ABS``...)."""
+        return self.norms[:, :, _NORM_COLUMN[name]]
+
+    @property
+    def w_norm(self) -> np.ndarray:
+        return self.norm("W_NORM")
+
+    @property
+    def v_norm(self) -> np.ndarray:
+        return self.norm("V_NORM")
+
+    @property
+    def w_max(self) -> np.ndarray:
+        return self.norm("W_MAX_ABS")
+
+    @property
+    def v_max(self) -> np.ndarray:
+        return self.norm("V_MAX_ABS")
 
 
 def _ptr(a: np.ndarray | None):
     return None if a is None else a.ctypes.data_as(_real_p)
-
-
-def _f64(a) -> np.ndarray:
-    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 class CompiledDrivers:
@@ -47,54 +97,73 @@ class CompiledDrivers:
             self._batch = getattr(lib, f"{design_name}_step_batch")
         except AttributeError as exc:
             raise BuildError(f"{self.library.name} lacks the drivers ({exc})") from None
-        self._sim.argtypes = [_ll, _ll] + [_real_p] * 12
+        self._sim.argtypes = ([_ll, _ll] + [_real_p] * 5 + [ctypes.POINTER(RunSettings)]
+                              + [_real_p] * 6)
         self._loop.argtypes = [_ll, _real_p, ctypes.c_double, _real_p, ctypes.c_double, _real_p,
                                _real_p]
         self._batch.argtypes = [_ll] + [_real_p] * 8
         for fn in (self._sim, self._loop, self._batch):
             fn.restype = ctypes.c_int
 
-    def _check(self, code: int, what: str) -> None:
+    @staticmethod
+    def _check(code: int, what: str) -> None:
         if code != 0:
-            raise BuildError(f"{what} returned error code {code}")
+            raise BuildError(f"{what} returned error code {code} ({driver_error_message(code)})")
 
-    def sim(self, plant_x0, state0, params, y_c, actuator, noise=None) -> dict:
+    def sim(self, plant_x0, state0, params, y_c, settings: list[RunSettings], noise=None
+            ) -> SimResult:
         """n independent closed-loop runs of ``y_c.shape[1]`` steps; arrays per run in rows.
 
-        ``actuator`` rows: magnitude limit, rate limit, delay (RK4 steps), sample
-        time, input disturbance.
+        Parameters
+        ----------
+        plant_x0, state0, params : array (n, NX_PLANT), (n, NX), (n, NP)
+        y_c : array (n, m)
+            The command of every run at every sample.
+        settings : list of RunSettings
+            One per run.
+        noise : array (n, m, 1 + NYBAR), optional
+            Measurement noise added to y and ybar.
+
+        Raises
+        ------
+        NacgenError
+            An array of the wrong shape, dtype or layout, or a settings list of
+            the wrong length.
+        BuildError
+            The driver returns an error (its meaning in the message).
         """
-        y_c = _f64(np.atleast_2d(y_c))
-        n_runs, n_steps = y_c.shape
-        plant_x0, state0, params = (_f64(np.atleast_2d(a)) for a in (plant_x0, state0, params))
-        actuator = _f64(np.atleast_2d(actuator))
-        noise = None if noise is None else _f64(noise)
-        shapes = {"plant_x0": (n_runs, self.n_plant), "state0": (n_runs, self.nx),
-                  "params": (n_runs, self.np_), "actuator": (n_runs, 5)}
-        for what, arr in (("plant_x0", plant_x0), ("state0", state0), ("params", params),
-                          ("actuator", actuator)):
-            if arr.shape != shapes[what]:
-                raise ValueError(f"{what} has shape {arr.shape}, expected {shapes[what]}")
-        if noise is not None and noise.shape != (n_runs, n_steps, 1 + self.n_ybar):
-            raise ValueError(f"noise has shape {noise.shape}")
-        out = {"y": np.zeros((n_runs, n_steps)), "delta_c": np.zeros((n_runs, n_steps)),
-               "delta_applied": np.zeros((n_runs, n_steps)),
-               "diag": np.zeros((n_runs, n_steps, self.n_diag)),
-               "norms": np.zeros((n_runs, n_steps, 4)), "state": np.zeros((n_runs, self.nx))}
+        y_c = as_rows("y_c", y_c)
+        n_runs, n_steps = (as_count("runs", y_c.shape[0], MAX_COUNT),
+                           as_count("steps", y_c.shape[1], MAX_COUNT))
+        plant_x0 = as_input("plant_x0", plant_x0, (n_runs, self.n_plant))
+        state0 = as_input("state0", state0, (n_runs, self.nx))
+        params = as_input("params", params, (n_runs, self.np_))
+        if noise is not None:
+            noise = as_input("noise", noise, (n_runs, n_steps, 1 + self.n_ybar))
+        if not isinstance(settings, (list, tuple)) or len(settings) != n_runs \
+                or not all(isinstance(s, RunSettings) for s in settings):
+            raise NacgenError(f"settings: expected a list of {n_runs} RunSettings")
+        table = (RunSettings * n_runs)(*settings)
+        out = SimResult(np.zeros((n_runs, n_steps)), np.zeros((n_runs, n_steps)),
+                        np.zeros((n_runs, n_steps)), np.zeros((n_runs, n_steps, self.n_diag)),
+                        np.zeros((n_runs, n_steps, len(NORMS))), np.zeros((n_runs, self.nx)))
         code = self._sim(n_runs, n_steps, _ptr(plant_x0), _ptr(state0), _ptr(params), _ptr(y_c),
-                         _ptr(noise), _ptr(actuator), _ptr(out["y"]), _ptr(out["delta_c"]),
-                         _ptr(out["delta_applied"]), _ptr(out["diag"]), _ptr(out["norms"]),
-                         _ptr(out["state"]))
+                         _ptr(noise), table, _ptr(out.y), _ptr(out.delta_c),
+                         _ptr(out.delta_applied), _ptr(out.diag), _ptr(out.norms),
+                         _ptr(out.state))
         self._check(code, "closed-loop driver")
         return out
 
     def step_loop(self, n_steps: int, state, y: float, ybar, y_c: float, params):
         """``n_steps`` controller steps in C with fixed inputs; the final state and delta_c."""
-        state = _f64(state).copy()
-        ybar = _f64(np.resize(ybar, max(self.n_ybar, 1)))
+        n_steps = as_count("n_steps", n_steps, MAX_COUNT)
+        state = as_input("state", state, (self.nx,)).copy()
+        ybar = as_input("ybar", ybar, (self.n_ybar,))
+        ybar = ybar if self.n_ybar else np.zeros(1)
+        params = as_input("params", params, (self.np_,))
         delta = np.zeros(1)
-        self._check(self._loop(n_steps, _ptr(state), y, _ptr(ybar), y_c, _ptr(_f64(params)),
-                               _ptr(delta)), "step loop")
+        self._check(self._loop(n_steps, _ptr(state), as_scalar("y", y), _ptr(ybar),
+                               as_scalar("y_c", y_c), _ptr(params), _ptr(delta)), "step loop")
         return state, float(delta[0])
 
     def step_batch(self, state, y, ybar, y_c, params, out=None):
@@ -104,16 +173,19 @@ class CompiledDrivers:
         (n, NX), (n,), (n, NDIAG) to be filled (a campaign reuses them instead of
         allocating about 1.3 kB per controller and call); they are returned.
         """
-        state, params = _f64(np.atleast_2d(state)), _f64(np.atleast_2d(params))
-        n = state.shape[0]
-        y, y_c = _f64(y), _f64(y_c)
-        ybar = _f64(np.reshape(ybar, (n, self.n_ybar))) if self.n_ybar else np.zeros((n, 1))
+        state = as_rows("state", state, self.nx)
+        n = as_count("controllers", state.shape[0], MAX_COUNT)
+        y, y_c = as_input("y", y, (n,)), as_input("y_c", y_c, (n,))
+        ybar = as_input("ybar", ybar, (n, self.n_ybar))
+        ybar = ybar if self.n_ybar else np.zeros((n, 1))
+        params = as_input("params", params, (n, self.np_))
         if out is None:
             out = (np.zeros((n, self.nx)), np.zeros(n), np.zeros((n, self.n_diag)))
-        shapes = ((n, self.nx), (n,), (n, self.n_diag))
-        if any(o.shape != sh or o.dtype != np.float64 or not o.flags.c_contiguous
-               for o, sh in zip(out, shapes, strict=True)):
-            raise ValueError(f"out must be contiguous float64 arrays of shapes {shapes}")
+        if not isinstance(out, (list, tuple)) or len(out) != 3:
+            raise NacgenError("out: expected (state_next, delta_c, diag)")
+        out = tuple(as_output(name, o, shape) for name, o, shape in zip(
+            ("state_next", "delta_c", "diag"), out, ((n, self.nx), (n,), (n, self.n_diag)),
+            strict=True))
         self._check(self._batch(n, _ptr(state), _ptr(y), _ptr(ybar), _ptr(y_c), _ptr(params),
                                 *map(_ptr, out)), "step batch")
         return out

@@ -105,17 +105,17 @@ class CompiledFunction:
         self._n_arg, self._n_res = max(sz_arg, len(sizes_in)), max(sz_res, len(sizes_out))
         self.inputs = [np.zeros(max(n, 1)) for n in sizes_in]
         self.outputs = [np.zeros(max(n, 1)) for n in sizes_out]
-        self._iw = (ctypes.c_longlong * max(sz_iw, 1))()
-        self._w = (ctypes.c_double * max(sz_w, 1))()
+        self.iw = (ctypes.c_longlong * max(sz_iw, 1))()
+        self.w = (ctypes.c_double * max(sz_w, 1))()
         self._arg, self._res = self.pointer_table(self.inputs, self.outputs)
         self.sizes_in = tuple(sizes_in)
         fn = getattr(lib, name)
         # The exact types of the tables passed: ctypes then converts by an identity
         # check (about 0.6 us less per call than POINTER(POINTER(c_double)) would cost).
-        fn.argtypes = [type(self._arg), type(self._res), type(self._iw), type(self._w),
+        fn.argtypes = [type(self._arg), type(self._res), type(self.iw), type(self.w),
                        ctypes.c_int]
         fn.restype = ctypes.c_int
-        self._fn = fn
+        self.c_function = fn
 
     def pointer_table(self, inputs: list[np.ndarray], outputs: list[np.ndarray]):
         """``(arg, res)`` pointer arrays over the given buffers, for :meth:`call_with`.
@@ -132,6 +132,6 @@ class CompiledFunction:
 
     def call(self) -> None:
         """Evaluate on the current contents of :attr:`inputs` into :attr:`outputs`."""
-        if self._fn(self._arg, self._res, self._iw, self._w, 0) != 0:
+        if self.c_function(self._arg, self._res, self.iw, self.w, 0) != 0:
             raise BuildError(f"{self.name} returned an error code")
 

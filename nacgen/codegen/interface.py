@@ -1,0 +1,133 @@
+"""The named C interface of a design's drivers: macros, the run-settings struct, error codes.
+
+One description serves both sides: :func:`macros` and :func:`settings_struct`
+render the generated header ``NAME_sim.h``, and :mod:`nacgen.native.drivers`
+builds its ``ctypes.Structure`` from :data:`RUN_SETTINGS_FIELDS` and its error
+messages from :data:`DRIVER_ERRORS`, so C and Python cannot drift apart. Macro
+names are upper case and prefixed by the design name (``R50_PITCH_NX``), as in
+acados's ``NAME_NX`` and cvxpygen's workspace header.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from nacgen.controller.layout import Layout
+from nacgen.controller.status import Status
+
+#: Fields of ``NAME_run_settings``, one closed-loop run's settings: (name, C type, meaning).
+RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("magnitude_limit", "double", "true actuator: |achieved command| bound"),
+    ("rate_limit", "double", "true actuator: |rate of the achieved command| bound, per s"),
+    ("sample_time", "double", "controller sample time, s (the rate limit's step)"),
+    ("input_disturbance", "double", "added to the achieved command before the delay"),
+    ("delay_substeps", "long long", "input delay in RK4 substeps, 0..MAX_DELAY"),
+)
+
+#: Columns of the drivers' per-step norms output (``out_norms``): (name, meaning).
+NORMS: tuple[tuple[str, str], ...] = (
+    ("W_NORM", "||W||_F after the step"), ("W_MAX_ABS", "max |W_i| after the step"),
+    ("V_NORM", "||V||_F after the step"), ("V_MAX_ABS", "max |V_ij| after the step"),
+)
+
+
+@dataclass(frozen=True)
+class DriverError:
+    """One return code of the drivers."""
+
+    code: int
+    name: str
+    message: str
+
+
+#: Return codes of the drivers (0 is success); the enum ``NAME_driver_status``.
+DRIVER_ERRORS: tuple[DriverError, ...] = (
+    DriverError(0, "OK", "success"),
+    DriverError(1, "ERR_SETTINGS", "a run setting is out of range (delay_substeps outside "
+                "0..MAX_DELAY, or a limit, sample time or disturbance not finite or not > 0)"),
+    DriverError(2, "ERR_STEP", "the controller step returned an error"),
+    DriverError(3, "ERR_PLANT", "the plant function returned an error"),
+)
+
+
+def driver_error_message(code: int) -> str:
+    """What a driver's return code means."""
+    for err in DRIVER_ERRORS:
+        if err.code == code:
+            return f"{err.name}: {err.message}"
+    return f"unknown error code {code}"
+
+
+def prefix(design_name: str) -> str:
+    """The macro prefix of a design: its name in upper case."""
+    return design_name.upper()
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """The sizes a design's drivers are generated for."""
+
+    nx: int  # controller state
+    np: int  # runtime parameters
+    nybar: int  # measured outputs besides y
+    ndiag: int  # diagnostics
+    nx_plant: int  # plant state
+    substeps: int  # RK4 substeps per controller sample
+    max_delay: int  # largest input delay, RK4 substeps
+    sample_time: float  # the design's controller sample time, s
+
+
+def _define(name: str, value, comment: str = "") -> str:
+    text = f"#define {name} {value}"
+    return f"{text:<44} /* {comment} */" if comment else text
+
+
+def macros(design_name: str, sizes: Sizes, state: Layout, params: Layout,
+           diagnostics: tuple[str, ...]) -> str:
+    """The ``#define`` block of ``NAME_sim.h``: sizes, layouts, indices, status bits."""
+    p = prefix(design_name)
+    lines = ["/* sizes */",
+             _define(f"{p}_NX", sizes.nx, "controller state entries"),
+             _define(f"{p}_NP", sizes.np, "runtime parameters"),
+             _define(f"{p}_NYBAR", sizes.nybar, "measured outputs besides y"),
+             _define(f"{p}_NDIAG", sizes.ndiag, "diagnostics"),
+             _define(f"{p}_NX_PLANT", sizes.nx_plant, "plant state entries"),
+             _define(f"{p}_SUBSTEPS", sizes.substeps, "RK4 substeps per controller sample"),
+             _define(f"{p}_MAX_DELAY", sizes.max_delay, "largest input delay, RK4 substeps"),
+             _define(f"{p}_SAMPLE_TIME", repr(sizes.sample_time), "controller sample time, s"),
+             _define(f"{p}_NNORMS", len(NORMS), "columns of out_norms"),
+             "", "/* controller state: offset and size of each segment */"]
+    for entry in state.to_record():
+        name = f"{p}_STATE_{entry['name'].upper()}"
+        lines += [_define(f"{name}_OFFSET", entry["offset"]), _define(f"{name}_SIZE",
+                                                                      entry["size"])]
+    lines += ["", "/* runtime parameters: index */"]
+    lines += [_define(f"{p}_PARAM_{e['name'].upper()}", e["offset"])
+              for e in params.to_record()]
+    lines += ["", "/* diagnostics: index */"]
+    lines += [_define(f"{p}_DIAG_{name.upper()}", i) for i, name in enumerate(diagnostics)]
+    lines += ["", "/* bits of the STATUS diagnostic */"]
+    lines += [_define(f"{p}_STATUS_{bit.name}", int(bit), bit.meaning) for bit in Status]
+    lines += ["", "/* columns of out_norms */"]
+    lines += [_define(f"{p}_{name}", i, meaning) for i, (name, meaning) in enumerate(NORMS)]
+    return "\n".join(lines)
+
+
+def settings_struct(design_name: str) -> str:
+    """``typedef struct {...} NAME_run_settings;`` from :data:`RUN_SETTINGS_FIELDS`."""
+    lines = ["typedef struct {"]
+    for name, ctype, meaning in RUN_SETTINGS_FIELDS:
+        lines.append(f"  {f'{ctype} {name};':<28} /* {meaning} */")
+    lines.append(f"}} {design_name}_run_settings;")
+    return "\n".join(lines)
+
+
+def error_enum(design_name: str) -> str:
+    """``typedef enum {...} NAME_driver_status;`` from :data:`DRIVER_ERRORS`."""
+    p = prefix(design_name)
+    lines = ["typedef enum {"]
+    for i, err in enumerate(DRIVER_ERRORS):
+        comma = "," if i + 1 < len(DRIVER_ERRORS) else ""
+        lines.append(f"  {f'{p}_{err.name} = {err.code}{comma}':<28} /* {err.message} */")
+    lines.append(f"}} {design_name}_driver_status;")
+    return "\n".join(lines)

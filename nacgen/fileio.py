@@ -1,0 +1,286 @@
+"""Crash-safe writing: every file and folder nacgen writes goes through this module.
+
+* :func:`write_file` writes one file: a temporary sibling, ``fsync``, then
+  ``os.replace`` onto the target, so a reader sees the old or the new file.
+* :func:`write_folder` writes a folder of files: a complete temporary sibling
+  folder, then an atomic exchange with the old folder (Linux ``renameat2`` with
+  ``RENAME_EXCHANGE``), then the old one is removed. A kill at any instant
+  leaves the old or the new complete folder at the target, never neither.
+  Where the exchange is not available, two renames are used, and the next run
+  puts an orphaned old folder back before doing anything else.
+
+Temporary and old entries are named ``.nacgen-tmp-<pid>-<name>`` and
+``.nacgen-old-<pid>-<name>``; the next write to the same target removes those
+whose process is gone (the litter of an interrupted run).
+
+A folder written here holds a manifest, :data:`MANIFEST` (the file names and
+their SHA-256). An existing target is replaced only when it is a folder nacgen
+wrote (it has the manifest), is empty, or holds only files of the names about to
+be written (a folder of an older nacgen); anything else (a file, a folder with
+files of the user's) is refused before anything moves. Files get the mode the
+umask gives (``0o666 & ~umask``, folders ``0o777 & ~umask``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import errno
+import hashlib
+import json
+import math
+import os
+import shutil
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from nacgen.errors import GenerationError
+
+#: The manifest of a folder nacgen wrote.
+MANIFEST = ".nacgen-manifest.json"
+TMP_PREFIX = ".nacgen-tmp-"
+OLD_PREFIX = ".nacgen-old-"
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+#: Test hook: called with a label before every file operation of the writers.
+_before_operation: Callable[[str], None] | None = None
+
+
+def _step(label: str) -> None:
+    if _before_operation is not None:
+        _before_operation(label)
+
+
+def umask() -> int:
+    """The process's umask (read without changing it where /proc allows)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _owner_pid(entry: str, prefix: str, name: str) -> int | None:
+    """The pid in ``<prefix><pid>-<name>``, or None if ``entry`` is not of that form."""
+    if not entry.startswith(prefix) or not entry.endswith(f"-{name}"):
+        return None
+    pid = entry[len(prefix):-len(name) - 1]
+    return int(pid) if pid.isdigit() else None
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+            path.unlink()
+
+
+def clean_litter(target: Path) -> None:
+    """Remove what interrupted runs left beside ``target``; put an orphaned old folder back.
+
+    An old folder whose process is gone and whose target is missing was moved
+    aside by the two-rename fallback just before the process died: it is the
+    last complete version and is renamed back.
+    """
+    parent, name = target.parent, target.name
+    if not parent.is_dir():
+        return
+    for entry in sorted(os.listdir(parent)):
+        for prefix in (TMP_PREFIX, OLD_PREFIX):
+            pid = _owner_pid(entry, prefix, name)
+            if pid is None or _pid_alive(pid):
+                continue
+            path = parent / entry
+            if prefix == OLD_PREFIX and not target.exists():
+                os.replace(path, target)
+            else:
+                _remove(path)
+
+
+def _fsync_dir(folder: Path) -> None:
+    with contextlib.suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def _write_bytes(path: Path, data: bytes, mode: int) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, mode)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    os.chmod(path, mode)  # O_CREAT applied the umask already; be explicit for odd umasks
+
+
+def _describe(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+def write_file(path: str | Path, data: bytes | str) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary sibling, fsync, replace).
+
+    Raises
+    ------
+    GenerationError
+        The folder is not writable, or ``path`` is a folder.
+    """
+    path = Path(path)
+    data = data.encode() if isinstance(data, str) else data
+    if path.is_dir():
+        raise GenerationError(f"cannot write {path}: it is a folder")
+    tmp = path.parent / f"{TMP_PREFIX}{os.getpid()}-{path.name}"
+    try:
+        clean_litter(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _step(f"write {path.name}")
+        _remove(tmp)
+        _write_bytes(tmp, data, 0o666 & ~umask())
+        _step(f"replace {path.name}")
+        os.replace(tmp, path)
+        _fsync_dir(path.parent)
+    except OSError as exc:
+        _remove(tmp)
+        raise GenerationError(f"cannot write {path} ({_describe(exc)})") from None
+    return path
+
+
+def finite_or_none(obj):
+    """``obj`` with every non-finite float replaced by None (strict JSON has no NaN)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_or_none(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_or_none(v) for v in obj]
+    return obj
+
+
+def json_text(obj, indent: int | None = None) -> str:
+    """Strict JSON of ``obj``: non-finite numbers as ``null``."""
+    return json.dumps(finite_or_none(obj), indent=indent, allow_nan=False)
+
+
+def manifest(files: Mapping[str, bytes]) -> bytes:
+    """The manifest of a folder of ``files``: their names and SHA-256."""
+    digests = {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())}
+    return (json.dumps({"written_by": "nacgen", "files": digests}, indent=1) + "\n").encode()
+
+
+def replaceable(target: Path, names: set[str]) -> None:
+    """Refuse a target that nacgen must not replace (see the module docstring).
+
+    Raises
+    ------
+    GenerationError
+        ``target`` exists and is not a folder, or holds files nacgen did not write.
+    """
+    if not target.exists() and not target.is_symlink():
+        return
+    if target.is_symlink() or not target.is_dir():
+        raise GenerationError(f"{target} exists and is not a folder: choose another output "
+                              f"folder or remove it")
+    entries = set(os.listdir(target))
+    if MANIFEST in entries:
+        return
+    foreign = sorted(entries - names)
+    if foreign:
+        raise GenerationError(f"{target} holds files nacgen did not write (e.g. {foreign[0]!r}): "
+                              f"choose another output folder or remove it")
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux renameat2); False where not supported."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    fn.restype = ctypes.c_int
+    if fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EXDEV):
+        return False
+    raise OSError(err, os.strerror(err))
+
+
+def _swap_in(tmp: Path, target: Path) -> None:
+    """Put the complete folder ``tmp`` at ``target``; remove the old one."""
+    if not target.exists():
+        _step(f"rename {target.name}")
+        os.replace(tmp, target)
+        return
+    _step(f"exchange {target.name}")
+    if _exchange(tmp, target):
+        _fsync_dir(target.parent)
+        _step(f"remove old {target.name}")
+        shutil.rmtree(tmp)
+        return
+    old = target.parent / f"{OLD_PREFIX}{os.getpid()}-{target.name}"
+    _step(f"move old {target.name}")
+    os.replace(target, old)
+    _step(f"rename {target.name}")
+    os.replace(tmp, target)
+    _step(f"remove old {target.name}")
+    shutil.rmtree(old)
+
+
+def write_folder(target: str | Path, files: Mapping[str, bytes | str]) -> Path:
+    """Replace the folder ``target`` by one holding exactly ``files`` (name -> content).
+
+    Crash-safe: see the module docstring. The folder gets a :data:`MANIFEST`.
+
+    Raises
+    ------
+    GenerationError
+        ``target`` must not be replaced (:func:`replaceable`), or a file
+        operation fails; nothing is left half-written.
+    """
+    target = Path(target)
+    data = {name: (c.encode() if isinstance(c, str) else c) for name, c in files.items()}
+    for name in data:
+        if name != Path(name).name or name in ("", ".", "..") or name.startswith(".nacgen"):
+            raise GenerationError(f"cannot write {name!r} into a folder: not a plain file name")
+    tmp = target.parent / f"{TMP_PREFIX}{os.getpid()}-{target.name}"
+    try:
+        clean_litter(target)
+        replaceable(target, set(data))
+        target.parent.mkdir(parents=True, exist_ok=True)
+        _remove(tmp)
+        _step(f"create {tmp.name}")
+        os.mkdir(tmp, 0o777 & ~umask())
+        mode = 0o666 & ~umask()
+        for name, content in {**data, MANIFEST: manifest(data)}.items():
+            _step(f"write {name}")
+            _write_bytes(tmp / name, content, mode)
+        _fsync_dir(tmp)
+        _swap_in(tmp, target)
+    except OSError as exc:
+        _remove(tmp)
+        raise GenerationError(f"cannot write {target} ({_describe(exc)})") from None
+    return target
