@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 
 from nacgen import pipeline
-from nacgen.bench import format_report, run_bench
+from nacgen.bench import format_report, project_baselines, run_bench
 
 HERE = Path(__file__).resolve().parent
 DESIGN = HERE.parent / "design" / "r50_pitch.toml"
@@ -23,7 +23,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed repetitions (median)")
     parser.add_argument("--out", default=str(HERE / "results.json"), help="JSON file to write")
     args = parser.parse_args()
-    result = run_bench(pipeline.prepare(DESIGN), repeats=args.repeats)
+    design = pipeline.prepare(DESIGN)
+    result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design))
     print(format_report(result))
     Path(args.out).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")

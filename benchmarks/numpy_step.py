@@ -1,5 +1,8 @@
 """The controller step written directly in numpy: the benchmark's like-for-like baseline.
 
+Not library code: a benchmark baseline (``nacgen bench`` loads it from a checkout's
+``benchmarks/`` folder) and a test oracle (``tests/``).
+
 ``ReferenceStep(prepared).step(state, y, ybar, y_c, params) -> (state_next, delta_c, diag)``
 computes the same sample as :mod:`nacgen.controller.step` (equations (11)-(35)),
 the way a user would write it with numpy and no code generation: the same
@@ -13,9 +16,9 @@ What it supports
 The approximate model must be affine in u (inverted exactly by (34); the
 Newton inversion of non-affine models is not implemented here), and there
 must be a hand-written numpy counterpart of its derivatives: a function
-``(y, ybar, theta) -> (base, gain)`` with
+``(y, ybar, estimates) -> (base, gain)`` with
 ``[y', ..., y^(r)] = base + [0, ..., 0, gain] u``. :data:`NUMPY_MODELS` holds
-one for the R-50 model (33), ``nacgen.plant.r50:pitch_model``; another can be
+one for the R-50 model (33), ``r50_pitch_plant.py:model``; another can be
 passed as ``derivatives=``. At construction the numpy model is compared with
 the design's CasADi model at random points, so a wrong or missing one raises
 :class:`~nacgen.errors.DesignCheckError` instead of benchmarking something else.
@@ -29,19 +32,14 @@ import casadi as ca
 import numpy as np
 
 from nacgen.controller import inversion
-from nacgen.controller.step import (
-    DIAGNOSTICS,
-    INPUT_BOUND,
-    PARAM_BOUND,
-    STATE_BOUND,
-    STATUS_ACTUATOR_LIMITED,
-    STATUS_INPUT_REJECTED,
-    STATUS_INVERSION_FALLBACK,
-    STATUS_UPDATE_REJECTED,
-    network_sizes,
-)
+from nacgen.controller.guard import INPUT_BOUND, PARAM_BOUND, STATE_BOUND
+from nacgen.controller.status import Status
+from nacgen.controller.step import DIAGNOSTICS, network_sizes
 from nacgen.errors import DesignCheckError
-from nacgen.plant import r50
+
+#: The R-50 actuator time constant tau, s (design/r50_pitch_plant.py; the check against
+#: the design's CasADi model at construction catches a mismatch).
+R50_TAU = 0.04
 
 #: ``(y, ybar, theta) -> (base, gain)``: the model's derivatives at u = 0 and du-gain of y^(r).
 Derivatives = Callable[[float, np.ndarray, np.ndarray], tuple[np.ndarray, float]]
@@ -52,11 +50,11 @@ def r50_pitch_derivatives(y: float, ybar: np.ndarray, theta: np.ndarray
     """The R-50 model (33) in numpy: ``[q, M_q q, M_q^2 q] + [0, 0, M_delta / tau] u``."""
     q = ybar[0]
     m_q, m_d = theta[0], theta[1]
-    return np.array([q, m_q * q, m_q * m_q * q]), m_d / r50.TAU
+    return np.array([q, m_q * q, m_q * m_q * q]), m_d / R50_TAU
 
 
 #: Hand-written numpy models, by the design file's ``model`` reference.
-NUMPY_MODELS: dict[str, Derivatives] = {"nacgen.plant.r50:pitch_model": r50_pitch_derivatives}
+NUMPY_MODELS: dict[str, Derivatives] = {"r50_pitch_plant.py:model": r50_pitch_derivatives}
 
 #: Largest relative difference accepted between the numpy and the CasADi model.
 MODEL_TOLERANCE = 1e-12
@@ -108,7 +106,7 @@ class ReferenceStep:
         self._slices = step.state_layout.slices()
         p_slices = step.param_layout.slices()
         self._p = {name: s.start for name, s in p_slices.items()}
-        self._theta = [p_slices[n].start for n in model.theta_names]
+        self._theta = [p_slices[n].start for n in model.parameter_names]
         self._flags = [self._p[n] for n in ("nn_enabled", "hedging_enabled")]
         self._gains = [self._p[n] for n in ("gamma_v", "gamma_w", "k")]
         self._limits = [self._p[n] for n in ("magnitude_limit", "rate_limit", "v_norm_bound",
@@ -144,10 +142,10 @@ class ReferenceStep:
         if len(self._a) != self._r:
             raise DesignCheckError(f"numpy reference: target.a has {len(self._a)} entries, "
                                    f"the relative degree is {self._r}")
-        fn = ca.Function("model", [model.y, model.ybar, model.u, model.theta],
+        fn = ca.Function("model", [model.y, model.ybar, model.u, model.parameters],
                          [model.derivatives])
         rng = np.random.default_rng(seed)
-        theta0 = np.array(model.theta_nominal, dtype=float)
+        theta0 = np.array(model.parameter_nominal, dtype=float)
         for _ in range(samples):
             y, u = rng.uniform(-0.5, 0.5, 2)
             ybar = rng.uniform(-1.0, 1.0, self._n_ybar)
@@ -245,10 +243,10 @@ class ReferenceStep:
                          and np.all(np.abs(ybar) <= INPUT_BOUND) and self._params_ok(params))
         update_ok = bool(np.all(np.abs(state_next) <= STATE_BOUND) and abs(delta_c) <= 1e300)
         ok = inputs_ok and update_ok
-        status = float(STATUS_INPUT_REJECTED * (not inputs_ok)
-                       + STATUS_UPDATE_REJECTED * (inputs_ok and not update_ok)
-                       + STATUS_ACTUATOR_LIMITED * (ok and delta_c_hat != delta_c)
-                       + STATUS_INVERSION_FALLBACK * (ok and not inverted))
+        status = float(int(Status.INPUT_REJECTED) * (not inputs_ok)
+                       + int(Status.UPDATE_REJECTED) * (inputs_ok and not update_ok)
+                       + int(Status.ACTUATOR_LIMITED) * (ok and delta_c_hat != delta_c)
+                       + int(Status.INVERSION_FALLBACK) * (ok and not inverted))
         if not ok:
             diag = np.zeros(len(DIAGNOSTICS))
             diag[-1] = status

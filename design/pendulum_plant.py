@@ -10,12 +10,10 @@ which is not affine in u, so nacgen inverts it by Newton iterations in the C ste
 The network must cancel sin(y) - y, the damping and the delay.
 """
 
-import math
-
 import casadi as ca
 
-from nacgen.plant.model import ApproximateModel, Plant
-from nacgen.simulation.scenarios import Scenario, SineCommand, StepCommand
+from nacgen.plant.model import ApproximateModel, Plant, Signal
+from nacgen.simulation.scenarios import Scale, Scenario, SineCommand, StepCommand
 
 W0_SQUARED = 6.0  # (g / l), 1/s^2
 DAMPING = 1.0  # 1/s
@@ -33,15 +31,16 @@ def plant() -> Plant:
     x = ca.SX.sym("x", 2)
     u = ca.SX.sym("u")
     xdot = ca.vertcat(x[1], -W0_SQUARED * ca.sin(x[0]) - DAMPING * x[1] + THRUST * thrust(u))
-    return Plant("pendulum", x, u, xdot, x[0], x[1], ("angle", "rate"), INPUT_DELAY)
+    return Plant("pendulum", x, u, xdot, x[0], x[1], ("angle", "rate"), INPUT_DELAY,
+                 output=Signal.degrees("angle"), input=Signal("u"))
 
 
 def model() -> ApproximateModel:
     """``[y', y''] ~ [ybar, -w0_hat^2 y + k_t_hat thrust(u)]``: linearised, undamped."""
     y, ybar, u = ca.SX.sym("y"), ca.SX.sym("ybar"), ca.SX.sym("u")
-    theta = ca.SX.sym("theta", 2)
-    derivs = ca.vertcat(ybar, -theta[0] * y + theta[1] * thrust(u))
-    return ApproximateModel(y, ybar, u, theta, ("w0_squared_hat", "thrust_hat"),
+    est = ca.SX.sym("estimates", 2)
+    derivs = ca.vertcat(ybar, -est[0] * y + est[1] * thrust(u))
+    return ApproximateModel(y, ybar, u, est, ("w0_squared_hat", "thrust_hat"),
                             (W0_SQUARED, THRUST), derivs)
 
 
@@ -53,12 +52,11 @@ def scenarios() -> list[Scenario]:
     for w, k in ((0.5, 0.7), (1.5, 1.3)):
         out.append(Scenario(f"uncertain-w{w:g}-k{k:g}", f"w0_hat^2 = {w:g} w0^2, thrust_hat = "
                             f"{k:g} k_t", 13.0, steps,
-                            params={"w0_squared_hat": f"x{w:g}", "thrust_hat": f"x{k:g}"}))
+                            params={"w0_squared_hat": Scale(w), "thrust_hat": Scale(k)}))
     for hedged in (True, False):
         out.append(Scenario(f"limits-{'hedged' if hedged else 'unhedged'}",
                             f"|u| <= 0.6, rate <= 5 /s; hedging {'on' if hedged else 'off'}",
                             13.0, steps, hedging=hedged, actuator=(0.6, 5.0)))
     out.append(Scenario("sine", "15 deg sine at 1.5 rad/s", 13.0,
                         SineCommand(15.0, 1.5, 1.0)))
-    assert all(math.isfinite(s.duration) for s in out)
     return out

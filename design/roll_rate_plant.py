@@ -13,8 +13,8 @@ the delay. Only p is measured, so ybar is empty.
 
 import casadi as ca
 
-from nacgen.plant.model import ApproximateModel, Plant
-from nacgen.simulation.scenarios import Scenario, SineCommand, StepCommand
+from nacgen.plant.model import ApproximateModel, Plant, Signal
+from nacgen.simulation.scenarios import Scale, Scenario, SineCommand, StepCommand
 
 L_P = -2.0  # 1/s
 L_PP = 0.8  # 1/rad
@@ -29,15 +29,16 @@ def plant() -> Plant:
     p = x[0]
     xdot = ca.vertcat(L_P * p - L_PP * p * ca.fabs(p) + 1.5 * x[1] + L_D * u,
                       -0.5 * x[1] + 0.3 * p)
-    return Plant("roll_rate", x, u, xdot, p, ca.SX(0, 1), ("p", "x2"), INPUT_DELAY)
+    return Plant("roll_rate", x, u, xdot, p, ca.SX(0, 1), ("p", "x2"), INPUT_DELAY,
+                 output=Signal.degrees("p", per_second=True), input=Signal("delta_a", "rad"))
 
 
 def model() -> ApproximateModel:
     """``y' ~ L_p_hat y + L_d_hat u``."""
     y, ybar, u = ca.SX.sym("y"), ca.SX(0, 1), ca.SX.sym("u")
-    theta = ca.SX.sym("theta", 2)
-    return ApproximateModel(y, ybar, u, theta, ("L_p_hat", "L_d_hat"), (L_P, L_D),
-                            theta[0] * y + theta[1] * u)
+    est = ca.SX.sym("estimates", 2)
+    return ApproximateModel(y, ybar, u, est, ("L_p_hat", "L_d_hat"), (L_P, L_D),
+                            est[0] * y + est[1] * u)
 
 
 def scenarios() -> list[Scenario]:
@@ -48,7 +49,7 @@ def scenarios() -> list[Scenario]:
     for lp, ld in ((0.5, 0.6), (1.5, 1.4)):
         out.append(Scenario(f"uncertain-p{lp:g}-d{ld:g}", f"L_p_hat = {lp:g} L_p, L_d_hat = "
                             f"{ld:g} L_d", 10.0, steps,
-                            params={"L_p_hat": f"x{lp:g}", "L_d_hat": f"x{ld:g}"}))
+                            params={"L_p_hat": Scale(lp), "L_d_hat": Scale(ld)}))
     for hedged in (True, False):
         out.append(Scenario(f"limits-{'hedged' if hedged else 'unhedged'}",
                             f"|u| <= 0.3 rad, rate <= 3 rad/s; hedging {'on' if hedged else 'off'}",

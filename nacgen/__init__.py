@@ -8,5 +8,5 @@ The stages, one subpackage each: :mod:`nacgen.plant` -> :mod:`nacgen.design`
 
 from nacgen.errors import NacgenError
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = ["NacgenError", "__version__"]

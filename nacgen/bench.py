@@ -5,8 +5,9 @@
 * one controller step per call from Python: the compiled C through ctypes,
   pure with copies in and out (``ctypes_step_us``) and with the state kept in
   the C buffers (``ctypes_advance_us``, :meth:`CompiledStep.advance`), the
-  CasADi Function (``casadi_step_us``) and the numpy reference
-  :mod:`nacgen.reference` (``numpy_step_us``);
+  CasADi Function (``casadi_step_us``) and, when the project's
+  ``benchmarks/numpy_step.py`` is at hand (a checkout), the numpy reference
+  step (``numpy_step_us``; null otherwise);
 * many steps in C: ``NAME_step_loop`` over N steps (``c_loop_step_us``, per step)
   and ``NAME_step_batch`` of many controllers (``batch_step_us``, per controller);
 * the instruction count: CasADi's ``Function.n_instructions()`` and, when
@@ -26,7 +27,7 @@ on a time.
 
 from __future__ import annotations
 
-import math
+import importlib.util
 import os
 import platform
 import re
@@ -47,8 +48,6 @@ from nacgen.codegen.generate import c_sources
 from nacgen.controller.step import BASE_PARAMS
 from nacgen.errors import NacgenError
 from nacgen.native.toolchain import STRICT_FLAGS, compile_c, compiler_version
-from nacgen.reference import ReferenceStep
-from nacgen.simulation import closed_loop
 
 #: Keys of :func:`run_bench` that hold one positive number each (when measured).
 TIMING_KEYS = ("ctypes_step_us", "ctypes_advance_us", "c_loop_step_us", "casadi_step_us",
@@ -67,16 +66,16 @@ _PROGRAM = string.Template("""\
 
 #include "${name}_sim.h"
 
-static const double state0[${name}_NX] = {${state}};
-static const double params[${name}_NP] = {${params}};
-static const double ybar[${name}_NYBAR + 1] = {${ybar}};
+static const double state0[${P}_NX] = {${state}};
+static const double params[${P}_NP] = {${params}};
+static const double ybar[${P}_NYBAR + 1] = {${ybar}};
 
 int main(int argc, char** argv) {
-  double state[${name}_NX];
+  double state[${P}_NX];
   double delta_c = 0.0;
   long long n = argc > 1 ? atoll(argv[1]) : 1;
   int i;
-  for (i = 0; i < ${name}_NX; ++i) state[i] = state0[i];
+  for (i = 0; i < ${P}_NX; ++i) state[i] = state0[i];
   if (${name}_step_loop(n, state, ${y}, ybar, ${y_c}, params, &delta_c)) return 1;
   printf("%.17g\\n", delta_c);
   return 0;
@@ -203,7 +202,7 @@ def callgrind_instructions(prepared, state, y, ybar, y_c, params, n1: int = 1000
     def numbers(values) -> str:
         return ", ".join(repr(float(v)) for v in values) or "0.0"
 
-    source = _PROGRAM.substitute(name=name, y=repr(float(y)), y_c=repr(float(y_c)),
+    source = _PROGRAM.substitute(name=name, P=name.upper(), y=repr(float(y)), y_c=repr(float(y_c)),
                                  state=numbers(state), params=numbers(params),
                                  ybar=numbers(np.atleast_1d(ybar)))
     try:
@@ -232,17 +231,13 @@ def _closed_loop(prepared, backends: dict, drivers, duration: float, repeats: in
     """
     scenario = prepared.scenario("nominal", duration=duration)
     warm = prepared.scenario("nominal", duration=min(duration, 1.0))
-    runs = {**{k: (lambda b=b, sc=scenario: [closed_loop.simulate(prepared, b, sc)], 1)
-               for k, b in backends.items()},
-            "c": (lambda sc=scenario: [h for h, _ in
-                                       pipeline.simulate_many(prepared, [sc], drivers)], 1),
-            "c_batched": (lambda sc=scenario: [h for h, _ in pipeline.simulate_many(
-                prepared, [sc] * batched_runs, drivers)], batched_runs)}
-    for key in runs:  # warm-up on a short run
-        if key in backends:
-            closed_loop.simulate(prepared, backends[key], warm)
-        else:
-            pipeline.simulate_many(prepared, [warm], drivers)
+    runners = {k: pipeline.python_runner(prepared, b) for k, b in backends.items()}
+    c_runner = pipeline.c_runner(prepared, drivers)
+    runs = {**{k: (lambda r=r, sc=scenario: r.run([sc]), 1) for k, r in runners.items()},
+            "c": (lambda sc=scenario: c_runner.run([sc]), 1),
+            "c_batched": (lambda sc=scenario: c_runner.run([sc] * batched_runs), batched_runs)}
+    for runner in (*runners.values(), c_runner):  # warm-up on a short run
+        runner.run([warm])
     loop: dict = {k: [] for k in runs}
     whole: dict = {k: [] for k in runs}
     for _ in range(repeats):
@@ -253,11 +248,35 @@ def _closed_loop(prepared, backends: dict, drivers, duration: float, repeats: in
             loop[key].append(histories[0].wall_s)  # the loop (or the C call), per run
     loop = {k: statistics.median(v) for k, v in loop.items()}
     whole = {k: statistics.median(v) for k, v in whole.items()}
-    return {"closed_loop_runs_per_s": {k: 1.0 / loop[k] for k in CLOSED_LOOP_BACKENDS},
-            "closed_loop_end_to_end_runs_per_s": {k: 1.0 / whole[k]
+    return {"closed_loop_runs_per_s": {k: 1.0 / loop[k] if k in loop else None
+                                       for k in CLOSED_LOOP_BACKENDS},
+            "closed_loop_end_to_end_runs_per_s": {k: 1.0 / whole[k] if k in whole else None
                                                   for k in CLOSED_LOOP_BACKENDS},
             "c_closed_loop_ms": 1e3 * loop["c"],
             "closed_loop_steps": scenario_steps(prepared, duration)}
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    return a / b if a is not None and b else None
+
+
+def project_baselines(prepared) -> dict:
+    """Baselines of a checkout: the numpy step of ``<project>/benchmarks/numpy_step.py``.
+
+    The numpy step is a benchmark baseline and test oracle kept out of the
+    package; without it (an installed nacgen, a design outside the repository, a
+    model it has no numpy twin for) the numpy figures are null.
+    """
+    path = pipeline.project_root(prepared) / "benchmarks" / "numpy_step.py"
+    if not path.is_file():
+        return {}
+    spec = importlib.util.spec_from_file_location("nacgen_bench_numpy_step", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    try:
+        return {"numpy": module.ReferenceStep(prepared)}
+    except NacgenError:
+        return {}
 
 
 def scenario_steps(prepared, duration: float) -> int:
@@ -267,7 +286,8 @@ def scenario_steps(prepared, duration: float) -> int:
 
 def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 20000,
               batch: int = 1000, duration: float = 20.0, closed_loop_repeats: int = 5,
-              batched_runs: int = 50, callgrind: bool = True) -> dict:
+              batched_runs: int = 50, callgrind: bool = True,
+              baselines: dict | None = None) -> dict:
     """Time the step and the closed loop of ``prepared`` in every backend; one JSON-ready dict.
 
     Parameters
@@ -286,6 +306,9 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
         Repetitions of each closed-loop run; runs per batched C call.
     callgrind : bool
         Count instructions under valgrind (when on PATH).
+    baselines : dict, optional
+        Further step backends to time, by name; ``"numpy"`` is reported as
+        ``numpy_step_us`` (see :func:`project_baselines`).
     """
     counts = {"repeats": repeats, "calls": calls, "loop_steps": loop_steps, "batch": batch,
               "closed_loop_repeats": closed_loop_repeats, "batched_runs": batched_runs}
@@ -297,20 +320,22 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     step = prepared.step
     compiled = pipeline.backend(prepared, "compiled")
     symbolic = pipeline.backend(prepared, "symbolic")
-    reference = ReferenceStep(prepared)
+    reference = (baselines or {}).get("numpy")
     drivers = pipeline.drivers(prepared)
 
-    # One representative input: the state after 300 steps towards a 10 deg command.
+    # One representative input: the state after 300 steps towards a command of 10 (unit
+    # shown: 10 deg for R-50), with y = 0.02 and ybar = 0.05 in model units.
     params = step.params()
-    y, ybar, y_c = 0.02, np.array([0.05]), math.radians(10.0)
+    y, ybar = 0.02, np.full(step.function.numel_in(2), 0.05)
+    y_c = float(prepared.output.model(10.0))
     state, _ = drivers.step_loop(300, step.initial_state(), y, ybar, y_c, params)
     inputs = (state, y, ybar, y_c, params)
-    outputs = {k: b.step(*inputs) for k, b in (("ctypes", compiled), ("casadi", symbolic),
-                                                ("numpy", reference))}
+    others = {"casadi": symbolic, **({"numpy": reference} if reference else {})}
+    outputs = {k: b.step(*inputs) for k, b in (("ctypes", compiled), *others.items())}
     agreement = {f"{k}_vs_ctypes_max_abs_diff": float(max(
         np.max(np.abs(outputs[k][0] - outputs["ctypes"][0])),
         abs(outputs[k][1] - outputs["ctypes"][1]),
-        np.max(np.abs(outputs[k][2] - outputs["ctypes"][2])))) for k in ("casadi", "numpy")}
+        np.max(np.abs(outputs[k][2] - outputs["ctypes"][2])))) for k in others}
 
     def calls_of(backend):
         def run():
@@ -330,16 +355,17 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     def batches():
         for _ in range(BATCH_CALLS):
             drivers.step_batch(b_state, b_y, b_ybar, b_yc, b_params, out=b_out)
-    medians = _interleaved({
+    jobs = {
         "ctypes_step_us": calls_of(compiled),
         "ctypes_advance_us": (advances, calls),
         "casadi_step_us": calls_of(symbolic),
-        "numpy_step_us": calls_of(reference),
+        **({"numpy_step_us": calls_of(reference)} if reference else {}),
         "c_loop_step_us": (lambda: drivers.step_loop(loop_steps, state, y, ybar, y_c, params),
                            loop_steps),
         "batch_step_us": (batches, batch * BATCH_CALLS),
-    }, repeats)
-    result: dict = {"design": prepared.spec.name}
+    }
+    medians = _interleaved(jobs, repeats)
+    result: dict = {"design": prepared.spec.name, "numpy_step_us": None}
     result.update({key: 1e6 * t for key, t in medians.items()})
     result["batch_over_c_loop"] = result["batch_step_us"] / result["c_loop_step_us"]
     result["n_instructions"] = int(step.function.n_instructions())
@@ -357,22 +383,23 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
                              else None)
     result["callgrind"] = grind
 
-    result.update(_closed_loop(prepared, {"python_compiled": compiled,
-                                          "python_symbolic": symbolic,
-                                          "python_numpy": reference},
-                               drivers, duration, closed_loop_repeats, batched_runs))
+    python_backends = {"python_compiled": compiled, "python_symbolic": symbolic,
+                       **({"python_numpy": reference} if reference else {})}
+    result.update(_closed_loop(prepared, python_backends, drivers, duration,
+                               closed_loop_repeats, batched_runs))
     runs = result["closed_loop_runs_per_s"]
     result["ratios"] = {
-        "casadi_over_ctypes": result["casadi_step_us"] / result["ctypes_step_us"],
-        "numpy_over_ctypes": result["numpy_step_us"] / result["ctypes_step_us"],
-        "casadi_over_ctypes_advance": result["casadi_step_us"] / result["ctypes_advance_us"],
-        "numpy_over_ctypes_advance": result["numpy_step_us"] / result["ctypes_advance_us"],
-        "ctypes_over_c_loop": result["ctypes_step_us"] / result["c_loop_step_us"],
+        "casadi_over_ctypes": _ratio(result["casadi_step_us"], result["ctypes_step_us"]),
+        "numpy_over_ctypes": _ratio(result["numpy_step_us"], result["ctypes_step_us"]),
+        "casadi_over_ctypes_advance": _ratio(result["casadi_step_us"],
+                                             result["ctypes_advance_us"]),
+        "numpy_over_ctypes_advance": _ratio(result["numpy_step_us"], result["ctypes_advance_us"]),
+        "ctypes_over_c_loop": _ratio(result["ctypes_step_us"], result["c_loop_step_us"]),
         "c_loop_over_floor": result["c_loop_over_floor"],
         "batch_over_c_loop": result["batch_over_c_loop"],
-        "c_closed_loop_over_python_numpy": runs["c"] / runs["python_numpy"],
-        "c_closed_loop_over_python_compiled": runs["c"] / runs["python_compiled"],
-        "c_batched_over_c": runs["c_batched"] / runs["c"],
+        "c_closed_loop_over_python_numpy": _ratio(runs["c"], runs["python_numpy"]),
+        "c_closed_loop_over_python_compiled": _ratio(runs["c"], runs["python_compiled"]),
+        "c_batched_over_c": _ratio(runs["c_batched"], runs["c"]),
     }
     result["agreement"] = agreement
     machine["load_average_1min"] = {"start": load_before, "end": _load_average()}

@@ -1,21 +1,47 @@
-"""The ``nacgen`` command line: a thin layer over :mod:`nacgen.pipeline`."""
+"""The nacgen command line: a thin layer over nacgen.pipeline."""
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import tomllib
+import warnings
 from pathlib import Path
 
 from nacgen import pipeline
-from nacgen.errors import NacgenError
+from nacgen.errors import (
+    DesignFileError,
+    NacgenDeprecationWarning,
+    NacgenError,
+    NacgenWarning,
+)
+from nacgen.fileio import json_text
 from nacgen.simulation.plot import plot_runs
 
-DEFAULT_DESIGN = "design/r50_pitch.toml"
+#: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
+PROJECT_FILE = "pyproject.toml"
 
 
 def _out(args) -> Path | None:
     return Path(args.out) if getattr(args, "out", None) else None
+
+
+def default_design(folder: Path | None = None) -> Path:
+    """The project's default design: ``[tool.nacgen] default-design`` of ./pyproject.toml.
+
+    Raises
+    ------
+    DesignFileError
+        No such entry (then a design file must be given).
+    """
+    path = (folder or Path.cwd()) / PROJECT_FILE
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+        design = table["tool"]["nacgen"]["default-design"]
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError):
+        raise DesignFileError(f"no design file given, and {path} has no [tool.nacgen] "
+                              f"default-design: name a design file") from None
+    return path.parent / design
 
 
 def cmd_generate(args) -> int:
@@ -42,9 +68,10 @@ def cmd_simulate(args) -> int:
     controller = pipeline.backend(design, args.backend, _out(args))
     history, summary = pipeline.simulate(design, scenario, controller)
     if args.plot:
-        plot_runs({args.backend: history}, args.plot, title=f"{design.spec.name}: {scenario.name}")
+        plot_runs({args.backend: history}, args.plot, design.output, design.plant.input_signal,
+                  title=f"{design.spec.name}: {scenario.name}")
     if args.json:
-        print(json.dumps(summary))
+        print(json_text(summary))
     else:
         for key, value in summary.items():
             print(f"{key:>22}: {value}")
@@ -52,8 +79,7 @@ def cmd_simulate(args) -> int:
 
 
 def _table(rows: list[dict]) -> str:
-    cols = ("scenario", "nn", "rms_error_deg", "max_error_deg", "max_abs_delta_c", "finite",
-            "wall_s")
+    cols = ("scenario", "nn", "rms_error", "max_error", "max_abs_delta_c", "finite", "wall_s")
     lines = [" | ".join(cols), " | ".join("---" for _ in cols)]
     for row in rows:
         lines.append(" | ".join(f"{row[c]:.4g}" if isinstance(row[c], float) else str(row[c])
@@ -62,7 +88,7 @@ def _table(rows: list[dict]) -> str:
 
 
 def cmd_demo(args) -> int:
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design or default_design())
     print(f"generated {pipeline.generate(design)}")
     controller = pipeline.backend(design, "compiled")
     print(f"built {controller.compiled.library.name}")
@@ -72,10 +98,9 @@ def cmd_demo(args) -> int:
                                              controller)
         runs["NN on" if nn else "NN off"] = history
         rows.append(summary)
-    print(_table(rows))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    figure = plot_runs(runs, out / "nominal.png", title=f"{design.spec.name}: nominal")
+    print(_table(rows) + f"\n(errors in {design.output.unit or 'the output unit'})")
+    figure = plot_runs(runs, Path(args.out) / "nominal.png", design.output,
+                       design.plant.input_signal, title=f"{design.spec.name}: nominal")
     print(f"figure: {figure}")
     return 0
 
@@ -85,18 +110,18 @@ def cmd_validate(args) -> int:
 
     design = pipeline.prepare(args.design)
     rows = validate(design, args.out, duration=args.duration)
-    print(markdown(rows), end="")
+    print(markdown(rows, design.output.unit), end="")
     figures = len({r["scenario"] for r in rows}) + 1
     print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
     return 0 if all_finite(rows) else 1
 
 
 def cmd_bench(args) -> int:
-    from nacgen.bench import format_report, run_bench
+    from nacgen.bench import format_report, project_baselines, run_bench
 
     design = pipeline.prepare(args.design)
-    result = run_bench(design, repeats=args.repeats)
-    print(json.dumps(result, indent=2) if args.json else format_report(result))
+    result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design))
+    print(json_text(result, indent=2) if args.json else format_report(result))
     return 0
 
 
@@ -112,12 +137,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="nacgen", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    def with_design(name: str, help_: str, default: str | None = None):
-        p = sub.add_parser(name, help=help_)
-        if default is None:
-            p.add_argument("design", help="design file (TOML)")
+    def with_design(name: str, help_: str, optional: bool = False):
+        p = sub.add_parser(name, help=help_, description=help_)
+        if optional:
+            p.add_argument("design", nargs="?", default=None,
+                           help="design file (TOML); default: [tool.nacgen] default-design "
+                                "of ./pyproject.toml")
         else:
-            p.add_argument("design", nargs="?", default=default, help="design file (TOML)")
+            p.add_argument("design", help="design file (TOML)")
         return p
 
     p = with_design("generate", "regenerate the C code, Function and design record")
@@ -154,20 +181,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_new)
 
     p = with_design("demo", "generate, build, run nominal with and without the NN",
-                    default=DEFAULT_DESIGN)
+                    optional=True)
     p.add_argument("--out", default="demo-out", help="folder for the figure")
     p.set_defaults(func=cmd_demo)
     return parser
 
 
+_show_warning = warnings.showwarning
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """nacgen's own warnings on one line; others as Python shows them."""
+    if issubclass(category, (NacgenWarning, NacgenDeprecationWarning)):
+        print(f"nacgen: warning: {message}", file=sys.stderr)
+    else:
+        _show_warning(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 1 check failed, 2 error)."""
     args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except NacgenError as exc:
-        print(f"nacgen: error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", NacgenDeprecationWarning)
+        warnings.showwarning = _one_line_warning
+        try:
+            return args.func(args)
+        except NacgenError as exc:
+            print(f"nacgen: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

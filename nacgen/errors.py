@@ -40,3 +40,11 @@ class CompileError(BuildError):
 
 class GenerationError(NacgenError):
     """Writing or checking the generated files failed."""
+
+
+class NacgenWarning(UserWarning):
+    """Something the user should know about a design that does not stop the command."""
+
+
+class NacgenDeprecationWarning(DeprecationWarning):
+    """A name of an older nacgen that still works (removed in the release named)."""

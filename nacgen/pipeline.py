@@ -5,10 +5,13 @@ design file -> plant and model -> linear design -> symbolic step -> generated C
 
     from nacgen import pipeline
 
-    design = pipeline.prepare("design/r50_pitch.toml")
-    pipeline.generate(design)                       # generated/r50_pitch/
+    design = pipeline.prepare("design/my_plant.toml")
+    pipeline.generate(design)                       # generated/my_plant/
     controller = pipeline.backend(design, "compiled")
     history, summary = pipeline.simulate(design, design.scenario("nominal"), controller)
+
+Each stage takes what it needs (a spec, a plant, a step); :class:`PreparedDesign`
+only holds the stages' results together for the functions below.
 """
 
 from __future__ import annotations
@@ -18,19 +21,27 @@ import importlib
 import importlib.util
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
-from nacgen import codegen
+import numpy as np
+
+from nacgen import codegen, compat
+from nacgen.codegen.generate import GenerationInputs
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, load_design
-from nacgen.errors import DesignCheckError, DesignFileError, GenerationError
+from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
 from nacgen.native.backends import make_backend
 from nacgen.native.drivers import CompiledDrivers
-from nacgen.plant.model import ApproximateModel, Plant, relative_degree
-from nacgen.simulation import closed_loop
-from nacgen.simulation.batch import simulate_batch
-from nacgen.simulation.closed_loop import History
+from nacgen.plant.model import ApproximateModel, Plant, Signal, relative_degree
+from nacgen.simulation.batch import CRunner
+from nacgen.simulation.closed_loop import PythonRunner
+from nacgen.simulation.history import History
+from nacgen.simulation.metrics import metrics
 from nacgen.simulation.scenarios import Scenario, get_scenario, library
+
+#: Backends of the controller step: the generated C through ctypes, or CasADi's VM.
+BackendKind = Literal["compiled", "symbolic"]
 
 
 @dataclass(frozen=True)
@@ -44,10 +55,21 @@ class PreparedDesign:
     step: ControllerStep
     source: Path
     scenarios: dict[str, Scenario]
+    output: Signal
 
     def scenario(self, name: str, nn: bool = True, duration: float | None = None) -> Scenario:
         """The design's scenario ``name`` (network off if ``nn`` is False)."""
-        return get_scenario(name, nn=nn, duration=duration, scenarios=self.scenarios)
+        return get_scenario(self.scenarios, name, nn=nn, duration=duration)
+
+    @property
+    def generation_inputs(self) -> GenerationInputs:
+        """What code generation needs of this design."""
+        nominal = self.scenarios["nominal"]
+        t = np.arange(int(round(nominal.duration / self.spec.sample_time))) \
+            * self.spec.sample_time
+        command = float(np.max(np.abs(nominal.command.sample(t, self.output)), initial=0.0))
+        return GenerationInputs(self.spec, self.plant, self.linear, self.step, self.output,
+                                command)
 
 
 @functools.lru_cache(maxsize=32)
@@ -64,7 +86,11 @@ def resolve(reference: str, base: Path):
     module_name, sep, attr = reference.partition(":")
     if not sep or not attr:
         raise DesignFileError(f"reference {reference!r} is not of the form 'module:function'")
-    if module_name.endswith(".py"):
+    moved = compat.moved_reference(reference)
+    if moved is not None:
+        path, attr = moved
+        module = _load_file(path, path.stat().st_mtime_ns)
+    elif module_name.endswith(".py"):
         path = (base / module_name).resolve()
         if not path.is_file():
             raise DesignFileError(f"reference {reference!r}: no file {module_name}")
@@ -100,7 +126,8 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     lin = linear_design(spec)
     step = build_step(spec, lin, model)
     scenarios = library(resolve(spec.scenarios, base)())
-    return PreparedDesign(spec, plant, model, lin, step, source, scenarios)
+    output = plant.output_signal
+    return PreparedDesign(spec, plant, model, lin, step, source, scenarios, output)
 
 
 def prepare(path: str | Path) -> PreparedDesign:
@@ -109,30 +136,42 @@ def prepare(path: str | Path) -> PreparedDesign:
     return prepare_spec(load_design(path), path)
 
 
-def generated_dir(prepared: PreparedDesign) -> Path:
-    """Default folder of the generated files: ``<project>/generated/<name>``.
+def project_root(prepared: PreparedDesign) -> Path:
+    """The folder holding the design file's folder (``design/NAME.toml`` in a project)."""
+    return prepared.source.resolve().parent.parent
 
-    ``<project>`` is the folder holding the design file's folder (the layout
-    ``design/NAME.toml`` beside ``generated/NAME/``).
-    """
-    return prepared.source.resolve().parent.parent / "generated" / prepared.spec.name
+
+def generated_dir(prepared: PreparedDesign) -> Path:
+    """Default folder of the generated files: ``<project>/generated/<name>``."""
+    return project_root(prepared) / "generated" / prepared.spec.name
 
 
 def generate(prepared: PreparedDesign, out_dir: str | Path | None = None) -> Path:
     """Write the generated files (atomically) and return their folder."""
-    return codegen.write(prepared, out_dir or generated_dir(prepared))
+    return codegen.write(prepared.generation_inputs, out_dir or generated_dir(prepared))
 
 
 def check(prepared: PreparedDesign, out_dir: str | Path | None = None) -> list[str]:
     """Generated files that differ from what :func:`generate` would write."""
-    return codegen.check(prepared, out_dir or generated_dir(prepared))
+    return codegen.check(prepared.generation_inputs, out_dir or generated_dir(prepared))
 
 
-def backend(prepared: PreparedDesign, kind: str = "compiled", out_dir: str | Path | None = None):
-    """A controller backend; ``compiled`` requires the generated files to be current."""
+def backend(prepared: PreparedDesign, kind: BackendKind = "compiled",
+            out_dir: str | Path | None = None):
+    """A controller backend; ``compiled`` requires the generated files to be current.
+
+    Raises
+    ------
+    NacgenError
+        An unknown kind.
+    GenerationError
+        (compiled) The generated files are missing or stale.
+    """
+    if kind not in ("compiled", "symbolic"):
+        raise NacgenError(f"unknown backend {kind!r} (compiled or symbolic)")
     out = Path(out_dir or generated_dir(prepared))
     if kind == "compiled":
-        stale = codegen.check(prepared, out)
+        stale = check(prepared, out)
         if stale:
             raise GenerationError(f"generated files are missing or stale ({stale[0]}): "
                                   f"run 'nacgen generate {prepared.source}'")
@@ -145,21 +184,38 @@ def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None) -> Comp
     return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n)
 
 
-def summarise(scenario: Scenario, backend_name: str, history: History) -> dict:
+def python_runner(prepared: PreparedDesign, controller) -> PythonRunner:
+    """The Python closed loop over a backend (one ``step`` call per sample)."""
+    return PythonRunner(prepared.spec, prepared.plant, prepared.step, controller)
+
+
+def c_runner(prepared: PreparedDesign, c_drivers: CompiledDrivers | None = None) -> CRunner:
+    """The generated C closed loop (whole runs in one call)."""
+    return CRunner(prepared.spec, prepared.plant, prepared.step,
+                   c_drivers if c_drivers is not None else drivers(prepared))
+
+
+def summarise(prepared: PreparedDesign, scenario: Scenario, runner_name: str,
+              history: History) -> dict:
     """The ``simulate --json`` object of one run."""
-    return {"scenario": scenario.name, "backend": backend_name, "nn": scenario.nn,
-            "hedging": scenario.hedging, **closed_loop.metrics(history)}
+    return {"scenario": scenario.name, "backend": runner_name, "nn": scenario.nn,
+            "hedging": scenario.hedging, **metrics(history, prepared.output)}
 
 
-def simulate_many(prepared: PreparedDesign, scenarios: list[Scenario], c_drivers
-                  ) -> list[tuple[History, dict]]:
+def run(prepared: PreparedDesign, runner, scenarios: list[Scenario]
+        ) -> list[tuple[History, dict]]:
+    """Run ``scenarios`` with any runner; histories and summaries, in order."""
+    histories = runner.run(scenarios)
+    return [(h, summarise(prepared, s, runner.name, h))
+            for s, h in zip(scenarios, histories, strict=True)]
+
+
+def simulate_many(prepared: PreparedDesign, scenarios: list[Scenario],
+                  c_drivers: CompiledDrivers) -> list[tuple[History, dict]]:
     """Run ``scenarios`` in compiled code (``NAME_sim``); histories and summaries, in order."""
-    histories = simulate_batch(prepared, c_drivers, scenarios)
-    return [(h, summarise(s, "compiled-c-loop", h)) for s, h in zip(scenarios, histories,
-                                                                     strict=True)]
+    return run(prepared, c_runner(prepared, c_drivers), scenarios)
 
 
 def simulate(prepared: PreparedDesign, scenario: Scenario, controller) -> tuple[History, dict]:
     """Run ``scenario`` with the backend ``controller``; return the history and its summary."""
-    history = closed_loop.simulate(prepared, controller, scenario)
-    return history, summarise(scenario, controller.name, history)
+    return run(prepared, python_runner(prepared, controller), [scenario])[0]

@@ -9,20 +9,20 @@ first-order plant with an unmodelled quadratic damping - so that ``nacgen genera
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 from nacgen.errors import GenerationError
+from nacgen.fileio import write_file
 
 PLANT_TEMPLATE = '''"""Plant module of the {name} design (written by `nacgen new`; edit it).
 
 Three functions, referenced from {name}.toml:
 
 * plant()     -> nacgen.plant.Plant: the true plant (1), xdot = f(x, u), controlled
-                 output y = g(x), further measured outputs ybar, input delay;
+                 output y = g(x), further measured outputs ybar, input delay, and the
+                 names and units shown of y and u (Signal);
 * model()     -> nacgen.plant.ApproximateModel: the designer's estimates of
-                 [y', ..., y^(r)] from (y, ybar, u) and uncertain parameters theta (3);
+                 [y', ..., y^(r)] from (y, ybar, u) and uncertain parameter estimates (3);
                  only y^(r) may depend on u; if it is not affine in u, nacgen inverts
                  it by Newton iterations (see [inversion] in {name}.toml);
 * scenarios() -> list of nacgen.simulation.scenarios.Scenario, one named "nominal".
@@ -33,8 +33,8 @@ hedge) is derived from {name}.toml.
 
 import casadi as ca
 
-from nacgen.plant.model import ApproximateModel, Plant
-from nacgen.simulation.scenarios import Scenario, StepCommand
+from nacgen.plant.model import ApproximateModel, Plant, Signal
+from nacgen.simulation.scenarios import Scale, Scenario, StepCommand
 
 # TODO: your plant's constants.
 DAMPING = -1.5       # 1/s
@@ -49,23 +49,26 @@ def plant() -> Plant:
     u = ca.SX.sym("u")
     y = x[0]
     xdot = ca.vertcat(DAMPING * y - QUADRATIC * y * ca.fabs(y) + GAIN * u)
-    return Plant("{name}", x, u, xdot, y, ca.SX(0, 1), ("y",), INPUT_DELAY)
+    # TODO: the output's name and the unit its commands and errors are shown in
+    # (Signal.degrees("name") for an output in radians shown in degrees).
+    return Plant("{name}", x, u, xdot, y, ca.SX(0, 1), ("y",), INPUT_DELAY,
+                 output=Signal("y"), input=Signal("u"))
 
 
 def model() -> ApproximateModel:
     """TODO: the designer's model. Here: y' ~ a_hat y + b_hat u (affine in u)."""
     y, ybar, u = ca.SX.sym("y"), ca.SX(0, 1), ca.SX.sym("u")
-    theta = ca.SX.sym("theta", 2)
-    return ApproximateModel(y, ybar, u, theta, ("a_hat", "b_hat"), (DAMPING, GAIN),
-                            theta[0] * y + theta[1] * u)
+    est = ca.SX.sym("estimates", 2)
+    return ApproximateModel(y, ybar, u, est, ("a_hat", "b_hat"), (DAMPING, GAIN),
+                            est[0] * y + est[1] * u)
 
 
 def scenarios() -> list[Scenario]:
-    """TODO: your scenarios; commands are in degrees of the output's unit."""
-    steps = StepCommand((0.0, 1.0, 4.0, 7.0), (0.0, 30.0, -30.0, 0.0))
+    """TODO: your scenarios; commands are in the output's unit shown (Signal above)."""
+    steps = StepCommand((0.0, 1.0, 4.0, 7.0), (0.0, 0.5, -0.5, 0.0))
     return [
-        Scenario("nominal", "+-30 steps at 1, 4, 7 s", 10.0, steps),
-        Scenario("uncertain-b0.5", "b_hat = 0.5 b", 10.0, steps, params={{"b_hat": "x0.5"}}),
+        Scenario("nominal", "+-0.5 steps at 1, 4, 7 s", 10.0, steps),
+        Scenario("uncertain-b0.5", "b_hat = 0.5 b", 10.0, steps, params={{"b_hat": Scale(0.5)}}),
         Scenario("limits-hedged", "|u| <= 0.3", 10.0, steps, actuator=(0.3, 5.0)),
         Scenario("limits-unhedged", "|u| <= 0.3, no hedging", 10.0, steps, hedging=False,
                  actuator=(0.3, 5.0)),
@@ -145,16 +148,11 @@ def write_starter(name: str, folder: str | Path = "design") -> tuple[Path, Path]
         raise GenerationError(f"{existing[0]} exists: choose another name or remove it")
     written = []
     try:
-        folder.mkdir(parents=True, exist_ok=True)
         for path, text in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                fh.write(text)
-            os.replace(tmp, path)
-            written.append(path)
-    except OSError as exc:
+            written.append(write_file(path, text))
+    except GenerationError:
         for path in written:
             path.unlink()
-        raise GenerationError(f"cannot write into {folder} ({exc.strerror})") from None
+        raise
     toml_path, plant_path = files
     return toml_path, plant_path

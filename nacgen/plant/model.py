@@ -9,12 +9,66 @@ hedge (35) are formed for any linear target G_d (12).
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from nacgen.errors import DesignCheckError
+from nacgen.errors import DesignCheckError, NacgenDeprecationWarning
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A signal's name and the unit it is shown in.
+
+    The plant computes in its own (model) units; tables, figures and commands
+    use the unit shown: ``shown = scale * model value``.
+
+    Attributes
+    ----------
+    name : str
+        The signal's name in tables and figures (``theta``, ``p``, ``u``).
+    unit : str
+        The unit shown (``deg``, ``deg/s``, ``rad``, ``""`` for none).
+    scale : float
+        Factor from the model's unit to the unit shown (``180 / pi`` for a
+        model in radians shown in degrees; 1 when they are the same).
+    """
+
+    name: str
+    unit: str = ""
+    scale: float = 1.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.scale) and self.scale > 0):
+            raise DesignCheckError(f"signal {self.name!r}: scale must be finite and > 0, "
+                                   f"got {self.scale!r}")
+
+    @classmethod
+    def degrees(cls, name: str, per_second: bool = False) -> Signal:
+        """A signal computed in radians (or rad/s) and shown in degrees (or deg/s)."""
+        return cls(name, "deg/s" if per_second else "deg", 180.0 / math.pi)
+
+    def shown(self, value):
+        """``value`` (model units) in the unit shown."""
+        return value * self.scale
+
+    def model(self, value):
+        """``value`` (unit shown) in model units."""
+        return value * (1.0 / self.scale)
+
+    @property
+    def label(self) -> str:
+        """``"name, unit"`` (or the bare name without a unit), for axes and tables."""
+        return f"{self.name}, {self.unit}" if self.unit else self.name
+
+
+#: The convention of nacgen 0.1 for a plant that declares no signals: the output
+#: computed in radians and shown in degrees, the input shown as it is computed.
+LEGACY_OUTPUT = Signal("y", "deg", 180.0 / math.pi)
+LEGACY_INPUT = Signal("u")
 
 
 @dataclass(frozen=True)
@@ -37,6 +91,12 @@ class Plant:
         One name per state, for records and plots.
     input_delay : float
         Transport delay T_D of the input, seconds (9).
+    output : Signal, optional
+        Name and unit shown of y: every table, figure and command uses it. When
+        omitted, nacgen 0.1's convention applies (:data:`LEGACY_OUTPUT`: y in
+        radians, shown in degrees) with a deprecation warning.
+    input : Signal, optional
+        Name and unit shown of u (default: ``u``, no unit).
     """
 
     name: str
@@ -47,6 +107,24 @@ class Plant:
     ybar: ca.SX
     state_names: tuple[str, ...]
     input_delay: float
+    output: Signal | None = None
+    input: Signal | None = None
+
+    @property
+    def output_signal(self) -> Signal:
+        """:attr:`output`, or nacgen 0.1's convention (with a warning) when not declared."""
+        if self.output is None:
+            warnings.warn(f"plant {self.name!r} declares no output signal: assuming y in "
+                          "radians shown in degrees, as nacgen 0.1 did; pass "
+                          "output=Signal(name, unit, scale) to Plant", NacgenDeprecationWarning,
+                          stacklevel=2)
+            return LEGACY_OUTPUT
+        return self.output
+
+    @property
+    def input_signal(self) -> Signal:
+        """:attr:`input`, or ``Signal("u")``."""
+        return self.input or LEGACY_INPUT
 
     @property
     def n(self) -> int:
@@ -113,37 +191,50 @@ def relative_degree(plant: Plant, samples: int = 8, seed: int = 0) -> int:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class ApproximateModel:
     """The designer's approximate model of the output derivatives, (3), (31)-(33).
 
     ``derivatives`` estimates ``[y', y'', ..., y^(r)]`` from the measured
-    outputs, the input and the uncertain model parameters ``theta``. Only the
-    last entry may depend on u. The pseudo-control map of (3) is then
-    ``v = g_r_hat(y, ybar, u) = (y^(r) + a_{r-1} y^(r-1) + ... + a_0 y) / b0``
-    for the target G_d (12), see :func:`nacgen.controller.inversion`.
+    outputs, the input and the designer's uncertain parameter estimates
+    ``parameters``. Only the last entry may depend on u. The pseudo-control map
+    of (3) is then ``v = g_r_hat(y, ybar, u) = (y^(r) + a_{r-1} y^(r-1) + ... +
+    a_0 y) / b0`` for the target G_d (12), see :mod:`nacgen.controller.inversion`.
 
     Attributes
     ----------
     y, ybar, u : casadi.SX
         Symbols of the controlled output, the other measured outputs and the input.
-    theta : casadi.SX
+    parameters : casadi.SX
         Uncertain model parameters, runtime parameters of the controller step.
-    theta_names : tuple of str
-        Names of the entries of theta (e.g. ``M_q_hat``).
-    theta_nominal : tuple of float
+    parameter_names : tuple of str
+        Their names (e.g. ``M_q_hat``): the names of the runtime parameters.
+    parameter_nominal : tuple of float
         Their true values, the defaults of the runtime parameters.
     derivatives : casadi.SX
         r x 1 expression of ``[y', ..., y^(r)]``.
+
+    The arguments may be given by position in this order; the keyword names of
+    nacgen 0.1 are accepted with a deprecation warning (:mod:`nacgen.compat`).
     """
 
     y: ca.SX
     ybar: ca.SX
     u: ca.SX
-    theta: ca.SX
-    theta_names: tuple[str, ...]
-    theta_nominal: tuple[float, ...]
+    parameters: ca.SX
+    parameter_names: tuple[str, ...]
+    parameter_nominal: tuple[float, ...]
     derivatives: ca.SX
+
+    def __init__(self, y, ybar, u, parameters=None, parameter_names=None,
+                 parameter_nominal=None, derivatives=None, **old_names):
+        from nacgen.compat import model_keywords
+
+        values = model_keywords(dict(parameters=parameters, parameter_names=parameter_names,
+                                     parameter_nominal=parameter_nominal,
+                                     derivatives=derivatives), old_names)
+        for name, value in (("y", y), ("ybar", ybar), ("u", u), *values.items()):
+            object.__setattr__(self, name, value)
 
     @property
     def r(self) -> int:

@@ -1,6 +1,15 @@
-"""Closed-loop simulation of a controller backend with the simulated plant."""
+"""Closed-loop simulation: run set-up, the Python and C runners, metrics, scenarios, figures."""
 
-from nacgen.simulation.closed_loop import History, metrics, simulate
-from nacgen.simulation.scenarios import SCENARIOS, Scenario, get_scenario
+from nacgen.simulation.history import History, Runner
+from nacgen.simulation.metrics import metrics
+from nacgen.simulation.scenarios import (
+    Noise,
+    Scale,
+    Scenario,
+    SineCommand,
+    StepCommand,
+    get_scenario,
+)
 
-__all__ = ["SCENARIOS", "History", "Scenario", "get_scenario", "metrics", "simulate"]
+__all__ = ["History", "Noise", "Runner", "Scale", "Scenario", "SineCommand", "StepCommand",
+           "get_scenario", "metrics"]

@@ -1,9 +1,9 @@
-"""Campaigns in compiled code: many closed-loop runs in one call of the C driver.
+"""The C closed loop: many runs in one call of the generated driver ``NAME_sim``.
 
 The whole loop of every run (controller step, RK4 plant, zero-order hold,
-input delay, actuator limits, measurement noise) runs in ``NAME_sim`` of the
-generated C; Python only prepares the inputs and reads the histories. Runs
-of equal length go into one call.
+input delay, actuator limits, measurement noise) runs in the generated C;
+Python only prepares the inputs and reads the histories. Runs of equal length
+go into one call.
 """
 
 from __future__ import annotations
@@ -12,30 +12,62 @@ import time
 
 import numpy as np
 
-from nacgen.simulation.closed_loop import History, setup
+from nacgen.controller.step import ControllerStep
+from nacgen.design.spec import DesignSpec
+from nacgen.native.drivers import CompiledDrivers, RunSettings
+from nacgen.plant.model import Plant
+from nacgen.simulation.history import History
 from nacgen.simulation.scenarios import Scenario
+from nacgen.simulation.setup import RunSetup, run_setup
 
 
-def simulate_batch(prepared, drivers, scenarios: list[Scenario]) -> list[History]:
-    """Run ``scenarios`` with the compiled drivers; one History per scenario, in order."""
-    runs = [setup(prepared, s) for s in scenarios]
-    histories: list[History | None] = [None] * len(runs)
-    ts = prepared.spec.sample_time
-    for n in sorted({r["n"] for r in runs}):
-        idx = [i for i, r in enumerate(runs) if r["n"] == n]
-        group = [runs[i] for i in idx]
-        start = time.perf_counter()
-        out = drivers.sim(
-            plant_x0=[r["plant_x0"] for r in group], state0=[r["state0"] for r in group],
-            params=[r["params"] for r in group], y_c=[r["y_c"] for r in group],
-            actuator=[[*r["limits"], r["delay"], ts, r["disturbance"]] for r in group],
-            noise=np.stack([r["noise"] for r in group]),
-        )
-        wall = (time.perf_counter() - start) / len(group)
-        for j, i in enumerate(idx):
-            norms = out["norms"][j]
-            histories[i] = History(
-                runs[i]["t"], out["y"][j], runs[i]["y_c"], out["delta_c"][j],
-                out["delta_applied"][j], out["diag"][j], norms[:, 0], norms[:, 2],
-                float(np.max(norms[:, 1])), float(np.max(norms[:, 3])), wall)
-    return histories
+class CRunner:
+    """Runs scenarios in the generated C drivers (:class:`~nacgen.native.drivers.CompiledDrivers`).
+
+    Parameters
+    ----------
+    spec, plant, step
+        The design's spec, true plant and symbolic step.
+    drivers : CompiledDrivers
+        The loaded drivers of the design's library.
+    """
+
+    name = "compiled-c-loop"
+
+    def __init__(self, spec: DesignSpec, plant: Plant, step: ControllerStep,
+                 drivers: CompiledDrivers):
+        self.spec, self.plant, self.step, self.drivers = spec, plant, step, drivers
+
+    def run(self, scenarios: list[Scenario]) -> list[History]:
+        """One History per scenario, in order."""
+        return self.run_setups([run_setup(self.spec, self.plant, self.step, s)
+                                for s in scenarios])
+
+    def run_setups(self, runs: list[RunSetup]) -> list[History]:
+        """The runs of prepared setups; runs of equal length share one C call."""
+        histories: list[History | None] = [None] * len(runs)
+        for n in sorted({r.steps for r in runs}):
+            idx = [i for i, r in enumerate(runs) if r.steps == n]
+            group = [runs[i] for i in idx]
+            start = time.perf_counter()
+            out = self.drivers.sim(
+                plant_x0=np.stack([r.plant_x0 for r in group]),
+                state0=np.stack([r.state0 for r in group]),
+                params=np.stack([r.params for r in group]),
+                y_c=np.stack([r.y_c for r in group]),
+                settings=[self.settings(r) for r in group],
+                noise=np.stack([r.noise for r in group]))
+            wall = (time.perf_counter() - start) / len(group)
+            for j, i in enumerate(idx):
+                histories[i] = History(
+                    runs[i].t, out.y[j], runs[i].y_c, out.delta_c[j], out.delta_applied[j],
+                    out.diag[j], out.w_norm[j], out.v_norm[j], float(np.max(out.w_max[j])),
+                    float(np.max(out.v_max[j])), wall)
+        return histories
+
+    def settings(self, run: RunSetup) -> RunSettings:
+        """The driver's run settings (actuator, delay, sample time, disturbance) of a run."""
+        return RunSettings(magnitude_limit=run.magnitude_limit, rate_limit=run.rate_limit,
+                           delay_substeps=run.delay_substeps,
+                           sample_time=self.spec.sample_time,
+                           input_disturbance=run.input_disturbance)

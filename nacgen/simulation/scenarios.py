@@ -12,43 +12,79 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from nacgen.compat import command_keyword
 from nacgen.errors import NacgenError
+from nacgen.plant.model import Signal
 
 
-@dataclass(frozen=True)
+def _factor(unit: Signal | None) -> float:
+    """Factor from the unit shown to model units (1 without a unit)."""
+    return 1.0 if unit is None else 1.0 / unit.scale
+
+
+@dataclass(frozen=True, init=False)
 class StepCommand:
-    """Piecewise-constant command: ``values_deg[i]`` from ``times[i]`` on (0 before)."""
+    """Piecewise-constant command: ``values[i]`` from ``times[i]`` on (0 before).
+
+    Values are in the unit shown of the plant's output (degrees for an output
+    declared with :meth:`Signal.degrees`).
+    """
 
     times: tuple[float, ...]
-    values_deg: tuple[float, ...]
+    values: tuple[float, ...]
 
-    def __call__(self, t: float) -> float:
-        """The command at time t, in radians."""
-        return float(self.sample(np.array([t]))[0])
+    def __init__(self, times, values=None, **old):
+        kwargs = command_keyword({**old, **({} if values is None else {"values": values})},
+                                 "values_deg", "values", "StepCommand")
+        if set(kwargs) != {"values"}:
+            raise TypeError(f"StepCommand() takes times and values, got {sorted(kwargs)}")
+        object.__setattr__(self, "times", tuple(float(t) for t in times))
+        object.__setattr__(self, "values", tuple(float(v) for v in kwargs["values"]))
+        if len(self.times) != len(self.values):
+            raise NacgenError(f"StepCommand: {len(self.times)} times but "
+                              f"{len(self.values)} values")
 
-    def sample(self, t: np.ndarray) -> np.ndarray:
-        """The command at the times ``t``, in radians."""
+    def sample(self, t: np.ndarray, unit: Signal | None = None) -> np.ndarray:
+        """The command at the times ``t``: in model units of ``unit``, else as written."""
         idx = np.searchsorted(self.times, t, side="right") - 1
-        values = np.radians(np.concatenate([[0.0], self.values_deg]))
+        values = np.concatenate([[0.0], self.values]) * _factor(unit)
         return values[idx + 1]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class SineCommand:
-    """``amplitude_deg * sin(omega (t - start))`` from ``start`` on (0 before)."""
+    """``amplitude * sin(omega (t - start))`` from ``start`` on (0 before), unit as StepCommand."""
 
-    amplitude_deg: float
+    amplitude: float
     omega: float  # rad/s
     start: float
 
-    def __call__(self, t: float) -> float:
-        """The command at time t, in radians."""
-        return float(self.sample(np.array([t]))[0])
+    def __init__(self, amplitude=None, omega=None, start=None, **old):
+        kwargs = command_keyword({**old, **({} if amplitude is None else
+                                            {"amplitude": amplitude})},
+                                 "amplitude_deg", "amplitude", "SineCommand")
+        if set(kwargs) != {"amplitude"} or omega is None or start is None:
+            raise TypeError("SineCommand() takes amplitude, omega and start")
+        for name, value in (("amplitude", kwargs["amplitude"]), ("omega", omega),
+                            ("start", start)):
+            object.__setattr__(self, name, float(value))
 
-    def sample(self, t: np.ndarray) -> np.ndarray:
-        """The command at the times ``t``, in radians."""
-        wave = math.radians(self.amplitude_deg) * np.sin(self.omega * (t - self.start))
+    def sample(self, t: np.ndarray, unit: Signal | None = None) -> np.ndarray:
+        """The command at the times ``t``: in model units of ``unit``, else as written."""
+        wave = (self.amplitude * _factor(unit)) * np.sin(self.omega * (t - self.start))
         return np.where(t < self.start, 0.0, wave)
+
+
+@dataclass(frozen=True)
+class Scale:
+    """A runtime-parameter override as a factor on the design's default (``Scale(0.5)``)."""
+
+    factor: float
+
+    def __post_init__(self):
+        if isinstance(self.factor, bool) or not isinstance(self.factor, (int, float)) \
+                or not math.isfinite(self.factor):
+            raise NacgenError(f"Scale({self.factor!r}): the factor must be a finite number")
 
 
 @dataclass(frozen=True)
@@ -69,13 +105,14 @@ class Scenario:
     name, description : str
     duration : float
         Simulated time, s.
-    command : callable
-        ``t -> y_c`` in radians.
+    command : StepCommand or SineCommand
+        The command y_c, in the unit shown of the plant's output.
     nn, hedging : bool
         Network and hedging on or off (runtime parameters of the step).
     params : dict
-        Runtime-parameter overrides by name; a string ``"x0.5"`` scales the
-        design's default (e.g. ``{"M_q_hat": "x0.5"}``).
+        Runtime-parameter overrides by name: a number, or :class:`Scale` for a
+        factor on the design's default (``{"M_q_hat": Scale(0.5)}``; 0.1's
+        ``"x0.5"`` strings still work, with a deprecation warning).
     input_delay : float or None
         The true plant's input delay, if not the plant's own.
     actuator : tuple or None
@@ -94,58 +131,17 @@ class Scenario:
     command: StepCommand | SineCommand
     nn: bool = True
     hedging: bool = True
-    params: dict = field(default_factory=dict)
+    params: dict[str, float | Scale] = field(default_factory=dict)
     input_delay: float | None = None
     actuator: tuple[float, float] | None = None
     noise: Noise | None = None
     input_disturbance: float = 0.0
 
 
-#: +-10 deg pitch steps of the core issue.
-STEPS = StepCommand((0.0, 1.0, 6.0, 11.0, 16.0), (0.0, 10.0, 0.0, -10.0, 0.0))
-#: Actuator limits of the ``limits`` scenarios: 0.05 rad and 0.5 rad/s.
-TIGHT_ACTUATOR = (0.05, 0.5)
-
-
-def r50_pitch() -> list[Scenario]:
-    """The R-50 validation library (nominal, uncertainty corners, delay, limits, ...)."""
-    nominal = Scenario("nominal", "+-10 deg steps at 1, 6, 11, 16 s; exact M_hat; "
-                       "no saturation reached", 20.0, STEPS)
-    out = [nominal]
-    for q in (0.5, 1.5):
-        for d in (0.5, 1.5):
-            out.append(replace(nominal, name=f"uncertain-q{q:g}-d{d:g}",
-                               description=f"M_q_hat = {q:g} M_q, M_delta_hat = {d:g} M_delta",
-                               params={"M_q_hat": f"x{q:g}", "M_delta_hat": f"x{d:g}"}))
-    out.append(replace(nominal, name="delay-0.06", input_delay=0.06,
-                       description="input delay 0.06 s instead of the designed-for 0.03 s"))
-    for hedged in (True, False):
-        out.append(replace(nominal, name=f"limits-{'hedged' if hedged else 'unhedged'}",
-                           hedging=hedged, actuator=TIGHT_ACTUATOR,
-                           description=f"|delta_c| <= {TIGHT_ACTUATOR[0]} rad, rate <= "
-                           f"{TIGHT_ACTUATOR[1]} rad/s; hedging {'on' if hedged else 'off'}"))
-    out.append(Scenario("doublet", "+5 deg for 2 s then -5 deg for 2 s, from 1 s", 12.0,
-                        StepCommand((0.0, 1.0, 3.0, 5.0), (0.0, 5.0, -5.0, 0.0))))
-    out.append(Scenario("sine", "5 deg sine at 1 rad/s from 1 s", 20.0,
-                        SineCommand(5.0, 1.0, 1.0)))
-    out.append(replace(nominal, name="noise", noise=Noise(math.radians(0.1), math.radians(0.5), 3),
-                       description="nominal with white noise: 0.1 deg on theta, "
-                       "0.5 deg/s on q (seed 3)"))
-    out.append(replace(nominal, name="nominal-long-600s", duration=600.0,
-                       command=repeat(STEPS, 20.0, 30),
-                       description="the nominal steps repeated for 600 s"))
-    out.append(replace(nominal, name="limits-disturbed", duration=60.0, actuator=TIGHT_ACTUATOR,
-                       input_disturbance=0.02,
-                       noise=Noise(math.radians(0.1), math.radians(0.5), 5),
-                       description=f"tight limits {TIGHT_ACTUATOR}, a persistent 0.02 rad input "
-                       "disturbance and noise, 60 s"))
-    return out
-
-
 def repeat(command: StepCommand, period: float, count: int) -> StepCommand:
     """``command`` repeated ``count`` times, one period after another."""
     times = tuple(t + i * period for i in range(count) for t in command.times)
-    return StepCommand(times, command.values_deg * count)
+    return StepCommand(times, command.values * count)
 
 
 def library(scenarios: list[Scenario]) -> dict[str, Scenario]:
@@ -156,18 +152,13 @@ def library(scenarios: list[Scenario]) -> dict[str, Scenario]:
     return out
 
 
-#: The R-50 library, the default of :func:`get_scenario`.
-SCENARIOS: dict[str, Scenario] = library(r50_pitch())
-
-
-def get_scenario(name: str, nn: bool = True, duration: float | None = None,
-                 scenarios: dict[str, Scenario] | None = None) -> Scenario:
-    """The scenario called ``name`` (of ``scenarios``, default the R-50 library).
+def get_scenario(scenarios: dict[str, Scenario], name: str, nn: bool = True,
+                 duration: float | None = None) -> Scenario:
+    """The scenario called ``name`` of the library ``scenarios``.
 
     With ``nn`` False the network is switched off; ``duration`` replaces the
     scenario's length.
     """
-    scenarios = SCENARIOS if scenarios is None else scenarios
     if name not in scenarios:
         raise NacgenError(f"unknown scenario {name!r} (known: {', '.join(scenarios)})")
     scenario = scenarios[name]

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from nacgen.errors import BuildError, NacgenError
+from nacgen.fileio import write_file
 from nacgen.native.toolchain import run_checked
 from nacgen.verify.hardening import design_sources
 
@@ -316,10 +317,9 @@ def write_record(folder: str | Path, out_dir: str | Path, name: str | None = Non
     out_dir = Path(out_dir)
     markdown = render_markdown(record, regenerate_command(record["design"]),
                                load_rationale(out_dir))
-    out_dir.mkdir(parents=True, exist_ok=True)
     json_path, md_path = out_dir / f"{record['design']}.json", out_dir / f"{record['design']}.md"
-    json_path.write_text(json.dumps(record, indent=1) + "\n")
-    md_path.write_text(markdown)
+    write_file(json_path, json.dumps(record, indent=1) + "\n")
+    write_file(md_path, markdown)
     return json_path, md_path
 
 

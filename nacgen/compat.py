@@ -1,0 +1,133 @@
+"""Names of nacgen 0.1 that moved, kept working for one release with a deprecation warning.
+
+Everything a user of 0.1 wrote (design files, plant modules, scripts reading the
+JSON output) keeps working in 0.2; each old name warns once where it is used and
+will be removed in 0.3. This module is the only place that knows the old names.
+
+* :data:`MOVED_REFERENCES`: ``module:function`` references of design files whose
+  target moved out of the package (the committed R-50 design now lives in
+  ``design/r50_pitch_plant.py`` like every other design);
+* :func:`model_keywords`: the keyword names of :class:`~nacgen.plant.ApproximateModel`;
+* :func:`scale_string`: ``"x0.5"`` runtime-parameter factors (now :class:`Scale`);
+* :func:`command_keyword`: ``values_deg=`` / ``amplitude_deg=`` of the commands;
+* :func:`deprecated_metric_aliases`: the ``*_deg`` keys of the metrics.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from pathlib import Path
+
+from nacgen.errors import NacgenDeprecationWarning, NacgenError
+
+#: Old design-file reference -> (file in the repository's ``design/`` folder, attribute).
+MOVED_REFERENCES: dict[str, tuple[str, str]] = {
+    "nacgen.plant.r50:pitch_channel": ("r50_pitch_plant.py", "plant"),
+    "nacgen.plant.r50:pitch_model": ("r50_pitch_plant.py", "model"),
+    "nacgen.simulation.scenarios:r50_pitch": ("r50_pitch_plant.py", "scenarios"),
+}
+#: Where the moved modules are in a checkout of nacgen.
+REPOSITORY_DESIGNS = Path(__file__).resolve().parents[1] / "design"
+
+_OLD_MODEL_KEYWORDS = {"theta": "parameters", "theta_names": "parameter_names",
+                       "theta_nominal": "parameter_nominal"}
+_SCALE = re.compile(r"x([0-9.eE+-]+)")
+
+
+def _warn(old: str, new: str) -> None:
+    warnings.warn(f"{old} is deprecated (removed in nacgen 0.3): use {new}",
+                  NacgenDeprecationWarning,
+                  stacklevel=4)
+
+
+def moved_reference(reference: str) -> tuple[Path, str] | None:
+    """``(file, attribute)`` where a moved 0.1 reference now lives, or None if it did not move.
+
+    Raises
+    ------
+    NacgenError
+        The reference moved but this installation has no repository ``design/``
+        folder (a non-editable install): the message says where to find the file.
+    """
+    if reference not in MOVED_REFERENCES:
+        return None
+    file, attr = MOVED_REFERENCES[reference]
+    path = REPOSITORY_DESIGNS / file
+    if not path.is_file():
+        raise NacgenError(f"reference {reference!r} moved to design/{file}:{attr} in nacgen 0.2; "
+                          f"copy that file beside your design file and write "
+                          f"'{file}:{attr}'")
+    _warn(f"the design-file reference {reference!r}", f"'{file}:{attr}' (design/{file})")
+    return path, attr
+
+
+def model_keywords(values: dict, old: dict) -> dict:
+    """The ApproximateModel arguments, with 0.1's keyword names mapped to the new ones.
+
+    Raises
+    ------
+    TypeError
+        An unknown keyword, a value given twice, or a missing argument.
+    """
+    for name, value in old.items():
+        if name not in _OLD_MODEL_KEYWORDS:
+            raise TypeError(f"ApproximateModel() got an unexpected keyword argument {name!r}")
+        new = _OLD_MODEL_KEYWORDS[name]
+        if values[new] is not None:
+            raise TypeError(f"ApproximateModel() got both {name!r} and {new!r}")
+        _warn(f"ApproximateModel({name}=...)", f"{new}=...")
+        values[new] = value
+    missing = [n for n, v in values.items() if v is None]
+    if missing:
+        raise TypeError(f"ApproximateModel() missing argument(s): {', '.join(missing)}")
+    return values
+
+
+def scale_string(value: str, where: str) -> float:
+    """The factor of a 0.1 ``"x0.5"`` string (now ``Scale(0.5)``).
+
+    Raises
+    ------
+    NacgenError
+        The string is not ``x`` followed by a finite number.
+    """
+    match = _SCALE.fullmatch(value.strip())
+    factor = None
+    if match:
+        try:
+            factor = float(match.group(1))
+        except ValueError:
+            factor = None
+    if factor is None or not math.isfinite(factor):
+        raise NacgenError(f"{where}: {value!r} is neither a number nor Scale(factor) "
+                          f"(0.1's 'x<factor>' strings are deprecated)")
+    _warn(f"{where} = {value!r}", f"Scale({factor:g})")
+    return factor
+
+
+def command_keyword(kwargs: dict, old: str, new: str, cls: str) -> dict:
+    """``kwargs`` with 0.1's ``old`` keyword of a command renamed to ``new``."""
+    if old in kwargs:
+        if new in kwargs:
+            raise TypeError(f"{cls}() got both {old!r} and {new!r}")
+        _warn(f"{cls}({old}=...)", f"{new}=... (in the output's unit shown)")
+        kwargs[new] = kwargs.pop(old)
+    return kwargs
+
+
+#: Metric key of 0.1 -> its unit-neutral name (0.1 reported these in degrees).
+DEPRECATED_METRICS = {"rms_error_deg": "rms_error", "max_error_deg": "max_error",
+                      "rms_command_error_deg": "rms_command_error"}
+
+
+def deprecated_metric_aliases(model_units: dict[str, float]) -> dict[str, float]:
+    """The ``*_deg`` keys of 0.1 for one release: ``math.degrees`` of the value in model units.
+
+    ``model_units`` maps the new key to its value in the model's unit, as 0.1
+    took it (for a plant computing in radians, the old key equals the new one
+    shown in degrees).
+    """
+    return {old: math.degrees(model_units[new]) for old, new in DEPRECATED_METRICS.items()
+            if new in model_units}

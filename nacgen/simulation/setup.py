@@ -1,0 +1,132 @@
+"""What one closed-loop run needs besides the controller: a frozen :class:`RunSetup`.
+
+Both runners (the Python loop of :mod:`nacgen.simulation.closed_loop` and the
+generated C drivers of :mod:`nacgen.simulation.batch`) start from the same
+setup, so they simulate the same run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nacgen.compat import scale_string
+from nacgen.controller.step import ControllerStep
+from nacgen.design.spec import DesignSpec
+from nacgen.errors import NacgenError
+from nacgen.plant.discrete import delay_substeps
+from nacgen.plant.model import LEGACY_OUTPUT, Plant
+from nacgen.simulation.scenarios import Scale, Scenario
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """One run's inputs, in model units.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario it was made from.
+    steps : int
+        Controller samples.
+    t : ndarray
+        Sample times, s.
+    y_c : ndarray
+        The command at every sample (model units).
+    delay_substeps : int
+        The true plant's input delay in RK4 substeps.
+    magnitude_limit, rate_limit : float
+        The true actuator's limits (and the hedge's estimate of them).
+    params : ndarray
+        The step's runtime parameters.
+    noise : ndarray
+        Measurement noise, one row ``[y, ybar...]`` per sample.
+    state0 : ndarray
+        The controller's initial state.
+    plant_x0 : ndarray
+        The plant's initial state.
+    input_disturbance : float
+        Added to the achieved actuator command before the delay.
+    """
+
+    scenario: Scenario
+    steps: int
+    t: np.ndarray
+    y_c: np.ndarray
+    delay_substeps: int
+    magnitude_limit: float
+    rate_limit: float
+    params: np.ndarray
+    noise: np.ndarray
+    state0: np.ndarray
+    plant_x0: np.ndarray
+    input_disturbance: float
+
+
+def override_value(name: str, value, default: float, where: str) -> float:
+    """The runtime parameter ``name`` for an override ``value`` (a number or a Scale).
+
+    Raises
+    ------
+    NacgenError
+        ``value`` is neither a finite number nor a Scale (nor 0.1's ``"x<f>"``).
+    """
+    if isinstance(value, Scale):
+        return default * value.factor
+    if isinstance(value, str):
+        return default * scale_string(value, f"{where}: params[{name!r}]")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise NacgenError(f"{where}: params[{name!r}] = {value!r} is neither a number nor "
+                          f"Scale(factor)")
+    return float(value)
+
+
+def runtime_params(step: ControllerStep, scenario: Scenario) -> np.ndarray:
+    """The step's runtime parameters for ``scenario``.
+
+    Raises
+    ------
+    NacgenError
+        An override names no runtime parameter of the step, or has a bad value.
+    """
+    where = f"scenario {scenario.name!r}"
+    overrides = {"nn_enabled": float(scenario.nn), "hedging_enabled": float(scenario.hedging)}
+    defaults = dict(zip(step.param_layout.names, step.default_params, strict=True))
+    for name, value in scenario.params.items():
+        if name not in defaults:
+            raise NacgenError(f"{where}: params names {name!r}, which is not a runtime "
+                              f"parameter ({', '.join(defaults)})")
+        overrides[name] = override_value(name, value, defaults[name], where)
+    if scenario.actuator is not None:
+        overrides["magnitude_limit"], overrides["rate_limit"] = scenario.actuator
+    return step.params(**overrides)
+
+
+def measurement_noise(scenario: Scenario, steps: int, n_ybar: int) -> np.ndarray:
+    """Measurement noise, one row ``[y, ybar...]`` per sample (zeros without noise)."""
+    if scenario.noise is None:
+        return np.zeros((steps, 1 + n_ybar))
+    rng = np.random.default_rng(scenario.noise.seed)
+    std = np.array([scenario.noise.y_std] + [scenario.noise.ybar_std] * n_ybar)
+    return rng.standard_normal((steps, 1 + n_ybar)) * std
+
+
+def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Scenario
+              ) -> RunSetup:
+    """The :class:`RunSetup` of ``scenario`` for this design."""
+    ts, subs = spec.sample_time, spec.plant_substeps
+    n = int(round(scenario.duration / ts))
+    delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
+    limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
+    y0, _ = plant.output_function()(np.zeros(plant.n))
+    t = np.arange(n) * ts
+    output = plant.output if plant.output is not None else LEGACY_OUTPUT
+    return RunSetup(
+        scenario=scenario, steps=n, t=t, y_c=scenario.command.sample(t, output),
+        delay_substeps=delay_substeps(delay, ts, subs), magnitude_limit=float(limits[0]),
+        rate_limit=float(limits[1]), params=runtime_params(step, scenario),
+        noise=measurement_noise(scenario, n, plant.n_ybar),
+        state0=step.initial_state(float(y0)), plant_x0=np.zeros(plant.n),
+        input_disturbance=float(scenario.input_disturbance),
+    )
