@@ -1,10 +1,9 @@
-"""Shared fixtures: the committed R-50 design, its backends, and a private build folder."""
+"""Shared fixtures: the committed designs, their backends, and a private build folder."""
 
 from __future__ import annotations
 
 import os
 import tempfile
-from pathlib import Path
 
 import pytest
 
@@ -12,9 +11,7 @@ import pytest
 os.environ.setdefault("NACGEN_BUILD_DIR", tempfile.mkdtemp(prefix="nacgen-test-build-"))
 
 from nacgen import pipeline  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
-R50 = ROOT / "design" / "r50_pitch.toml"
+from tests.helpers import DESIGNS, R50, design_path  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -35,17 +32,19 @@ def symbolic(r50):
     return pipeline.backend(r50, "symbolic")
 
 
-def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: str = "") -> Path:
-    """A copy of the R-50 design file with lines ``key = ...`` replaced (first match)."""
-    lines = R50.read_text().splitlines()
-    for key, value in (replace or {}).items():
-        for i, line in enumerate(lines):
-            if line.split("=")[0].strip() == key:
-                lines[i] = f"{key} = {value}"
-                break
-        else:
-            raise KeyError(key)
-    path = tmp_path / "design" / "d.toml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n" + extra)
-    return path
+@pytest.fixture(scope="session")
+def r50_drivers(r50):
+    """The compiled C drivers of R-50."""
+    return pipeline.drivers(r50)
+
+
+@pytest.fixture(scope="session")
+def prepared_designs():
+    """Every committed design, prepared once: name -> PreparedDesign."""
+    return {name: pipeline.prepare(design_path(name)) for name in DESIGNS}
+
+
+@pytest.fixture(params=sorted(DESIGNS))
+def design(request, prepared_designs):
+    """Each committed design in turn."""
+    return prepared_designs[request.param]

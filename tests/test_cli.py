@@ -1,34 +1,29 @@
-"""The command line: check, simulate --json, and one-line errors with nothing left behind."""
+"""The command line: check, simulate --json, and one-line errors with nothing left behind.
+
+Commands run in-process (``cli.main``); one smoke test runs the installed entry point in a
+child process.
+"""
 
 import json
-import os
 import shutil
-import subprocess
-import sys
 
 import pytest
 
 from nacgen import pipeline
-from tests.conftest import R50, ROOT, write_design
+from tests.helpers import R50, assert_one_line_error, run_cli, run_cli_process, write_design
 
 
-def run(*args, env=None):
-    return subprocess.run([sys.executable, "-m", "nacgen.cli", *map(str, args)], cwd=ROOT,
-                          capture_output=True, text=True, env=env, check=False)
-
-
-def assert_one_line_error(proc, match: str):
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith("nacgen: error: ")
-    assert match in lines[0]
-    assert "Traceback" not in proc.stderr
-
-
-def test_check_passes_on_committed_tree():
-    proc = run("check", R50)
+def test_entry_point_runs_in_a_process():
+    proc = run_cli_process("simulate", R50, "--duration", "0.5", "--json")
     assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["steps"] == 50
+
+
+@pytest.mark.parametrize("name", ["r50_pitch", "pendulum", "roll_rate"])
+def test_check_passes_on_committed_tree(name):
+    result = run_cli("check", R50.parent / f"{name}.toml")
+    assert result.returncode == 0, result.stderr
+    assert "up to date" in result.stdout
 
 
 def test_check_fails_naming_altered_file(r50, tmp_path):
@@ -36,20 +31,22 @@ def test_check_fails_naming_altered_file(r50, tmp_path):
     shutil.copytree(pipeline.generated_dir(r50), out)
     record = out / "design_record.json"
     record.write_text(record.read_text().replace('"n1": 6', '"n1": 7'))
-    proc = run("check", R50, "--out", out)
-    assert proc.returncode == 1
-    assert str(record) in proc.stderr
+    result = run_cli("check", R50, "--out", out)
+    assert result.returncode == 1
+    assert str(record) in result.stderr
 
 
 def test_simulate_json_keys():
-    proc = run("simulate", R50, "--scenario", "nominal", "--json", "--duration", "2")
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
-    for key in ("scenario", "backend", "rms_error_deg", "max_error_deg", "rms_command_error_deg",
+    result = run_cli("simulate", R50, "--scenario", "nominal", "--json", "--duration", "2")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    for key in ("scenario", "backend", "rms_error", "max_error", "rms_command_error", "unit",
                 "max_abs_delta_c", "max_abs_W", "max_abs_V", "finite", "steps", "wall_s"):
         assert key in summary
     assert summary["backend"] == "compiled" and summary["steps"] == 200
-    assert summary["finite"] is True
+    assert summary["finite"] is True and summary["unit"] == "deg"
+    # the deprecated 0.1 keys are aliases of the new ones for R-50 (degrees)
+    assert summary["rms_error_deg"] == summary["rms_error"] > 0
 
 
 @pytest.mark.parametrize("replace,extra,match", [
@@ -61,25 +58,27 @@ def test_simulate_json_keys():
 def test_bad_design_one_line_error_no_files(tmp_path, replace, extra, match):
     path = write_design(tmp_path, replace, extra)
     out = tmp_path / "gen"
-    proc = run("generate", path, "--out", out)
-    assert_one_line_error(proc, match)
+    result = run_cli("generate", path, "--out", out)
+    assert_one_line_error(result, match)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["design"]
 
 
 def test_unreadable_design():
-    assert_one_line_error(run("check", "no/such/design.toml"), "cannot read design file")
+    assert_one_line_error(run_cli("check", "no/such/design.toml"), "cannot read design file")
 
 
-def test_compiler_failure_one_line(tmp_path):
-    env = {**os.environ, "CC": "false", "NACGEN_BUILD_DIR": str(tmp_path)}
-    proc = run("simulate", R50, "--duration", "0.1", env=env)
-    assert_one_line_error(proc, "C compiler on r50_pitch_step.c failed")
+def test_compiler_failure_one_line(tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "false")
+    monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path))
+    result = run_cli("simulate", R50, "--duration", "0.1")
+    assert_one_line_error(result, "C compiler on r50_pitch_step.c failed")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_missing_compiler_one_line(tmp_path):
-    env = {**os.environ, "CC": "no-such-cc", "NACGEN_BUILD_DIR": str(tmp_path)}
-    assert_one_line_error(run("simulate", R50, "--duration", "0.1", env=env),
+def test_missing_compiler_one_line(tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-cc")
+    monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path))
+    assert_one_line_error(run_cli("simulate", R50, "--duration", "0.1"),
                           "C compiler 'no-such-cc' not found")
 
 
@@ -87,10 +86,15 @@ def test_stale_generated_files_refused(r50, tmp_path):
     out = tmp_path / "gen"
     shutil.copytree(pipeline.generated_dir(r50), out)
     (out / f"{r50.step.name}.c").write_text("/* stale */\n")
-    assert_one_line_error(run("simulate", R50, "--out", out), "stale")
+    assert_one_line_error(run_cli("simulate", R50, "--out", out), "stale")
 
 
 def test_unwritable_output_folder(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("")
-    assert_one_line_error(run("generate", R50, "--out", blocker / "gen"), "cannot write")
+    assert_one_line_error(run_cli("generate", R50, "--out", blocker / "gen"), "cannot write")
+
+
+def test_demo_default_design_comes_from_the_project_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert_one_line_error(run_cli("demo"), "default-design")

@@ -7,7 +7,7 @@ from nacgen import pipeline
 from nacgen.design.linear import lyapunov_residual
 from nacgen.design.spec import load_design
 from nacgen.errors import DesignCheckError, DesignFileError
-from tests.conftest import write_design
+from tests.helpers import write_design
 
 
 def _sorted(z):

@@ -1,4 +1,4 @@
-"""Every committed design (r = 1, 2, 3): current generated files, compiled = symbolic, NN helps.
+"""Every committed design (r = 1, 2, 3): sizes, the network helps, short validation.
 
 Includes the non-affine inversion of the pendulum (Newton iterations in the C step):
 symbolic against compiled, convergence, and the hold fallback.
@@ -9,22 +9,14 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
-from nacgen.controller.step import STATUS_INVERSION_FALLBACK
+from nacgen.controller.status import Status
 from nacgen.validation import all_finite, validate
-from tests.conftest import ROOT
-from tests.test_codegen import assert_matches_symbolic, random_inputs
-
-DESIGNS = {"r50_pitch": 3, "pendulum": 2, "roll_rate": 1}
-
-
-@pytest.fixture(scope="module", params=sorted(DESIGNS))
-def design(request):
-    return pipeline.prepare(ROOT / "design" / f"{request.param}.toml")
+from tests.helpers import DESIGNS, ROOT, random_inputs, write_design
 
 
 @pytest.fixture(scope="module")
-def pendulum():
-    return pipeline.prepare(ROOT / "design" / "pendulum.toml")
+def pendulum(prepared_designs):
+    return prepared_designs["pendulum"]
 
 
 def test_relative_degree_and_sizes(design):
@@ -38,20 +30,12 @@ def test_relative_degree_and_sizes(design):
     assert design.spec.network.n1 >= design.plant.n
 
 
-def test_generated_files_are_current(design):
-    assert pipeline.check(design) == []
-
-
-def test_compiled_equals_symbolic(design):
-    assert_matches_symbolic(design.step, pipeline.backend(design, "compiled"), 300, seed=5)
-
-
 def test_network_helps_in_nominal(design):
     c_drivers = pipeline.drivers(design)
     runs = [design.scenario("nominal"), design.scenario("nominal", nn=False)]
     (_, with_nn), (_, without) = pipeline.simulate_many(design, runs, c_drivers)
     assert with_nn["finite"] and without["finite"]
-    assert with_nn["rms_error_deg"] < 0.8 * without["rms_error_deg"]
+    assert with_nn["rms_error"] < 0.8 * without["rms_error"]
 
 
 def test_validate_short_horizon(design, tmp_path):
@@ -66,10 +50,10 @@ def _g_hat(design):
     return inversion.pseudo_control_map(design.model, design.linear.b0, design.linear.a)
 
 
-def test_pendulum_model_is_not_affine(pendulum):
+def test_pendulum_model_is_not_affine(pendulum, prepared_designs):
     from nacgen.controller import inversion
     assert not inversion.is_affine(pendulum.model)
-    assert inversion.is_affine(pipeline.prepare(ROOT / "design" / "roll_rate.toml").model)
+    assert inversion.is_affine(prepared_designs["roll_rate"].model)
 
 
 def test_newton_converges_in_the_step(pendulum):
@@ -77,17 +61,17 @@ def test_newton_converges_in_the_step(pendulum):
     step = pendulum.step
     states, y, ybar, y_c, params = random_inputs(step, 200, seed=9)
     g_hat = _g_hat(pendulum)
-    theta_slice = slice(len(step.param_layout.names) - 2, None)
+    estimates = slice(len(step.param_layout.names) - 2, None)
     compiled = pipeline.backend(pendulum, "compiled")
     converged = 0
     for i in range(200):
         _, delta_c, diag = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
         status = int(diag[-1])
-        if status & STATUS_INVERSION_FALLBACK:
+        if status & Status.INVERSION_FALLBACK:
             continue
         converged += 1
         v = diag[0]
-        g = float(g_hat(y[i], ybar[:, i], delta_c, params[theta_slice, i]))
+        g = float(g_hat(y[i], ybar[:, i], delta_c, params[estimates, i]))
         assert abs(g - v) <= pendulum.spec.inversion.tolerance * (1 + abs(v))
     assert converged >= 190
 
@@ -102,7 +86,7 @@ def test_newton_fallback_holds_last_command(pendulum):
     params = step.params(thrust_hat=0.0)
     state_next, delta_c, diag = compiled.step(state, 0.1, [0.0], 0.5, params)
     assert delta_c == 0.25
-    assert int(diag[-1]) & STATUS_INVERSION_FALLBACK
+    assert int(diag[-1]) & Status.INVERSION_FALLBACK
     assert np.all(np.isfinite(state_next))
     sym = step.function(state, 0.1, 0.0, 0.5, params)
     assert float(sym[1]) == 0.25
@@ -110,27 +94,22 @@ def test_newton_fallback_holds_last_command(pendulum):
 
 def test_too_few_newton_iterations_fall_back(tmp_path):
     """One Newton iteration from the last command misses a large step in v: fallback."""
-    plant = (ROOT / "design" / "pendulum_plant.py").as_posix()
-    text = (ROOT / "design" / "pendulum.toml").read_text()
-    text = text.replace('"pendulum_plant.py:', f'"{plant}:').replace(
-        "newton_iterations = 12", "newton_iterations = 1")
-    path = tmp_path / "design" / "p1.toml"
-    path.parent.mkdir()
-    path.write_text(text)
+    path = write_design(tmp_path, {"newton_iterations": "1"},
+                        source=ROOT / "design" / "pendulum.toml")
     design = pipeline.prepare(path)
     fn = design.step.function
     state = design.step.initial_state()
     out_1 = fn(state, 0.0, 0.0, 0.6, design.step.default_params)
-    assert int(np.array(out_1[2])[-1, 0]) & STATUS_INVERSION_FALLBACK
+    assert int(np.array(out_1[2])[-1, 0]) & Status.INVERSION_FALLBACK
     full = pipeline.prepare(ROOT / "design" / "pendulum.toml").step.function
     out_12 = full(state, 0.0, 0.0, 0.6, design.step.default_params)
-    assert not int(np.array(out_12[2])[-1, 0]) & STATUS_INVERSION_FALLBACK
+    assert not int(np.array(out_12[2])[-1, 0]) & Status.INVERSION_FALLBACK
     assert abs(float(out_12[1])) > 0.1
 
 
-def test_r1_design_has_no_compensator_state_and_no_ybar():
+def test_r1_design_has_no_compensator_state_and_no_ybar(prepared_designs):
     """r = 1: the compensator is a static gain and only y is measured (empty ybar)."""
-    design = pipeline.prepare(ROOT / "design" / "roll_rate.toml")
+    design = prepared_designs["roll_rate"]
     assert design.step.state_layout.slices()["eta"] == slice(1, 1)
     assert design.step.function.numel_in(2) == 0
     out = design.step.function(design.step.initial_state(), 0.0, ca.DM(0, 1), 0.1,

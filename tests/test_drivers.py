@@ -4,41 +4,48 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
-from nacgen.simulation.scenarios import SCENARIOS, get_scenario
-from tests.test_codegen import random_inputs
+from nacgen.errors import BuildError
+from nacgen.native.drivers import RunSettings
+from tests.helpers import random_inputs
+
+#: Scenarios of every design compared C loop against Python loop (8 s each).
+SCENARIOS = {"r50_pitch": ["nominal", "limits-unhedged", "noise", "delay-0.06"],
+             "pendulum": ["nominal", "limits-hedged"], "roll_rate": ["nominal", "sine"]}
 
 
-@pytest.fixture(scope="module")
-def drivers(r50):
-    return pipeline.drivers(r50)
-
-
-@pytest.mark.parametrize("name", ["nominal", "limits-unhedged", "noise", "delay-0.06"])
-def test_c_closed_loop_equals_python_loop(r50, compiled, drivers, name):
-    scenario = get_scenario(name, duration=8.0)
-    (h_c, m_c), = pipeline.simulate_many(r50, [scenario], drivers)
-    h_p, m_p = pipeline.simulate(r50, scenario, compiled)
+@pytest.mark.parametrize("name,scenario", [(d, s) for d, names in SCENARIOS.items()
+                                           for s in names])
+def test_c_closed_loop_equals_python_loop(prepared_designs, name, scenario):
+    """Every design (roll_rate has no ybar): the C driver and the Python loop over the
+    compiled step simulate the same run."""
+    design = prepared_designs[name]
+    run = design.scenario(scenario, duration=8.0)
+    (h_c, m_c), = pipeline.run(design, pipeline.c_runner(design), [run])
+    h_p, m_p = pipeline.simulate(design, run, pipeline.backend(design, "compiled"))
     np.testing.assert_allclose(h_c.y, h_p.y, rtol=0, atol=1e-12)
     np.testing.assert_allclose(h_c.delta_c, h_p.delta_c, rtol=0, atol=1e-12)
     np.testing.assert_allclose(h_c.delta_applied, h_p.delta_applied, rtol=0, atol=1e-12)
     np.testing.assert_allclose(h_c.diag, h_p.diag, rtol=0, atol=1e-10)
     np.testing.assert_allclose(h_c.w_norm, h_p.w_norm, rtol=1e-12, atol=1e-14)
-    for key in ("rms_error_deg", "max_abs_W", "max_abs_V", "max_abs_delta_c"):
+    for key in ("rms_error", "max_abs_W", "max_abs_V", "max_abs_delta_c"):
         assert m_c[key] == pytest.approx(m_p[key], rel=1e-10, abs=1e-14)
+    assert np.max(np.abs(h_c.y)) > 0  # the run moved
 
 
-def test_many_runs_in_one_call_are_independent(r50, drivers):
-    scenarios = [get_scenario(n, duration=3.0) for n in SCENARIOS]
-    together = pipeline.simulate_many(r50, scenarios, drivers)
-    alone = [pipeline.simulate_many(r50, [s], drivers)[0] for s in scenarios]
-    for (h_t, _), (h_a, _) in zip(together, alone, strict=True):
+def test_many_runs_in_one_call_are_independent(r50, r50_drivers):
+    scenarios = [r50.scenario(n, duration=3.0) for n in r50.scenarios]
+    runner = pipeline.c_runner(r50, r50_drivers)
+    together = runner.run(scenarios)
+    alone = [runner.run([s])[0] for s in scenarios]
+    for h_t, h_a in zip(together, alone, strict=True):
         np.testing.assert_array_equal(h_t.y, h_a.y)
         np.testing.assert_array_equal(h_t.delta_c, h_a.delta_c)
 
 
-def test_step_batch_equals_single_steps(r50, compiled, drivers):
+def test_step_batch_equals_single_steps(r50, compiled, r50_drivers):
     states, y, ybar, y_c, params = random_inputs(r50.step, 50, seed=11)
-    s_next, delta, diag = drivers.step_batch(states.T, y, ybar.T, y_c, params.T)
+    s_next, delta, diag = r50_drivers.step_batch(states.T.copy(), y, ybar.T.copy(), y_c,
+                                                 params.T.copy())
     for i in range(50):
         ref = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
         np.testing.assert_array_equal(s_next[i], ref[0])
@@ -46,10 +53,10 @@ def test_step_batch_equals_single_steps(r50, compiled, drivers):
         np.testing.assert_array_equal(diag[i], ref[2])
 
 
-def test_step_loop_equals_repeated_steps(r50, compiled, drivers):
+def test_step_loop_equals_repeated_steps(r50, compiled, r50_drivers):
     state = r50.step.initial_state()
     params = r50.step.params()
-    final, delta = drivers.step_loop(25, state, 0.01, [0.02], 0.1, params)
+    final, delta = r50_drivers.step_loop(25, state, 0.01, [0.02], 0.1, params)
     ref = state
     for _ in range(25):
         ref, ref_delta, _ = compiled.step(ref, 0.01, [0.02], 0.1, params)
@@ -58,12 +65,13 @@ def test_step_loop_equals_repeated_steps(r50, compiled, drivers):
     assert not np.array_equal(final, state)
 
 
-def test_driver_rejects_excessive_delay(r50, drivers):
-    from nacgen.errors import BuildError
+def test_driver_rejects_excessive_delay_by_name(r50, r50_drivers):
     x0 = r50.step.initial_state()
-    with pytest.raises(BuildError, match="error code 1"):
-        drivers.sim(np.zeros((1, 6)), x0[None], r50.step.default_params[None], np.zeros((1, 5)),
-                    [[0.3, 3.0, 5000, 0.01, 0.0]])
+    settings = RunSettings(magnitude_limit=0.3, rate_limit=3.0, sample_time=0.01,
+                           input_disturbance=0.0, delay_substeps=5000)
+    with pytest.raises(BuildError, match="error code 1 .ERR_SETTINGS: .*delay_substeps"):
+        r50_drivers.sim(np.zeros((1, 6)), x0[None], r50.step.default_params[None],
+                        np.zeros((1, 5)), [settings])
 
 
 def test_advance_equals_pure_steps(r50):

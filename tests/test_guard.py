@@ -1,6 +1,6 @@
 """The guarded step: bad inputs never corrupt the state; both backends agree on them.
 
-Documented behaviour (nacgen/controller/step.py): when y, ybar, y_c or a runtime
+Documented behaviour (nacgen/controller/guard.py): when y, ybar, y_c or a runtime
 parameter is non-finite or out of range, or the updated state is not finite and
 within bounds, the state is returned unchanged, delta_c is held at the last
 achievable command (the state's delta_c_hat), the other diagnostics are 0 and
@@ -14,13 +14,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nacgen.controller.step import (
-    INPUT_BOUND,
-    PARAM_BOUND,
-    STATUS_INPUT_REJECTED,
-    STATUS_INVERSION_FALLBACK,
-    STATUS_UPDATE_REJECTED,
-)
+from nacgen.controller.guard import INPUT_BOUND, PARAM_BOUND
+from nacgen.controller.status import Status
+
+STATUS_INPUT_REJECTED = Status.INPUT_REJECTED
+STATUS_UPDATE_REJECTED = Status.UPDATE_REJECTED
+STATUS_INVERSION_FALLBACK = Status.INVERSION_FALLBACK
 
 BAD = [math.nan, math.inf, -math.inf, 1e308, -1e308]
 SPECIAL = st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, -5e-324,

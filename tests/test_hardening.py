@@ -29,6 +29,8 @@ GENERATED = ROOT / "generated" / "r50_pitch"
 BAD_VALUES = (math.nan, math.inf, -math.inf, 1e308, -1e308)
 #: Status bit of the step's guard: input rejected.
 INPUT_REJECTED = 1
+pytestmark = pytest.mark.slow
+
 #: The main program's last line.
 MAIN_OUTPUT = re.compile(r"^theta (\S+) delta_c (\S+) checksum (\S+)$", re.MULTILINE)
 
@@ -120,9 +122,8 @@ def bad_input_cases(prepared) -> list[tuple[str, int, float]]:
 def exercise(prepared, step, drivers) -> dict[str, np.ndarray]:
     """The nominal 20 s closed loop and bad-input steps; every result, for comparison."""
     from nacgen import pipeline
-    from nacgen.simulation.scenarios import get_scenario
 
-    (history, _), = pipeline.simulate_many(prepared, [get_scenario("nominal")], drivers)
+    (history, _), = pipeline.simulate_many(prepared, [prepared.scenario("nominal")], drivers)
     out = {f"loop_{k}": getattr(history, k)
            for k in ("y", "delta_c", "delta_applied", "diag", "w_norm", "v_norm")}
     order = {"state": 0, "y": 1, "ybar": 2, "y_c": 3, "params": 4}
@@ -145,7 +146,7 @@ def exercise(prepared, step, drivers) -> dict[str, np.ndarray]:
     # the same through the batch driver, and a loop fed NaN
     y = np.full(len(cases), 0.01)
     y[::len(BAD_VALUES)] = BAD_VALUES[0]
-    batch = drivers.step_batch(np.tile(state1, (len(cases), 1)), y, np.full(len(cases), 0.02),
+    batch = drivers.step_batch(np.tile(state1, (len(cases), 1)), y, np.full((len(cases), 1), 0.02),
                                np.full(len(cases), 0.1), np.tile(prepared.step.params(),
                                                                   (len(cases), 1)))
     out["batch_state"], out["batch_delta_c"], out["batch_diag"] = batch

@@ -5,12 +5,14 @@ import numpy as np
 import pytest
 
 from nacgen.controller import inversion
-from nacgen.plant import r50
+from tests.helpers import design_module
+
+r50 = design_module("r50_pitch")
 
 
 @pytest.fixture(scope="module")
 def g_hat():
-    return inversion.pseudo_control_map(r50.pitch_model(), 25.0, [0.0, 0.0, 25.0])
+    return inversion.pseudo_control_map(r50.model(), 25.0, [0.0, 0.0, 25.0])
 
 
 @pytest.mark.parametrize("m_q,m_d", [(-6.9424, -38.6265), (-3.5, -58.0), (-10.4, -19.3)])
@@ -34,8 +36,8 @@ def test_hedge_is_35(g_hat):
 
 
 def test_affine_detection():
-    assert inversion.is_affine(r50.pitch_model())
-    model = r50.pitch_model()
+    assert inversion.is_affine(r50.model())
+    model = r50.model()
     non_affine = ca.vertcat(model.derivatives[:2], model.derivatives[2] + ca.sin(model.u))
     from dataclasses import replace
     assert not inversion.is_affine(replace(model, derivatives=non_affine))

@@ -14,6 +14,9 @@ def runs(r50):
                     strict=True))
 
 
+pytestmark = pytest.mark.slow
+
+
 @pytest.mark.parametrize("name", ["nominal-long-600s", "limits-disturbed"])
 def test_weights_stay_inside_their_bounds(r50, runs, name):
     history, summary = runs[name]
@@ -29,12 +32,12 @@ def test_600s_run_does_not_drift(runs):
     e = np.degrees(history.diagnostic("y_rm") - history.y)
     first, last = (float(np.sqrt(np.mean(part ** 2))) for part in (e[:10_000], e[-10_000:]))
     assert last <= 3 * first
-    assert summary["max_error_deg"] < 5.0
+    assert summary["max_error"] < 5.0
 
 
 def test_disturbed_saturated_run_recovers(runs):
     history, summary = runs["limits-disturbed"]
-    assert summary["rms_error_deg"] < 1.0
+    assert summary["rms_error"] < 1.0
     assert np.all(np.abs(history.delta_applied) <= 0.05 + 1e-15)
     e = np.degrees(history.diagnostic("y_rm") - history.y)
     assert float(np.sqrt(np.mean(e[-2000:] ** 2))) < 1.0  # the last 20 s track

@@ -13,6 +13,8 @@ import pytest
 from nacgen.errors import BuildError
 from nacgen.verify import misra
 
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated" / "r50_pitch"
 RECORD = ROOT / "docs" / "misra" / "r50_pitch.json"
@@ -44,7 +46,8 @@ def _describe(record: dict) -> str:
 
 def test_every_analysed_file_is_recorded(record, current):
     assert set(current) <= set(record["files"]), _describe(record)
-    assert {p.name for p in misra.misra_files(GENERATED)} == set(record["files"])
+    analysed = {p.name for p in misra.misra_files(GENERATED)}
+    assert analysed <= set(record["files"]) <= analysed | {p.name for p in GENERATED.glob("*.h")}
 
 
 def test_no_rule_appears_that_is_not_recorded(record, current):

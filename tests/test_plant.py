@@ -4,18 +4,21 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from nacgen.errors import DesignCheckError
-from nacgen.plant import r50, relative_degree
-from nacgen.plant.model import Plant
+from nacgen.errors import DesignCheckError, NacgenDeprecationWarning
+from nacgen.plant import Signal, relative_degree
+from nacgen.plant.model import LEGACY_OUTPUT, ApproximateModel, Plant
+from tests.helpers import design_module
+
+r50 = design_module("r50_pitch")
 
 
 @pytest.fixture(scope="module")
 def lin():
-    return r50.pitch_channel().linearization()
+    return r50.plant().linearization()
 
 
 def test_relative_degree_is_three():
-    assert relative_degree(r50.pitch_channel()) == 3
+    assert relative_degree(r50.plant()) == 3
 
 
 def test_markov_parameters(lin):
@@ -50,3 +53,29 @@ def test_no_input_dependence_is_refused():
     plant = Plant("bad", x, u, ca.vertcat(x[1], -x[0]), x[0], x[1], ("a", "b"), 0.0)
     with pytest.raises(DesignCheckError, match="does not depend on the input"):
         relative_degree(plant)
+
+
+def test_signals_convert_between_model_and_shown_units():
+    deg = Signal.degrees("theta")
+    assert deg.shown(np.pi) == pytest.approx(180.0, rel=1e-15)
+    assert deg.model(90.0) == pytest.approx(np.pi / 2, rel=1e-15)
+    assert deg.label == "theta, deg" and Signal("x").label == "x"
+    with pytest.raises(DesignCheckError, match="scale must be finite and > 0"):
+        Signal("x", "m", 0.0)
+
+
+def test_a_plant_without_signals_keeps_the_0_1_convention_with_a_warning():
+    x, u = ca.SX.sym("x", 1), ca.SX.sym("u")
+    plant = Plant("old", x, u, -x + u, x[0], ca.SX(0, 1), ("x",), 0.0)
+    with pytest.warns(NacgenDeprecationWarning, match="declares no output signal"):
+        assert plant.output_signal is LEGACY_OUTPUT
+
+
+def test_model_accepts_the_0_1_keywords_with_a_warning():
+    y, u, p = ca.SX.sym("y"), ca.SX.sym("u"), ca.SX.sym("p")
+    with pytest.warns(NacgenDeprecationWarning, match="theta"):
+        old = ApproximateModel(y, ca.SX(0, 1), u, theta=p, theta_names=("p",),
+                               theta_nominal=(1.0,), derivatives=p * u)
+    assert old.parameter_names == ("p",) and old.parameters is p
+    with pytest.raises(TypeError, match="both 'theta' and 'parameters'"):
+        ApproximateModel(y, ca.SX(0, 1), u, p, ("p",), (1.0,), p * u, theta=p)

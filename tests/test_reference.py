@@ -5,9 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from benchmarks.numpy_step import ReferenceStep
 from nacgen.errors import DesignCheckError
-from nacgen.reference import ReferenceStep
-from tests.test_codegen import N_RANDOM, assert_matches_symbolic
+from tests.helpers import assert_matches_symbolic
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +16,7 @@ def reference(r50):
 
 
 def test_matches_symbolic_step_on_random_inputs(r50, reference):
-    statuses = assert_matches_symbolic(r50.step, reference, N_RANDOM)
+    statuses = assert_matches_symbolic(r50.step, reference, 1000)
     assert {0, 4} <= statuses  # saturated and unsaturated samples
 
 

@@ -4,7 +4,7 @@ import shutil
 
 import pytest
 
-from nacgen import codegen, pipeline
+from nacgen import codegen, fileio, pipeline
 from nacgen.errors import BuildError, GenerationError
 from nacgen.native.library import compile_library
 from nacgen.native.loader import CompiledFunction
@@ -20,17 +20,17 @@ def test_interrupted_generate_keeps_the_old_folder(r50, tmp_path, monkeypatch):
     shutil.copytree(pipeline.generated_dir(r50), out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     calls = {"n": 0}
-    real = type(out).write_bytes
+    real = fileio._write_bytes
 
-    def failing_write(self, data):
+    def failing_write(path, data, mode):
         calls["n"] += 1
         if calls["n"] == 3:
             raise OSError(28, "No space left on device")
-        return real(self, data)
+        return real(path, data, mode)
 
-    monkeypatch.setattr(type(out), "write_bytes", failing_write)
+    monkeypatch.setattr(fileio, "_write_bytes", failing_write)
     with pytest.raises(GenerationError, match="No space left on device"):
-        codegen.write(r50, out)
+        pipeline.generate(r50, out)
     monkeypatch.undo()
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gen"]  # no temporary folder left
@@ -38,10 +38,29 @@ def test_interrupted_generate_keeps_the_old_folder(r50, tmp_path, monkeypatch):
 
 def test_generate_replaces_a_stale_folder_whole(r50, tmp_path):
     out = tmp_path / "gen"
-    out.mkdir()
+    pipeline.generate(r50, out)
     (out / "leftover.c").write_text("/* from an older generation */\n")
-    codegen.write(r50, out)
-    assert sorted(p.name for p in out.iterdir()) == sorted(codegen.file_names(r50.spec.name))
+    pipeline.generate(r50, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        [*codegen.file_names(r50.spec.name), fileio.MANIFEST])
+
+
+def test_generate_refuses_a_folder_of_the_users(r50, tmp_path):
+    out = tmp_path / "gen"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine\n")
+    with pytest.raises(GenerationError, match="holds files nacgen did not write .*notes.txt"):
+        pipeline.generate(r50, out)
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+
+
+def test_generate_refuses_a_file_as_target(r50, tmp_path):
+    out = tmp_path / "gen"
+    out.write_text("a file of the user's\n")
+    with pytest.raises(GenerationError, match="exists and is not a folder"):
+        pipeline.generate(r50, out)
+    assert out.read_text() == "a file of the user's\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gen"]
 
 
 def test_corrupted_library_file(r50, tmp_path):

@@ -2,7 +2,8 @@
 
 import json
 
-from tests.test_cli import assert_one_line_error, run
+from tests.helpers import assert_one_line_error
+from tests.helpers import run_cli as run
 
 
 def test_new_design_runs_through_every_command(tmp_path):
@@ -18,7 +19,7 @@ def test_new_design_runs_through_every_command(tmp_path):
     assert proc.returncode == 0, proc.stderr
     with_nn = json.loads(proc.stdout)
     without = json.loads(run("simulate", design, "--json", "--no-nn").stdout)
-    assert with_nn["finite"] and with_nn["rms_error_deg"] < without["rms_error_deg"]
+    assert with_nn["finite"] and with_nn["rms_error"] < without["rms_error"]
     out = tmp_path / "validation"
     assert run("validate", design, "--out", out, "--duration", "2").returncode == 0
     assert (out / "summary.json").is_file()

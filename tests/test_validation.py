@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
-from nacgen.simulation.scenarios import SCENARIOS, get_scenario
 from nacgen.validation import all_finite, validate
-from tests.conftest import ROOT
+from tests.helpers import ROOT
 
 COMMITTED = ROOT / "docs" / "validation" / "r50_pitch" / "summary.json"
 #: A headline run fails when its rms error exceeds the committed value by more than this.
@@ -23,7 +22,7 @@ PREFIXES = ("nominal", "uncertain", "delay", "limits", "doublet", "sine", "noise
 def test_validate_short_horizon_writes_every_file(r50, tmp_path):
     rows = validate(r50, tmp_path, duration=1.5, progress=False)
     names = {r["scenario"] for r in rows}
-    assert names == set(SCENARIOS)
+    assert names == set(r50.scenarios)
     assert all(n.startswith(PREFIXES) for n in names)
     for name in names:
         assert (tmp_path / f"{name}.png").stat().st_size > 10_000
@@ -33,7 +32,8 @@ def test_validate_short_horizon_writes_every_file(r50, tmp_path):
     assert all_finite(rows)
     assert {(r["nn"], r["hedging"]) for r in rows} == {(True, True), (False, True),
                                                       (True, False), (False, False)}
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("."))  == []
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [
+        ".nacgen-manifest.json"]
 
 
 @pytest.fixture(scope="module")
@@ -53,21 +53,21 @@ def headline_runs(r50):
 @pytest.mark.parametrize("name", HEADLINE)
 def test_headline_scenario_does_not_regress(headline_runs, committed, name):
     summary = headline_runs[name]
-    reference = committed[(name, True)]["rms_error_deg"]
+    reference = committed[(name, True)]["rms_error"]
     assert summary["finite"]
-    assert summary["rms_error_deg"] <= reference * (1 + MARGIN), (
-        f"{name}: rms error {summary['rms_error_deg']:.4f} deg, committed {reference:.4f}")
+    assert summary["rms_error"] <= reference * (1 + MARGIN), (
+        f"{name}: rms error {summary['rms_error']:.4f} deg, committed {reference:.4f}")
 
 
 def test_committed_summary_meets_the_bars(committed):
-    assert committed[("nominal", True)]["rms_error_deg"] <= 0.5
-    assert (committed[("nominal", False)]["rms_error_deg"]
-            >= 5 * committed[("nominal", True)]["rms_error_deg"])
+    assert committed[("nominal", True)]["rms_error"] <= 0.5
+    assert (committed[("nominal", False)]["rms_error"]
+            >= 5 * committed[("nominal", True)]["rms_error"])
     for name in HEADLINE[1:6]:
-        assert committed[(name, True)]["rms_error_deg"] <= 1.0, name
-    assert committed[("limits-hedged", True)]["rms_error_deg"] <= 1.0
-    assert (committed[("limits-unhedged", True)]["rms_error_deg"]
-            > 3 * committed[("limits-hedged", True)]["rms_error_deg"])
+        assert committed[(name, True)]["rms_error"] <= 1.0, name
+    assert committed[("limits-hedged", True)]["rms_error"] <= 1.0
+    assert (committed[("limits-unhedged", True)]["rms_error"]
+            > 3 * committed[("limits-hedged", True)]["rms_error"])
     assert all(r["finite"] for r in committed.values())
 
 
@@ -75,7 +75,7 @@ def test_weight_bound_holds_whatever_the_gains(r50, compiled):
     """With gains 100x the design's the weights would diverge; the norm bound holds them."""
     bound_v = r50.spec.adaptation.v_norm_bound
     bound_w = r50.spec.adaptation.w_norm_bound
-    scenario = replace(get_scenario("limits-unhedged"), params={"gamma_w": 15.0, "gamma_v": 30.0})
+    scenario = replace(r50.scenario("limits-unhedged"), params={"gamma_w": 15.0, "gamma_v": 30.0})
     history, summary = pipeline.simulate(r50, scenario, compiled)
     assert summary["finite"]
     assert np.max(history.w_norm) <= bound_w * (1 + 1e-12)

@@ -1,0 +1,139 @@
+"""Helpers shared by the tests (no test module imports another)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from nacgen import cli
+from nacgen.bench import sample_inputs
+
+ROOT = Path(__file__).resolve().parents[1]
+DESIGN_DIR = ROOT / "design"
+R50 = DESIGN_DIR / "r50_pitch.toml"
+#: The committed designs and their relative degrees.
+DESIGNS = {"r50_pitch": 3, "pendulum": 2, "roll_rate": 1}
+#: Random inputs per design in the backend-against-symbolic checks.
+N_RANDOM = 300
+
+
+def design_path(name: str) -> Path:
+    """The committed design file of ``name``."""
+    return DESIGN_DIR / f"{name}.toml"
+
+
+def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: str = "",
+                 source: Path = R50) -> Path:
+    """A copy of a design file with lines ``key = ...`` replaced (first match).
+
+    File references of the copy (``"x.py:plant"``) point back at the original's folder.
+    """
+    lines = source.read_text().splitlines()
+    for key, value in (replace or {}).items():
+        for i, line in enumerate(lines):
+            if line.split("=")[0].strip() == key:
+                lines[i] = f"{key} = {value}"
+                break
+        else:
+            raise KeyError(key)
+    text = "\n".join(lines) + "\n" + extra
+    for line in lines:
+        key, _, value = line.partition("=")
+        ref = value.split("#")[0].strip().strip('"').strip("'")
+        if key.strip() in ("plant", "model", "scenarios") and ".py:" in ref \
+                and not Path(ref.split(":")[0]).is_absolute():
+            text = text.replace(f'"{ref}"', f'"{(source.parent / ref).as_posix()}"')
+    path = tmp_path / "design" / "d.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def random_inputs(step, n: int, seed: int = 7):
+    """n random states, measurements, commands and parameters, one column per sample.
+
+    The generator of the benchmark (``nacgen.bench.sample_inputs``) around the
+    initial state, with the network and hedging flags drawn too.
+    """
+    states, y, ybar, y_c, params = sample_inputs(step, step.initial_state(), n, seed=seed,
+                                                 vary_flags=True)
+    return states.T.copy(), y, ybar.T.copy(), y_c, params.T.copy()
+
+
+def assert_close(value, expected, what: str, rtol: float = 1e-12, atol: float = 1e-14):
+    """Every entry within ``rtol * |expected| + atol`` (NaN where NaN)."""
+    value, expected = np.asarray(value), np.asarray(expected)
+    both_nan = np.isnan(value) & np.isnan(expected)
+    bad = ~both_nan & ~(np.abs(value - expected) <= rtol * np.abs(expected) + atol)
+    assert not bad.any(), f"{what}: {bad.sum()} entries differ beyond {rtol:g} relative"
+
+
+def assert_matches_symbolic(step, backend, n: int = N_RANDOM, seed: int = 7) -> set[int]:
+    """``backend.step`` against the symbolic step (mapped) on n random inputs, to 1e-12.
+
+    Returns the status values seen, so a caller can check which branches ran.
+    """
+    states, y, ybar, y_c, params = random_inputs(step, n, seed)
+    sym = [np.array(s) for s in step.function.map(n)(states, y[None, :], ybar, y_c[None, :],
+                                                      params)]
+    statuses = set()
+    for i in range(n):
+        out = backend.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
+        for j, name in enumerate(("state_next", "delta_c", "diag")):
+            assert_close(out[j], sym[j][:, i], f"{step.name} {name}, sample {i}")
+        statuses.add(int(out[2][-1]))
+    return statuses
+
+
+@dataclass
+class CliResult:
+    """Exit code and output of one ``nacgen`` command."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def run_cli(*args) -> CliResult:
+    """``nacgen ARGS`` in this process (``cli.main``), its output captured."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = cli.main([str(a) for a in args])
+        except SystemExit as exc:  # argparse errors
+            code = exc.code if isinstance(exc.code, int) else 2
+    return CliResult(code, out.getvalue(), err.getvalue())
+
+
+def run_cli_process(*args, env=None, cwd=ROOT) -> subprocess.CompletedProcess:
+    """``python -m nacgen.cli ARGS`` in a child process (for what needs a real process)."""
+    return subprocess.run([sys.executable, "-m", "nacgen.cli", *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, env=env, check=False)
+
+
+def assert_one_line_error(result, match: str) -> None:
+    """A CLI result that is exactly one ``nacgen: error:`` line containing ``match``, exit 2."""
+    assert result.returncode == 2, result.stderr
+    lines = [ln for ln in result.stderr.strip().splitlines()
+             if not ln.startswith("nacgen: warning:")]
+    assert len(lines) == 1, result.stderr
+    assert lines[0].startswith("nacgen: error: ")
+    assert match in lines[0], lines[0]
+    assert "Traceback" not in result.stderr
+
+
+def design_module(name: str):
+    """The plant module ``design/<name>_plant.py`` (plant, model, scenarios)."""
+    import importlib.util
+
+    path = DESIGN_DIR / f"{name}_plant.py"
+    spec = importlib.util.spec_from_file_location(f"tests_design_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
