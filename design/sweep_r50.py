@@ -20,8 +20,6 @@ import numpy as np
 from nacgen import pipeline
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
-from nacgen.native.drivers import CompiledDrivers
-from nacgen.simulation.scenarios import get_scenario
 
 DESIGN = Path(__file__).with_name("r50_pitch.toml")
 CORNERS = [f"uncertain-q{q}-d{d}" for q in ("0.5", "1.5") for d in ("0.5", "1.5")]
@@ -54,22 +52,19 @@ def variants(spec):
         spec.lyapunov, q_diag=(10.0, 1.0, 1.0, 1.0, 1.0)))
 
 
-def measure(design, controller, params=None) -> dict:
+def measure(design, runner, params=None) -> dict:
     """rms errors (deg): nominal NN on/off, worst uncertainty corner, 0.06 s delay.
 
-    ``controller`` is a step backend (one Python-loop run per scenario) or the
-    compiled drivers (all runs in one call of the generated C closed loop).
+    ``runner`` is any runner: the Python loop over a backend (one run per
+    scenario) or the generated C closed loop (all runs in one call).
     """
     names = [("nominal", True), ("nominal", False), *((c, True) for c in CORNERS),
              ("delay-0.06", True)]
-    scenarios = [replace(get_scenario(n, nn=nn), params={**get_scenario(n).params,
-                                                          **(params or {})})
+    scenarios = [replace(design.scenario(n, nn=nn), params={**design.scenario(n).params,
+                                                             **(params or {})})
                  for n, nn in names]
-    if isinstance(controller, CompiledDrivers):
-        summaries = [s for _, s in pipeline.simulate_many(design, scenarios, controller)]
-    else:
-        summaries = [pipeline.simulate(design, s, controller)[1] for s in scenarios]
-    rms = [s["rms_error_deg"] if s["finite"] else float("inf") for s in summaries]
+    summaries = [s for _, s in pipeline.run(design, runner, scenarios)]
+    rms = [s["rms_error"] if s["finite"] else float("inf") for s in summaries]
     return {"nominal": rms[0], "no NN": rms[1], "worst corner": max(rms[2:6]),
             "delay 0.06": rms[6]}
 
@@ -86,14 +81,14 @@ def structural_table(spec) -> list[str]:
         except NacgenError as exc:
             lines.append(f"| {label} | refused: {exc} | | | |")
             continue
-        m = measure(design, pipeline.backend(design, "symbolic"))
+        m = measure(design, pipeline.python_runner(design, pipeline.backend(design, "symbolic")))
         lines.append(f"| {label} | " + " | ".join(fmt(v) for v in m.values()) + " |")
     return lines
 
 
 def gain_table(spec) -> list[str]:
     design = pipeline.prepare_spec(spec, DESIGN)
-    controller = pipeline.drivers(design)
+    controller = pipeline.c_runner(design)
     lines = ["| gamma_w | gamma_v | nominal | worst corner | delay 0.06 |", "|---|---|---|---|---|"]
     for gw in (0.05, 0.1, 0.15, 0.2, 0.3, 0.5):
         for gv in (0.1, 0.3, 1.0):
@@ -103,17 +98,17 @@ def gain_table(spec) -> list[str]:
     return lines
 
 
-def last_100s(design, drivers, params) -> float:
+def last_100s(design, runner, params) -> float:
     """rms error (deg) of the last 100 s of the 600 s run, in compiled code."""
     scenario = replace(design.scenario("nominal-long-600s"), params=params)
-    (history, _), = pipeline.simulate_many(design, [scenario], drivers)
+    history, = runner.run([scenario])
     e = np.degrees(history.diagnostic("y_rm") - history.y)[-10_000:]
     return float(np.sqrt(np.mean(e ** 2)))
 
 
 def k_table(spec) -> list[str]:
     design = pipeline.prepare_spec(spec, DESIGN)
-    drivers = pipeline.drivers(design)
+    drivers = pipeline.c_runner(design)
     lines = ["| k | nominal | worst corner | delay 0.06 | 600 s run, last 100 s |",
              "|---|---|---|---|---|"]
     for k in (0.0, 0.01, 0.1, 0.5, 1.0, 2.0, 3.0, 5.0):

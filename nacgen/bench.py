@@ -146,7 +146,7 @@ def machine_info() -> dict:
 
 def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5,
                   vary_flags: bool = False):
-    """n controllers around ``base_state``: perturbed states, varied gains, limits and theta.
+    """n controllers around ``base_state``: perturbed states, gains, limits, estimates.
 
     One row per controller: ``(states, y, ybar, y_c, params)`` in realistic ranges;
     with ``vary_flags`` the network and hedging flags are drawn too (0 or 1).
@@ -166,7 +166,7 @@ def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5,
                          ("magnitude_limit", 0.02, 0.5), ("rate_limit", 0.5, 5.0)):
         params[:, pl[name]] = rng.uniform(lo, hi, (n, 1))
     for name in step.param_layout.names:
-        if name not in BASE_PARAMS:  # the model's theta_hat
+        if name not in BASE_PARAMS:  # the model's own estimates
             params[:, pl[name]] *= rng.uniform(0.5, 1.5, (n, 1))
     n_ybar = step.function.numel_in(2)
     return (states, rng.uniform(-0.3, 0.3, n), rng.uniform(-1.0, 1.0, (n, n_ybar)),
@@ -323,8 +323,8 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     reference = (baselines or {}).get("numpy")
     drivers = pipeline.drivers(prepared)
 
-    # One representative input: the state after 300 steps towards a command of 10 (unit
-    # shown: 10 deg for R-50), with y = 0.02 and ybar = 0.05 in model units.
+    # One representative input: the state after 300 steps towards a command of 10 in the
+    # output's unit shown, with y = 0.02 and ybar = 0.05 in model units.
     params = step.params()
     y, ybar = 0.02, np.full(step.function.numel_in(2), 0.05)
     y_c = float(prepared.output.model(10.0))

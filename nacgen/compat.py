@@ -4,9 +4,9 @@ Everything a user of 0.1 wrote (design files, plant modules, scripts reading the
 JSON output) keeps working in 0.2; each old name warns once where it is used and
 will be removed in 0.3. This module is the only place that knows the old names.
 
-* :data:`MOVED_REFERENCES`: ``module:function`` references of design files whose
-  target moved out of the package (the committed R-50 design now lives in
-  ``design/r50_pitch_plant.py`` like every other design);
+* :func:`moved_reference`: ``module:function`` references of design files whose
+  target moved out of the package into the repository's ``design/`` folder
+  (the table is data: ``design/moved_references.toml``);
 * :func:`model_keywords`: the keyword names of :class:`~nacgen.plant.ApproximateModel`;
 * :func:`scale_string`: ``"x0.5"`` runtime-parameter factors (now :class:`Scale`);
 * :func:`command_keyword`: ``values_deg=`` / ``amplitude_deg=`` of the commands;
@@ -17,19 +17,15 @@ from __future__ import annotations
 
 import math
 import re
+import tomllib
 import warnings
 from pathlib import Path
 
 from nacgen.errors import NacgenDeprecationWarning, NacgenError
 
-#: Old design-file reference -> (file in the repository's ``design/`` folder, attribute).
-MOVED_REFERENCES: dict[str, tuple[str, str]] = {
-    "nacgen.plant.r50:pitch_channel": ("r50_pitch_plant.py", "plant"),
-    "nacgen.plant.r50:pitch_model": ("r50_pitch_plant.py", "model"),
-    "nacgen.simulation.scenarios:r50_pitch": ("r50_pitch_plant.py", "scenarios"),
-}
-#: Where the moved modules are in a checkout of nacgen.
+#: Where the moved modules are in a checkout of nacgen, with the table of moves.
 REPOSITORY_DESIGNS = Path(__file__).resolve().parents[1] / "design"
+MOVED_TABLE = REPOSITORY_DESIGNS / "moved_references.toml"
 
 _OLD_MODEL_KEYWORDS = {"theta": "parameters", "theta_names": "parameter_names",
                        "theta_nominal": "parameter_nominal"}
@@ -42,24 +38,31 @@ def _warn(old: str, new: str) -> None:
                   stacklevel=4)
 
 
+def _moves() -> dict[str, str]:
+    try:
+        return dict(tomllib.loads(MOVED_TABLE.read_text(encoding="utf-8"))["references"])
+    except (OSError, tomllib.TOMLDecodeError, KeyError):
+        return {}
+
+
 def moved_reference(reference: str) -> tuple[Path, str] | None:
     """``(file, attribute)`` where a moved 0.1 reference now lives, or None if it did not move.
 
     Raises
     ------
     NacgenError
-        The reference moved but this installation has no repository ``design/``
-        folder (a non-editable install): the message says where to find the file.
+        The reference moved but its file is not in this installation's
+        repository ``design/`` folder: the message says where it went.
     """
-    if reference not in MOVED_REFERENCES:
+    target = _moves().get(reference)
+    if target is None:
         return None
-    file, attr = MOVED_REFERENCES[reference]
+    file, _, attr = target.partition(":")
     path = REPOSITORY_DESIGNS / file
     if not path.is_file():
-        raise NacgenError(f"reference {reference!r} moved to design/{file}:{attr} in nacgen 0.2; "
-                          f"copy that file beside your design file and write "
-                          f"'{file}:{attr}'")
-    _warn(f"the design-file reference {reference!r}", f"'{file}:{attr}' (design/{file})")
+        raise NacgenError(f"reference {reference!r} moved to design/{target} in nacgen 0.2; "
+                          f"copy that file beside your design file and write '{target}'")
+    _warn(f"the design-file reference {reference!r}", f"'{target}' (design/{file})")
     return path, attr
 
 

@@ -43,8 +43,17 @@ OLD_PREFIX = ".nacgen-old-"
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
-#: Test hook: called with a label before every file operation of the writers.
 _before_operation: Callable[[str], None] | None = None
+
+
+def set_operation_hook(hook: Callable[[str], None] | None) -> None:
+    """Call ``hook(label)`` before every file operation of the writers (None: no hook).
+
+    For tests of crash safety: a hook that raises or kills the process after the
+    k-th operation interrupts a write at every point in turn.
+    """
+    global _before_operation
+    _before_operation = hook
 
 
 def _step(label: str) -> None:

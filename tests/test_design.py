@@ -107,3 +107,17 @@ def test_malformed_toml(tmp_path):
     path.write_text("name = \n")
     with pytest.raises(DesignFileError, match="not valid TOML"):
         load_design(path)
+
+
+def test_a_0_1_design_file_still_works_with_a_warning(tmp_path, r50):
+    """The 0.1 references of the R-50 design resolve to design/r50_pitch_plant.py."""
+    from nacgen.errors import NacgenDeprecationWarning
+
+    path = write_design(tmp_path, {"plant": '"nacgen.plant.r50:pitch_channel"',
+                                   "model": '"nacgen.plant.r50:pitch_model"',
+                                   "scenarios": '"nacgen.simulation.scenarios:r50_pitch"'})
+    with pytest.warns(NacgenDeprecationWarning, match="nacgen.plant.r50:pitch_channel"):
+        old = pipeline.prepare(path)
+    np.testing.assert_array_equal(old.step.default_params, r50.step.default_params)
+    assert str(old.step.function) == str(r50.step.function)
+    assert set(old.scenarios) == set(r50.scenarios)

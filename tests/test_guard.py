@@ -103,10 +103,13 @@ def test_diverged_state_is_an_update_rejection(r50, compiled):
 @settings(max_examples=300, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(y=st.one_of(SPECIAL, NORMAL), q=st.one_of(SPECIAL, NORMAL), y_c=st.one_of(SPECIAL, NORMAL),
-       p_index=st.integers(0, 10), p_value=st.one_of(SPECIAL, st.floats(0.0, 10.0)),
-       s_index=st.integers(0, 143), s_value=st.one_of(SPECIAL, NORMAL))
-def test_fuzz_backends_agree_and_guard_holds(r50, compiled, symbolic, y, q, y_c, p_index,
-                                             p_value, s_index, s_value):
+       p_value=st.one_of(SPECIAL, st.floats(0.0, 10.0)), s_value=st.one_of(SPECIAL, NORMAL),
+       data=st.data())
+def test_fuzz_backends_agree_and_guard_holds(r50, compiled, symbolic, y, q, y_c, p_value,
+                                             s_value, data):
+    # which parameter and state entry to spoil: any index of the step's layouts
+    p_index = data.draw(st.integers(0, r50.step.param_layout.size - 1), label="p_index")
+    s_index = data.draw(st.integers(0, r50.step.state_layout.size - 1), label="s_index")
     state = _state(r50)
     state[s_index] = s_value
     params = r50.step.params()

@@ -15,23 +15,24 @@ def _sizes(fn):
             [fn.numel_out(i) for i in range(fn.n_out())])
 
 
-def test_interrupted_generate_keeps_the_old_folder(r50, tmp_path, monkeypatch):
+def test_interrupted_generate_keeps_the_old_folder(r50, tmp_path):
     out = tmp_path / "gen"
     shutil.copytree(pipeline.generated_dir(r50), out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    calls = {"n": 0}
-    real = fileio._write_bytes
+    writes = []
 
-    def failing_write(path, data, mode):
-        calls["n"] += 1
-        if calls["n"] == 3:
-            raise OSError(28, "No space left on device")
-        return real(path, data, mode)
+    def disk_full(label):
+        if label.startswith("write "):
+            writes.append(label)
+            if len(writes) == 3:
+                raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(fileio, "_write_bytes", failing_write)
-    with pytest.raises(GenerationError, match="No space left on device"):
-        pipeline.generate(r50, out)
-    monkeypatch.undo()
+    fileio.set_operation_hook(disk_full)
+    try:
+        with pytest.raises(GenerationError, match="No space left on device"):
+            pipeline.generate(r50, out)
+    finally:
+        fileio.set_operation_hook(None)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["gen"]  # no temporary folder left
 

@@ -4,7 +4,7 @@ One description serves both sides: :func:`macros` and :func:`settings_struct`
 render the generated header ``NAME_sim.h``, and :mod:`nacgen.native.drivers`
 builds its ``ctypes.Structure`` from :data:`RUN_SETTINGS_FIELDS` and its error
 messages from :data:`DRIVER_ERRORS`, so C and Python cannot drift apart. Macro
-names are upper case and prefixed by the design name (``R50_PITCH_NX``), as in
+names are upper case and prefixed by the design name (``MY_PLANT_NX``), as in
 acados's ``NAME_NX`` and cvxpygen's workspace header.
 """
 

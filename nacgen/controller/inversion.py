@@ -2,7 +2,7 @@
 
 The pseudo-control map of (3) for the target G_d (12) is
 ``g_r_hat(y, ybar, u) = (y^(r) + a_{r-1} y^(r-1) + ... + a_1 y' + a_0 y) / b0``
-with the derivatives from the designer's approximate model. For the R-50
+with the derivatives from the designer's approximate model. For the paper's
 model (33) and ``a = [0, 0, b0]`` this is
 ``(M_q^2 q + M_q b0 q + (M_delta / tau) delta_c) / b0``, whose inverse is (34).
 """

@@ -48,24 +48,9 @@ class SimResult:
     state: np.ndarray  # (n, NX), the final controller states
 
     def norm(self, name: str) -> np.ndarray:
-        """One column of the per-step norms by name (``W_NORM``, ``V_MAX_ABS``...)."""
+        """One column of the per-step norms by name: ``W_NORM``, ``W_MAX_ABS``, ``V_NORM``,
+        ``V_MAX_ABS`` (:data:`nacgen.codegen.interface.NORMS`), shape (n, m)."""
         return self.norms[:, :, _NORM_COLUMN[name]]
-
-    @property
-    def w_norm(self) -> np.ndarray:
-        return self.norm("W_NORM")
-
-    @property
-    def v_norm(self) -> np.ndarray:
-        return self.norm("V_NORM")
-
-    @property
-    def w_max(self) -> np.ndarray:
-        return self.norm("W_MAX_ABS")
-
-    @property
-    def v_max(self) -> np.ndarray:
-        return self.norm("V_MAX_ABS")
 
 
 def _ptr(a: np.ndarray | None):

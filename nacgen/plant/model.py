@@ -29,7 +29,7 @@ class Signal:
     Attributes
     ----------
     name : str
-        The signal's name in tables and figures (``theta``, ``p``, ``u``).
+        The signal's name in tables and figures (``angle``, ``p``, ``u``).
     unit : str
         The unit shown (``deg``, ``deg/s``, ``rad``, ``""`` for none).
     scale : float

@@ -61,8 +61,9 @@ class CRunner:
             for j, i in enumerate(idx):
                 histories[i] = History(
                     runs[i].t, out.y[j], runs[i].y_c, out.delta_c[j], out.delta_applied[j],
-                    out.diag[j], out.w_norm[j], out.v_norm[j], float(np.max(out.w_max[j])),
-                    float(np.max(out.v_max[j])), wall)
+                    out.diag[j], out.norm("W_NORM")[j], out.norm("V_NORM")[j],
+                    float(np.max(out.norm("W_MAX_ABS")[j])),
+                    float(np.max(out.norm("V_MAX_ABS")[j])), wall)
         return histories
 
     def settings(self, run: RunSetup) -> RunSettings:

@@ -14,7 +14,7 @@ table with a rationale per rule), is written by::
 The rationales are data, not code: ``rationale.toml`` in the record's folder
 (:data:`RATIONALE_FILE`), one entry per rule.
 
-Choices (measured on r50_pitch with cppcheck 2.10):
+Choices (measured on the committed designs' C with cppcheck 2.10):
 
 * ``--max-configs=1``: only the configuration the code is compiled in (no
   ``CASADI_*``/``_WIN32`` macros defined), instead of cppcheck's 12 ``#ifdef``
@@ -25,7 +25,7 @@ Choices (measured on r50_pitch with cppcheck 2.10):
 * the addon gets a rules file of placeholder texts (:func:`placeholder_rule_texts`,
   no MISRA text: that is licensed and not shipped). Without one, every finding
   has the same message, "misra violation (use --rule-texts...)", and cppcheck
-  drops all but the first finding of a line whatever its rule (on r50_pitch it
+  drops all but the first finding of a line whatever its rule (on one design it
   hid e.g. 163 lines of rule 15.6 in the step and all of rule 18.4);
 * the files are analysed in a temporary copy, because cppcheck writes its
   ``.dump`` files (the addon's input) beside the sources.
@@ -327,7 +327,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``python -m nacgen.verify.misra FOLDER [--out DIR] [--name NAME]``: write the record."""
     parser = argparse.ArgumentParser(prog="python -m nacgen.verify.misra",
                                      description="Write the MISRA deviation record of a design.")
-    parser.add_argument("folder", help="generated folder, e.g. generated/r50_pitch")
+    parser.add_argument("folder", help="generated folder, e.g. generated/NAME")
     parser.add_argument("--out", default="docs/misra", help="record folder (docs/misra)")
     parser.add_argument("--name", default=None, help="design name (default: folder name)")
     args = parser.parse_args(argv)
