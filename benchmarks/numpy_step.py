@@ -32,7 +32,13 @@ import casadi as ca
 import numpy as np
 
 from nacgen.controller import inversion
-from nacgen.controller.guard import INPUT_BOUND, PARAM_BOUND, STATE_BOUND
+from nacgen.controller.guard import (
+    COMMAND_BOUND,
+    INPUT_BOUND,
+    INTEGRITY_SLACK,
+    PARAM_BOUND,
+    STATE_BOUND,
+)
 from nacgen.controller.status import Status
 from nacgen.controller.step import DIAGNOSTICS, network_sizes
 from nacgen.errors import DesignCheckError
@@ -63,6 +69,14 @@ MODEL_TOLERANCE = 1e-12
 def _clamp(x: float, lo: float, hi: float) -> float:
     """``lo <= x <= hi`` by comparisons, so that NaN propagates (as in the step)."""
     return hi if x > hi else (lo if x < lo else x)
+
+
+def _sequential_sum(x: np.ndarray) -> float:
+    """``x[0] + x[1] + ...`` left to right, as the generated C sums (numpy sums pairwise)."""
+    total = 0.0
+    for value in np.ravel(x):
+        total += value
+    return total
 
 
 def _norm_bound(x: np.ndarray, bound: float) -> np.ndarray:
@@ -133,6 +147,7 @@ class ReferenceStep:
         self._phi_o, self._gamma_o = lin.observer.phi, lin.observer.gamma
         self._p_bbar = (lin.p @ lin.bbar).ravel()  # xi = E_hat^T (P bbar)
         self._v0, self._w0 = step.v0, step.w0
+        self._initial_state, self._safe = step.initial_state, float(step.safe_command)
         self._check_model(model)
 
     # -- the approximate model and the inversion (34), hedge (35) ---------------------------
@@ -238,18 +253,46 @@ class ReferenceStep:
         }
         state_next = np.concatenate([parts[name] for name in self._order])
 
-        # Guard and status.
+        # Guard and status (nacgen.controller.guard).
+        params_ok = self._params_ok(params)
+        intact = self._intact(state, params, params_ok)
         inputs_ok = bool(abs(y) <= INPUT_BOUND and abs(y_c) <= INPUT_BOUND
-                         and np.all(np.abs(ybar) <= INPUT_BOUND) and self._params_ok(params))
-        update_ok = bool(np.all(np.abs(state_next) <= STATE_BOUND) and abs(delta_c) <= 1e300)
-        ok = inputs_ok and update_ok
+                         and np.all(np.abs(ybar) <= INPUT_BOUND) and params_ok)
+        update_ok = bool(_sequential_sum(np.abs(state_next)) <= STATE_BOUND
+                         and abs(delta_c) <= COMMAND_BOUND)
+        ok = intact and inputs_ok and update_ok
         status = float(int(Status.INPUT_REJECTED) * (not inputs_ok)
-                       + int(Status.UPDATE_REJECTED) * (inputs_ok and not update_ok)
+                       + int(Status.UPDATE_REJECTED) * (intact and inputs_ok and not update_ok)
                        + int(Status.ACTUATOR_LIMITED) * (ok and delta_c_hat != delta_c)
-                       + int(Status.INVERSION_FALLBACK) * (ok and not inverted))
-        if not ok:
-            diag = np.zeros(len(DIAGNOSTICS))
-            diag[-1] = status
-            return state.copy(), float(prev), diag
-        diag = np.array([v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, status])
-        return state_next, float(delta_c), diag
+                       + int(Status.INVERSION_FALLBACK) * (ok and not inverted)
+                       + int(Status.STATE_RESET) * (not intact))
+        if ok:
+            diag = np.array([v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat,
+                             status])
+            return state_next, float(delta_c), diag
+        if intact:
+            out, command = state.copy(), float(prev)
+        else:
+            out = self._initial_state(y if abs(y) <= INPUT_BOUND else 0.0)
+            command = self._safe
+        sl = self._slices
+        diag = np.zeros(len(DIAGNOSTICS))
+        diag[-4:] = [out[sl["E_hat"]][0], out[sl["x_rm"]][0], out[sl["delta_c_hat"]][0], status]
+        return out, command, diag
+
+    def _intact(self, state: np.ndarray, params: np.ndarray, params_ok: bool) -> bool:
+        """:func:`nacgen.controller.guard.state_intact`, with the same order of sums."""
+        sl, p = self._slices, self._p
+        linear = np.concatenate([state[sl[n]] for n in ("x_rm", "eta", "E_hat", "v_hist",
+                                                        "delta_c_hat")])
+        y_hist = state[sl["y_hist"]]
+        ss_v = _sequential_sum(state[sl["V"]] ** 2)
+        ss_w = _sequential_sum(state[sl["W"]] ** 2)
+        in_range = (_sequential_sum(np.abs(linear)) <= STATE_BOUND
+                    and _sequential_sum(np.abs(y_hist)) <= INPUT_BOUND * y_hist.size
+                    and ss_v <= STATE_BOUND ** 2 and ss_w <= STATE_BOUND ** 2)
+        slack = INTEGRITY_SLACK
+        bounded = (ss_v <= (slack * params[p["v_norm_bound"]]) ** 2
+                   and ss_w <= (slack * params[p["w_norm_bound"]]) ** 2
+                   and abs(state[sl["delta_c_hat"]][0]) <= slack * params[p["magnitude_limit"]])
+        return bool(in_range and (bounded or not params_ok))

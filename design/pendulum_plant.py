@@ -56,7 +56,8 @@ def scenarios() -> list[Scenario]:
     for hedged in (True, False):
         out.append(Scenario(f"limits-{'hedged' if hedged else 'unhedged'}",
                             f"|u| <= 0.6, rate <= 5 /s; hedging {'on' if hedged else 'off'}",
-                            13.0, steps, hedging=hedged, actuator=(0.6, 5.0)))
+                            13.0, steps, hedging=hedged, actuator=(0.6, 5.0),
+                            expect_healthy=hedged))
     out.append(Scenario("sine", "15 deg sine at 1.5 rad/s", 13.0,
                         SineCommand(15.0, 1.5, 1.0)))
     return out

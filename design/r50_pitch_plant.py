@@ -93,7 +93,7 @@ def scenarios() -> list[Scenario]:
                        description="input delay 0.06 s instead of the designed-for 0.03 s"))
     for hedged in (True, False):
         out.append(replace(nominal, name=f"limits-{'hedged' if hedged else 'unhedged'}",
-                           hedging=hedged, actuator=TIGHT_ACTUATOR,
+                           hedging=hedged, actuator=TIGHT_ACTUATOR, expect_healthy=hedged,
                            description=f"|delta_c| <= {TIGHT_ACTUATOR[0]} rad, rate <= "
                            f"{TIGHT_ACTUATOR[1]} rad/s; hedging {'on' if hedged else 'off'}"))
     out.append(Scenario("doublet", "+5 deg for 2 s then -5 deg for 2 s, from 1 s", 12.0,

@@ -53,6 +53,7 @@ def scenarios() -> list[Scenario]:
     for hedged in (True, False):
         out.append(Scenario(f"limits-{'hedged' if hedged else 'unhedged'}",
                             f"|u| <= 0.3 rad, rate <= 3 rad/s; hedging {'on' if hedged else 'off'}",
-                            10.0, steps, hedging=hedged, actuator=(0.3, 3.0)))
+                            10.0, steps, hedging=hedged, actuator=(0.3, 3.0),
+                            expect_healthy=hedged))
     out.append(Scenario("sine", "40 deg/s sine at 2 rad/s", 10.0, SineCommand(40.0, 2.0, 1.0)))
     return out

@@ -154,7 +154,7 @@ def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5,
     rng = np.random.default_rng(seed)
     states = np.tile(base_state, (n, 1))
     scale = {"x_rm": 0.3, "eta": 0.5, "E_hat": 0.5, "V": 0.3, "W": 1.0, "v_hist": 2.0,
-             "y_hist": 0.3, "delta_c_hat": 0.2}
+             "y_hist": 0.3, "delta_c_hat": 0.0}
     for name, s in step.state_layout.slices().items():
         states[:, s] += scale[name] * rng.uniform(-1, 1, (n, s.stop - s.start))
     params = np.tile(step.default_params, (n, 1))
@@ -168,6 +168,9 @@ def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5,
     for name in step.param_layout.names:
         if name not in BASE_PARAMS:  # the model's own estimates
             params[:, pl[name]] *= rng.uniform(0.5, 1.5, (n, 1))
+    # the actuator estimate within 1.5 times the drawn limit: clamped or not, never corrupt
+    limit = params[:, pl["magnitude_limit"]]
+    states[:, step.state_layout.slices()["delta_c_hat"]] = limit * rng.uniform(-1.5, 1.5, (n, 1))
     n_ybar = step.function.numel_in(2)
     return (states, rng.uniform(-0.3, 0.3, n), rng.uniform(-1.0, 1.0, (n, n_ybar)),
             rng.uniform(-0.3, 0.3, n), params)

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import sys
 import tomllib
+import traceback
 import warnings
 from pathlib import Path
 
@@ -75,6 +78,10 @@ def cmd_simulate(args) -> int:
     else:
         for key, value in summary.items():
             print(f"{key:>22}: {value}")
+    if not summary["healthy"] and not args.allow_unhealthy:
+        print(f"nacgen: unhealthy run ({scenario.name}): {'; '.join(summary['reasons'])} "
+              "(--allow-unhealthy to exit 0)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -106,14 +113,19 @@ def cmd_demo(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from nacgen.validation import all_finite, markdown, validate
+    from nacgen.validation import markdown, unexpected_failures, validate
 
     design = pipeline.prepare(args.design)
     rows = validate(design, args.out, duration=args.duration)
     print(markdown(rows, design.output.unit), end="")
     figures = len({r["scenario"] for r in rows}) + 1
     print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
-    return 0 if all_finite(rows) else 1
+    failures = unexpected_failures(design, rows)
+    if failures and not args.allow_unhealthy:
+        print(f"nacgen: {len(failures)} unhealthy run(s): {' | '.join(failures)} "
+              "(--allow-unhealthy to exit 0)", file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_bench(args) -> int:
@@ -133,12 +145,44 @@ def cmd_new(args) -> int:
     return 0
 
 
+def seconds(text: str) -> float:
+    """An argparse type: a finite duration > 0, in seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text}")
+    return value
+
+
+def count(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with usage errors as one ``nacgen: error:`` line (exit 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"nacgen: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="nacgen", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="nacgen", description=__doc__)
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true",
+                        help="show the traceback of an error (also NACGEN_DEBUG=1)")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     def with_design(name: str, help_: str, optional: bool = False):
-        p = sub.add_parser(name, help=help_, description=help_)
+        p = sub.add_parser(name, help=help_, description=help_, parents=[common])
         if optional:
             p.add_argument("design", nargs="?", default=None,
                            help="design file (TOML); default: [tool.nacgen] default-design "
@@ -159,23 +203,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="nominal", help="a scenario of the design's library")
     p.add_argument("--backend", default="compiled", choices=("compiled", "symbolic"))
     p.add_argument("--no-nn", action="store_true", help="switch the network off")
-    p.add_argument("--duration", type=float, help="simulated time, s (default: the scenario's)")
+    p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", help="write a figure to this PNG file")
     p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    p.add_argument("--allow-unhealthy", action="store_true",
+                   help="exit 0 even when the run is not healthy (exploratory runs)")
     p.set_defaults(func=cmd_simulate)
 
     p = with_design("validate", "run the scenario library (NN on/off) and write figures")
     p.add_argument("--out", default="validate-out", help="output folder")
-    p.add_argument("--duration", type=float, help="cap every scenario at this many seconds")
+    p.add_argument("--duration", type=seconds, help="cap every scenario at this many seconds")
+    p.add_argument("--allow-unhealthy", action="store_true",
+                   help="exit 0 even when a run expected healthy is not")
     p.set_defaults(func=cmd_validate)
 
     p = with_design("bench", "time the step and the closed loop in every backend")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--repeats", type=int, default=5, help="timed repetitions (median reported)")
+    p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
     p.set_defaults(func=cmd_bench)
 
-    p = sub.add_parser("new", help="write a starter design file and plant module")
+    p = sub.add_parser("new", help="write a starter design file and plant module",
+                       parents=[common])
     p.add_argument("name", help="design name (an identifier)")
     p.add_argument("--dir", default="design", help="folder of the two files (default: design)")
     p.set_defaults(func=cmd_new)
@@ -201,14 +250,20 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; return the exit code (0 ok, 1 check failed, 2 error)."""
     args = build_parser().parse_args(argv)
+    debug = getattr(args, "debug", False) or os.environ.get("NACGEN_DEBUG") == "1"
     with warnings.catch_warnings():
         warnings.simplefilter("default", NacgenDeprecationWarning)
         warnings.showwarning = _one_line_warning
         try:
             return args.func(args)
         except NacgenError as exc:
+            if debug:
+                traceback.print_exception(exc, file=sys.stderr)
             print(f"nacgen: error: {exc}", file=sys.stderr)
             return 2
+        except KeyboardInterrupt:
+            print("nacgen: interrupted (nothing half-written is left)", file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

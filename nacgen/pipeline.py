@@ -27,12 +27,14 @@ import numpy as np
 
 from nacgen import codegen, compat
 from nacgen.codegen.generate import GenerationInputs
+from nacgen.controller import checks
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
 from nacgen.native.backends import make_backend
 from nacgen.native.drivers import CompiledDrivers
+from nacgen.plant.discrete import delay_substeps
 from nacgen.plant.model import ApproximateModel, Plant, Signal, relative_degree
 from nacgen.simulation.batch import CRunner
 from nacgen.simulation.closed_loop import PythonRunner
@@ -81,29 +83,81 @@ def _load_file(path: Path, mtime_ns: int):
     return module
 
 
-def resolve(reference: str, base: Path):
-    """The object named by ``"package.module:attr"`` or ``"file.py:attr"`` (relative to base)."""
-    module_name, sep, attr = reference.partition(":")
-    if not sep or not attr:
-        raise DesignFileError(f"reference {reference!r} is not of the form 'module:function'")
+def _describe(exc: BaseException) -> str:
+    """``Type: message`` of a user module's exception, with its line for a syntax error."""
+    if isinstance(exc, SyntaxError):
+        return f"SyntaxError at line {exc.lineno}: {exc.msg}"
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def _module(reference: str, module_name: str, base: Path):
     moved = compat.moved_reference(reference)
     if moved is not None:
-        path, attr = moved
-        module = _load_file(path, path.stat().st_mtime_ns)
+        path, _ = moved
     elif module_name.endswith(".py"):
         path = (base / module_name).resolve()
         if not path.is_file():
-            raise DesignFileError(f"reference {reference!r}: no file {module_name}")
-        module = _load_file(path, path.stat().st_mtime_ns)
+            raise DesignFileError(f"reference {reference!r}: no file {module_name} beside the "
+                                  f"design file ({base})")
     else:
         try:
-            module = importlib.import_module(module_name)
-        except ImportError as exc:
-            raise DesignFileError(f"reference {reference!r}: cannot import ({exc})") from None
+            return importlib.import_module(module_name)
+        except Exception as exc:  # noqa: BLE001 - user code: any error is the user's
+            raise DesignFileError(f"reference {reference!r}: cannot import {module_name} "
+                                  f"({_describe(exc)}); a file is written 'name.py:attr'"
+                                  ) from exc
+    try:
+        return _load_file(path, path.stat().st_mtime_ns)
+    except Exception as exc:  # noqa: BLE001 - user code: any error is the user's
+        raise DesignFileError(f"plant module {path.name} failed to load: {_describe(exc)} "
+                              f"(NACGEN_DEBUG=1 or --debug shows the traceback)") from exc
+
+
+def resolve(reference: str, base: Path):
+    """The object named by ``"package.module:attr"`` or ``"file.py:attr"`` (relative to base).
+
+    Raises
+    ------
+    DesignFileError
+        A malformed reference, a missing file or attribute, or a module that does
+        not import (its exception is the ``__cause__``).
+    """
+    module_name, sep, attr = reference.partition(":")
+    if not sep or not attr or not module_name:
+        raise DesignFileError(f"reference {reference!r} is not of the form 'module:function' "
+                              "or 'file.py:function'")
+    moved = compat.moved_reference(reference)
+    attr = moved[1] if moved is not None else attr
+    module = _module(reference, module_name, base)
     try:
         return getattr(module, attr)
     except AttributeError:
-        raise DesignFileError(f"reference {reference!r}: no attribute {attr!r}") from None
+        raise DesignFileError(f"reference {reference!r}: {module_name} has no attribute "
+                              f"{attr!r}") from None
+
+
+def call_user(reference: str, base: Path, expected: type):
+    """Call the user function named by ``reference``; its result must be an ``expected``.
+
+    Raises
+    ------
+    DesignFileError
+        The function raises (its exception is the ``__cause__``) or returns
+        something else.
+    """
+    fn = resolve(reference, base)
+    try:
+        result = fn()
+    except Exception as exc:  # noqa: BLE001 - user code: any error is the user's
+        raise DesignFileError(f"{reference}() raised {_describe(exc)} (NACGEN_DEBUG=1 or "
+                              f"--debug shows the traceback)") from exc
+    if not isinstance(result, expected):
+        kinds = expected if isinstance(expected, tuple) else (expected,)
+        name = " or ".join(k.__name__ for k in kinds)
+        raise DesignFileError(f"{reference}() returned {type(result).__name__}, expected "
+                              f"{name}")
+    return result
 
 
 def check_plant(spec: DesignSpec, plant: Plant) -> None:
@@ -120,12 +174,17 @@ def check_plant(spec: DesignSpec, plant: Plant) -> None:
 def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     """Run the design stages on an already loaded spec."""
     base = source.parent
-    plant = resolve(spec.plant, base)()
-    model = resolve(spec.model, base)()
+    plant = call_user(spec.plant, base, Plant)
+    model = call_user(spec.model, base, ApproximateModel)
     check_plant(spec, plant)
     lin = linear_design(spec)
     step = build_step(spec, lin, model)
-    scenarios = library(resolve(spec.scenarios, base)())
+    checks.check_defaults(step)
+    y0, _ = plant.output_function()(np.zeros(plant.n))
+    checks.check_first_sample(step, float(y0), plant.n_ybar)
+    delay_substeps(plant.input_delay, spec.sample_time, spec.plant_substeps,
+                   f"plant {plant.name!r}: input_delay")
+    scenarios = library(call_user(spec.scenarios, base, (list, tuple)))
     output = plant.output_signal
     return PreparedDesign(spec, plant, model, lin, step, source, scenarios, output)
 
@@ -199,7 +258,8 @@ def summarise(prepared: PreparedDesign, scenario: Scenario, runner_name: str,
               history: History) -> dict:
     """The ``simulate --json`` object of one run."""
     return {"scenario": scenario.name, "backend": runner_name, "nn": scenario.nn,
-            "hedging": scenario.hedging, **metrics(history, prepared.output)}
+            "hedging": scenario.hedging,
+            **metrics(history, prepared.output, prepared.linear.reference_model)}
 
 
 def run(prepared: PreparedDesign, runner, scenarios: list[Scenario]

@@ -71,7 +71,7 @@ def scenarios() -> list[Scenario]:
         Scenario("uncertain-b0.5", "b_hat = 0.5 b", 10.0, steps, params={{"b_hat": Scale(0.5)}}),
         Scenario("limits-hedged", "|u| <= 0.3", 10.0, steps, actuator=(0.3, 5.0)),
         Scenario("limits-unhedged", "|u| <= 0.3, no hedging", 10.0, steps, hedging=False,
-                 actuator=(0.3, 5.0)),
+                 actuator=(0.3, 5.0), expect_healthy=False),
     ]
 '''
 

@@ -23,8 +23,12 @@ from nacgen.fileio import json_text, write_folder
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
 
-COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_command_error",
-           "max_abs_delta_c", "max_abs_W", "max_abs_V", "finite")
+COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_ideal_error",
+           "rms_command_error", "max_abs_delta_c", "max_abs_W", "max_abs_V", "healthy",
+           "count_input_rejected", "count_update_rejected", "count_actuator_limited",
+           "count_inversion_fallback", "count_state_reset")
+#: Columns in the output's unit shown.
+ERROR_COLUMNS = ("rms_error", "max_error", "rms_ideal_error", "rms_command_error")
 
 
 def runs(scenarios: dict[str, Scenario], duration: float | None = None) -> list[Scenario]:
@@ -51,8 +55,7 @@ def markdown(rows: list[dict], unit: str = "") -> str:
     """The summary rows as a Markdown table (errors in ``unit``, the output's unit shown)."""
     def cell(v):
         return f"{v:.3g}" if isinstance(v, float) else str(v)
-    heads = [f"{c} ({unit})" if unit and c in ("rms_error", "max_error", "rms_command_error")
-             else c for c in COLUMNS]
+    heads = [f"{c} ({unit})" if unit and c in ERROR_COLUMNS else c for c in COLUMNS]
     lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(COLUMNS)]
     lines += ["| " + " | ".join(cell(r[c]) for c in COLUMNS) + " |" for r in rows]
     return "\n".join(lines) + "\n"
@@ -95,3 +98,9 @@ def all_finite(rows: list[dict]) -> bool:
     """Every run finite, and every number of every row finite."""
     return all(r["finite"] and all(math.isfinite(v) for v in r.values()
                                    if isinstance(v, float)) for r in rows)
+
+
+def unexpected_failures(design, rows: list[dict]) -> list[str]:
+    """``"scenario (NN on): reasons"`` of every unhealthy run whose scenario expects health."""
+    return [f"{r['scenario']} (NN {'on' if r['nn'] else 'off'}): {'; '.join(r['reasons'])}"
+            for r in rows if not r["healthy"] and design.scenarios[r["scenario"]].expect_healthy]

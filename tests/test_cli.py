@@ -52,7 +52,7 @@ def test_simulate_json_keys():
 @pytest.mark.parametrize("replace,extra,match", [
     ({}, "\nbogus = 1\n", "unknown key(s) bogus"),
     ({"observer_poles": "[-30.0, 40.0]"}, "", "is not in the open left half plane"),
-    ({"relative_degree": "4"}, "", "target.a must have r=4"),
+    ({"relative_degree": "4"}, "", "target.a has 3 entries, but relative_degree = 4 needs 4"),
     ({"name": "'not an identifier'"}, "", "name must be a C identifier"),
 ])
 def test_bad_design_one_line_error_no_files(tmp_path, replace, extra, match):

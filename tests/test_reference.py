@@ -38,7 +38,7 @@ def test_nan_input_leaves_state_unchanged(r50, reference, symbolic, where):
     state_next, delta_c, diag = reference.step(state, y, ybar, y_c, params)
     np.testing.assert_array_equal(state_next, state)
     assert delta_c == state[r50.step.state_layout.slices()["delta_c_hat"]][0]
-    assert diag[-1] == 1 and not diag[:-1].any()
+    assert diag[-1] == 1 and not diag[:6].any()  # the update's diagnostics are 0
     sym = symbolic.step(state, y, ybar, y_c, params)
     np.testing.assert_array_equal(state_next, sym[0])
     assert delta_c == sym[1]
@@ -57,14 +57,26 @@ def test_out_of_range_parameter_rejected(r50, reference, symbolic, overrides):
 
 
 def test_diverged_update_rejected(r50, reference, symbolic):
-    state, y, ybar, y_c, params = _nominal_inputs(r50)
+    state, y, ybar, y_c, _ = _nominal_inputs(r50)
     state = state.copy()
-    state[r50.step.state_layout.slices()["eta"]] = 1e13  # beyond STATE_BOUND after the update
+    state[r50.step.state_layout.slices()["E_hat"]] = 1e10  # intact, but the update diverges
+    params = r50.step.params(gamma_w=1e12, gamma_v=1e12, w_norm_bound=1e12, v_norm_bound=1e12)
     ref = reference.step(state, y, ybar, y_c, params)
     sym = symbolic.step(state, y, ybar, y_c, params)
     assert ref[2][-1] == sym[2][-1] == 2
     np.testing.assert_array_equal(ref[0], state)
     assert ref[1] == sym[1]
+
+
+def test_corrupt_state_reset(r50, reference, symbolic):
+    state, y, ybar, y_c, params = _nominal_inputs(r50)
+    state = state.copy()
+    state[r50.step.state_layout.slices()["W"].start] = np.nan
+    ref = reference.step(state, y, ybar, y_c, params)
+    sym = symbolic.step(state, y, ybar, y_c, params)
+    for a, b in zip(ref, sym, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert ref[2][-1] == 16
 
 
 def test_unknown_model_is_refused(r50):

@@ -8,15 +8,12 @@
 
 /* Work arrays of the CasADi functions, sized from their generated *_SZ_* numbers
  * (C99 has no zero-length arrays: at least one entry). */
-#define PENDULUM_STEP_IW ((pendulum_step_SZ_IW > 0) ? pendulum_step_SZ_IW : 1)
-#define PENDULUM_STEP_W ((pendulum_step_SZ_W > 0) ? pendulum_step_SZ_W : 1)
 #define PENDULUM_PLANT_IW ((pendulum_plant_SZ_IW > 0) ? pendulum_plant_SZ_IW : 1)
 #define PENDULUM_PLANT_W ((pendulum_plant_SZ_W > 0) ? pendulum_plant_SZ_W : 1)
 #define PENDULUM_OUTPUT_IW ((pendulum_plant_output_SZ_IW > 0) ? pendulum_plant_output_SZ_IW : 1)
 #define PENDULUM_OUTPUT_W ((pendulum_plant_output_SZ_W > 0) ? pendulum_plant_output_SZ_W : 1)
 
 /* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char pendulum_assert_step_tables[((pendulum_step_SZ_ARG >= 5) && (pendulum_step_SZ_RES >= 3)) ? 1 : -1];
 typedef char pendulum_assert_plant_tables[((pendulum_plant_SZ_ARG >= 2) && (pendulum_plant_SZ_RES >= 3)) ? 1 : -1];
 typedef char pendulum_assert_output_tables[((pendulum_plant_output_SZ_ARG >= 1) && (pendulum_plant_output_SZ_RES >= 2)) ? 1 : -1];
 typedef char pendulum_assert_norm_columns[((PENDULUM_W_MAX_ABS == (PENDULUM_W_NORM + 1)) && (PENDULUM_V_MAX_ABS == (PENDULUM_V_NORM + 1))) ? 1 : -1];
@@ -42,23 +39,6 @@ static double actuator_apply(double command, double position, double magnitude, 
     }
   }
   return achieved;
-}
-
-static int call_step(const double* state, double y, const double* ybar, double y_c,
-    const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[pendulum_step_SZ_ARG];
-  casadi_real* res[pendulum_step_SZ_RES];
-  casadi_int iw[PENDULUM_STEP_IW];
-  casadi_real w[PENDULUM_STEP_W];
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  return pendulum_step(arg, res, iw, w, 0);
 }
 
 static int call_output(const double* x, double* y, double* ybar) {
@@ -160,7 +140,7 @@ static pendulum_driver_status one_run(long long n_steps, const double* plant_x0,
       for (j = 0; j < PENDULUM_NYBAR; ++j) {
         ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }
-      if (call_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
+      if (pendulum_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = PENDULUM_ERR_STEP;
       } else {
@@ -221,7 +201,7 @@ pendulum_driver_status pendulum_step_loop(long long n_steps, double* state, doub
   long long k;
   pendulum_driver_status status = PENDULUM_OK;
   for (k = 0; (k < n_steps) && (status == PENDULUM_OK); ++k) {
-    if (call_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
+    if (pendulum_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = PENDULUM_ERR_STEP;
     } else {
       (void) memcpy(state, next, sizeof next);
@@ -236,7 +216,7 @@ pendulum_driver_status pendulum_step_batch(long long n, const double* state,
   long long i;
   pendulum_driver_status status = PENDULUM_OK;
   for (i = 0; (i < n) && (status == PENDULUM_OK); ++i) {
-    if (call_step(&state[i * PENDULUM_NX], y[i], &ybar[i * PENDULUM_NYBAR], y_c[i],
+    if (pendulum_controller_step(&state[i * PENDULUM_NX], y[i], &ybar[i * PENDULUM_NYBAR], y_c[i],
         &params[i * PENDULUM_NP], &state_next[i * PENDULUM_NX], &delta_c[i],
         &diag[i * PENDULUM_NDIAG]) != 0) {
       status = PENDULUM_ERR_STEP;

@@ -17,68 +17,14 @@
 #ifndef PENDULUM_SIM_H
 #define PENDULUM_SIM_H
 
-#include "pendulum_step.h"
+#include "pendulum_controller.h"
 #include "pendulum_plant.h"
 
-/* sizes */
-#define PENDULUM_NX 61                       /* controller state entries */
-#define PENDULUM_NP 11                       /* runtime parameters */
-#define PENDULUM_NYBAR 1                     /* measured outputs besides y */
-#define PENDULUM_NDIAG 10                    /* diagnostics */
+/* sizes of the closed-loop drivers */
 #define PENDULUM_NX_PLANT 2                  /* plant state entries */
 #define PENDULUM_SUBSTEPS 2                  /* RK4 substeps per controller sample */
 #define PENDULUM_MAX_DELAY 1024              /* largest input delay, RK4 substeps */
-#define PENDULUM_SAMPLE_TIME 0.01            /* controller sample time, s */
 #define PENDULUM_NNORMS 4                    /* columns of out_norms */
-
-/* controller state: offset and size of each segment */
-#define PENDULUM_STATE_X_RM_OFFSET 0
-#define PENDULUM_STATE_X_RM_SIZE 2
-#define PENDULUM_STATE_ETA_OFFSET 2
-#define PENDULUM_STATE_ETA_SIZE 1
-#define PENDULUM_STATE_E_HAT_OFFSET 3
-#define PENDULUM_STATE_E_HAT_SIZE 3
-#define PENDULUM_STATE_V_OFFSET 6
-#define PENDULUM_STATE_V_SIZE 40
-#define PENDULUM_STATE_W_OFFSET 46
-#define PENDULUM_STATE_W_SIZE 9
-#define PENDULUM_STATE_V_HIST_OFFSET 55
-#define PENDULUM_STATE_V_HIST_SIZE 1
-#define PENDULUM_STATE_Y_HIST_OFFSET 56
-#define PENDULUM_STATE_Y_HIST_SIZE 4
-#define PENDULUM_STATE_DELTA_C_HAT_OFFSET 60
-#define PENDULUM_STATE_DELTA_C_HAT_SIZE 1
-
-/* runtime parameters: index */
-#define PENDULUM_PARAM_NN_ENABLED 0
-#define PENDULUM_PARAM_HEDGING_ENABLED 1
-#define PENDULUM_PARAM_GAMMA_V 2
-#define PENDULUM_PARAM_GAMMA_W 3
-#define PENDULUM_PARAM_K 4
-#define PENDULUM_PARAM_V_NORM_BOUND 5
-#define PENDULUM_PARAM_W_NORM_BOUND 6
-#define PENDULUM_PARAM_MAGNITUDE_LIMIT 7
-#define PENDULUM_PARAM_RATE_LIMIT 8
-#define PENDULUM_PARAM_W0_SQUARED_HAT 9
-#define PENDULUM_PARAM_THRUST_HAT 10
-
-/* diagnostics: index */
-#define PENDULUM_DIAG_V 0
-#define PENDULUM_DIAG_V_RM 1
-#define PENDULUM_DIAG_V_DC 2
-#define PENDULUM_DIAG_V_AD 3
-#define PENDULUM_DIAG_V_H 4
-#define PENDULUM_DIAG_E 5
-#define PENDULUM_DIAG_E_HAT 6
-#define PENDULUM_DIAG_Y_RM 7
-#define PENDULUM_DIAG_DELTA_C_HAT 8
-#define PENDULUM_DIAG_STATUS 9
-
-/* bits of the STATUS diagnostic */
-#define PENDULUM_STATUS_INPUT_REJECTED 1     /* input or runtime parameter rejected: state held */
-#define PENDULUM_STATUS_UPDATE_REJECTED 2    /* update not finite or out of range: state held */
-#define PENDULUM_STATUS_ACTUATOR_LIMITED 4   /* actuator estimate limited (magnitude or rate) */
-#define PENDULUM_STATUS_INVERSION_FALLBACK 8 /* inversion fell back: last achievable command held */
 
 /* columns of out_norms */
 #define PENDULUM_W_NORM 0                    /* ||W||_F after the step */

@@ -36,6 +36,24 @@ int pendulum_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int 
 #define pendulum_step_SZ_RES 3
 #define pendulum_step_SZ_IW 0
 #define pendulum_step_SZ_W 0
+int pendulum_initial_state(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pendulum_initial_state_checkout(void);
+void pendulum_initial_state_release(int mem);
+void pendulum_initial_state_incref(void);
+void pendulum_initial_state_decref(void);
+casadi_int pendulum_initial_state_n_in(void);
+casadi_int pendulum_initial_state_n_out(void);
+casadi_real pendulum_initial_state_default_in(casadi_int i);
+const char* pendulum_initial_state_name_in(casadi_int i);
+const char* pendulum_initial_state_name_out(casadi_int i);
+const casadi_int* pendulum_initial_state_sparsity_in(casadi_int i);
+const casadi_int* pendulum_initial_state_sparsity_out(casadi_int i);
+int pendulum_initial_state_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pendulum_initial_state_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pendulum_initial_state_SZ_ARG 1
+#define pendulum_initial_state_SZ_RES 1
+#define pendulum_initial_state_SZ_IW 0
+#define pendulum_initial_state_SZ_W 0
 void pendulum_step_casadi_version(int* major, int* minor, int* patch);
 int pendulum_step_casadi_int_size(void);
 int pendulum_step_casadi_real_size(void);

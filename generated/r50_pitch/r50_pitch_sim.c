@@ -8,15 +8,12 @@
 
 /* Work arrays of the CasADi functions, sized from their generated *_SZ_* numbers
  * (C99 has no zero-length arrays: at least one entry). */
-#define R50_PITCH_STEP_IW ((r50_pitch_step_SZ_IW > 0) ? r50_pitch_step_SZ_IW : 1)
-#define R50_PITCH_STEP_W ((r50_pitch_step_SZ_W > 0) ? r50_pitch_step_SZ_W : 1)
 #define R50_PITCH_PLANT_IW ((r50_pitch_plant_SZ_IW > 0) ? r50_pitch_plant_SZ_IW : 1)
 #define R50_PITCH_PLANT_W ((r50_pitch_plant_SZ_W > 0) ? r50_pitch_plant_SZ_W : 1)
 #define R50_PITCH_OUTPUT_IW ((r50_pitch_plant_output_SZ_IW > 0) ? r50_pitch_plant_output_SZ_IW : 1)
 #define R50_PITCH_OUTPUT_W ((r50_pitch_plant_output_SZ_W > 0) ? r50_pitch_plant_output_SZ_W : 1)
 
 /* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char r50_pitch_assert_step_tables[((r50_pitch_step_SZ_ARG >= 5) && (r50_pitch_step_SZ_RES >= 3)) ? 1 : -1];
 typedef char r50_pitch_assert_plant_tables[((r50_pitch_plant_SZ_ARG >= 2) && (r50_pitch_plant_SZ_RES >= 3)) ? 1 : -1];
 typedef char r50_pitch_assert_output_tables[((r50_pitch_plant_output_SZ_ARG >= 1) && (r50_pitch_plant_output_SZ_RES >= 2)) ? 1 : -1];
 typedef char r50_pitch_assert_norm_columns[((R50_PITCH_W_MAX_ABS == (R50_PITCH_W_NORM + 1)) && (R50_PITCH_V_MAX_ABS == (R50_PITCH_V_NORM + 1))) ? 1 : -1];
@@ -42,23 +39,6 @@ static double actuator_apply(double command, double position, double magnitude, 
     }
   }
   return achieved;
-}
-
-static int call_step(const double* state, double y, const double* ybar, double y_c,
-    const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[r50_pitch_step_SZ_ARG];
-  casadi_real* res[r50_pitch_step_SZ_RES];
-  casadi_int iw[R50_PITCH_STEP_IW];
-  casadi_real w[R50_PITCH_STEP_W];
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  return r50_pitch_step(arg, res, iw, w, 0);
 }
 
 static int call_output(const double* x, double* y, double* ybar) {
@@ -160,7 +140,7 @@ static r50_pitch_driver_status one_run(long long n_steps, const double* plant_x0
       for (j = 0; j < R50_PITCH_NYBAR; ++j) {
         ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }
-      if (call_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
+      if (r50_pitch_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = R50_PITCH_ERR_STEP;
       } else {
@@ -221,7 +201,7 @@ r50_pitch_driver_status r50_pitch_step_loop(long long n_steps, double* state, do
   long long k;
   r50_pitch_driver_status status = R50_PITCH_OK;
   for (k = 0; (k < n_steps) && (status == R50_PITCH_OK); ++k) {
-    if (call_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
+    if (r50_pitch_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = R50_PITCH_ERR_STEP;
     } else {
       (void) memcpy(state, next, sizeof next);
@@ -236,7 +216,7 @@ r50_pitch_driver_status r50_pitch_step_batch(long long n, const double* state,
   long long i;
   r50_pitch_driver_status status = R50_PITCH_OK;
   for (i = 0; (i < n) && (status == R50_PITCH_OK); ++i) {
-    if (call_step(&state[i * R50_PITCH_NX], y[i], &ybar[i * R50_PITCH_NYBAR], y_c[i],
+    if (r50_pitch_controller_step(&state[i * R50_PITCH_NX], y[i], &ybar[i * R50_PITCH_NYBAR], y_c[i],
         &params[i * R50_PITCH_NP], &state_next[i * R50_PITCH_NX], &delta_c[i],
         &diag[i * R50_PITCH_NDIAG]) != 0) {
       status = R50_PITCH_ERR_STEP;

@@ -17,68 +17,14 @@
 #ifndef R50_PITCH_SIM_H
 #define R50_PITCH_SIM_H
 
-#include "r50_pitch_step.h"
+#include "r50_pitch_controller.h"
 #include "r50_pitch_plant.h"
 
-/* sizes */
-#define R50_PITCH_NX 144                     /* controller state entries */
-#define R50_PITCH_NP 11                      /* runtime parameters */
-#define R50_PITCH_NYBAR 1                    /* measured outputs besides y */
-#define R50_PITCH_NDIAG 10                   /* diagnostics */
+/* sizes of the closed-loop drivers */
 #define R50_PITCH_NX_PLANT 6                 /* plant state entries */
 #define R50_PITCH_SUBSTEPS 4                 /* RK4 substeps per controller sample */
 #define R50_PITCH_MAX_DELAY 1024             /* largest input delay, RK4 substeps */
-#define R50_PITCH_SAMPLE_TIME 0.01           /* controller sample time, s */
 #define R50_PITCH_NNORMS 4                   /* columns of out_norms */
-
-/* controller state: offset and size of each segment */
-#define R50_PITCH_STATE_X_RM_OFFSET 0
-#define R50_PITCH_STATE_X_RM_SIZE 3
-#define R50_PITCH_STATE_ETA_OFFSET 3
-#define R50_PITCH_STATE_ETA_SIZE 2
-#define R50_PITCH_STATE_E_HAT_OFFSET 5
-#define R50_PITCH_STATE_E_HAT_SIZE 5
-#define R50_PITCH_STATE_V_OFFSET 10
-#define R50_PITCH_STATE_V_SIZE 100
-#define R50_PITCH_STATE_W_OFFSET 110
-#define R50_PITCH_STATE_W_SIZE 11
-#define R50_PITCH_STATE_V_HIST_OFFSET 121
-#define R50_PITCH_STATE_V_HIST_SIZE 7
-#define R50_PITCH_STATE_Y_HIST_OFFSET 128
-#define R50_PITCH_STATE_Y_HIST_SIZE 15
-#define R50_PITCH_STATE_DELTA_C_HAT_OFFSET 143
-#define R50_PITCH_STATE_DELTA_C_HAT_SIZE 1
-
-/* runtime parameters: index */
-#define R50_PITCH_PARAM_NN_ENABLED 0
-#define R50_PITCH_PARAM_HEDGING_ENABLED 1
-#define R50_PITCH_PARAM_GAMMA_V 2
-#define R50_PITCH_PARAM_GAMMA_W 3
-#define R50_PITCH_PARAM_K 4
-#define R50_PITCH_PARAM_V_NORM_BOUND 5
-#define R50_PITCH_PARAM_W_NORM_BOUND 6
-#define R50_PITCH_PARAM_MAGNITUDE_LIMIT 7
-#define R50_PITCH_PARAM_RATE_LIMIT 8
-#define R50_PITCH_PARAM_M_Q_HAT 9
-#define R50_PITCH_PARAM_M_DELTA_HAT 10
-
-/* diagnostics: index */
-#define R50_PITCH_DIAG_V 0
-#define R50_PITCH_DIAG_V_RM 1
-#define R50_PITCH_DIAG_V_DC 2
-#define R50_PITCH_DIAG_V_AD 3
-#define R50_PITCH_DIAG_V_H 4
-#define R50_PITCH_DIAG_E 5
-#define R50_PITCH_DIAG_E_HAT 6
-#define R50_PITCH_DIAG_Y_RM 7
-#define R50_PITCH_DIAG_DELTA_C_HAT 8
-#define R50_PITCH_DIAG_STATUS 9
-
-/* bits of the STATUS diagnostic */
-#define R50_PITCH_STATUS_INPUT_REJECTED 1    /* input or runtime parameter rejected: state held */
-#define R50_PITCH_STATUS_UPDATE_REJECTED 2   /* update not finite or out of range: state held */
-#define R50_PITCH_STATUS_ACTUATOR_LIMITED 4  /* actuator estimate limited (magnitude or rate) */
-#define R50_PITCH_STATUS_INVERSION_FALLBACK 8 /* inversion fell back: last achievable command held */
 
 /* columns of out_norms */
 #define R50_PITCH_W_NORM 0                   /* ||W||_F after the step */

@@ -8,15 +8,12 @@
 
 /* Work arrays of the CasADi functions, sized from their generated *_SZ_* numbers
  * (C99 has no zero-length arrays: at least one entry). */
-#define ROLL_RATE_STEP_IW ((roll_rate_step_SZ_IW > 0) ? roll_rate_step_SZ_IW : 1)
-#define ROLL_RATE_STEP_W ((roll_rate_step_SZ_W > 0) ? roll_rate_step_SZ_W : 1)
 #define ROLL_RATE_PLANT_IW ((roll_rate_plant_SZ_IW > 0) ? roll_rate_plant_SZ_IW : 1)
 #define ROLL_RATE_PLANT_W ((roll_rate_plant_SZ_W > 0) ? roll_rate_plant_SZ_W : 1)
 #define ROLL_RATE_OUTPUT_IW ((roll_rate_plant_output_SZ_IW > 0) ? roll_rate_plant_output_SZ_IW : 1)
 #define ROLL_RATE_OUTPUT_W ((roll_rate_plant_output_SZ_W > 0) ? roll_rate_plant_output_SZ_W : 1)
 
 /* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char roll_rate_assert_step_tables[((roll_rate_step_SZ_ARG >= 5) && (roll_rate_step_SZ_RES >= 3)) ? 1 : -1];
 typedef char roll_rate_assert_plant_tables[((roll_rate_plant_SZ_ARG >= 2) && (roll_rate_plant_SZ_RES >= 3)) ? 1 : -1];
 typedef char roll_rate_assert_output_tables[((roll_rate_plant_output_SZ_ARG >= 1) && (roll_rate_plant_output_SZ_RES >= 2)) ? 1 : -1];
 typedef char roll_rate_assert_norm_columns[((ROLL_RATE_W_MAX_ABS == (ROLL_RATE_W_NORM + 1)) && (ROLL_RATE_V_MAX_ABS == (ROLL_RATE_V_NORM + 1))) ? 1 : -1];
@@ -42,23 +39,6 @@ static double actuator_apply(double command, double position, double magnitude, 
     }
   }
   return achieved;
-}
-
-static int call_step(const double* state, double y, const double* ybar, double y_c,
-    const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[roll_rate_step_SZ_ARG];
-  casadi_real* res[roll_rate_step_SZ_RES];
-  casadi_int iw[ROLL_RATE_STEP_IW];
-  casadi_real w[ROLL_RATE_STEP_W];
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  return roll_rate_step(arg, res, iw, w, 0);
 }
 
 static int call_output(const double* x, double* y, double* ybar) {
@@ -160,7 +140,7 @@ static roll_rate_driver_status one_run(long long n_steps, const double* plant_x0
       for (j = 0; j < ROLL_RATE_NYBAR; ++j) {
         ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }
-      if (call_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
+      if (roll_rate_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = ROLL_RATE_ERR_STEP;
       } else {
@@ -221,7 +201,7 @@ roll_rate_driver_status roll_rate_step_loop(long long n_steps, double* state, do
   long long k;
   roll_rate_driver_status status = ROLL_RATE_OK;
   for (k = 0; (k < n_steps) && (status == ROLL_RATE_OK); ++k) {
-    if (call_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
+    if (roll_rate_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = ROLL_RATE_ERR_STEP;
     } else {
       (void) memcpy(state, next, sizeof next);
@@ -236,7 +216,7 @@ roll_rate_driver_status roll_rate_step_batch(long long n, const double* state,
   long long i;
   roll_rate_driver_status status = ROLL_RATE_OK;
   for (i = 0; (i < n) && (status == ROLL_RATE_OK); ++i) {
-    if (call_step(&state[i * ROLL_RATE_NX], y[i], &ybar[i * ROLL_RATE_NYBAR], y_c[i],
+    if (roll_rate_controller_step(&state[i * ROLL_RATE_NX], y[i], &ybar[i * ROLL_RATE_NYBAR], y_c[i],
         &params[i * ROLL_RATE_NP], &state_next[i * ROLL_RATE_NX], &delta_c[i],
         &diag[i * ROLL_RATE_NDIAG]) != 0) {
       status = ROLL_RATE_ERR_STEP;

@@ -17,68 +17,14 @@
 #ifndef ROLL_RATE_SIM_H
 #define ROLL_RATE_SIM_H
 
-#include "roll_rate_step.h"
+#include "roll_rate_controller.h"
 #include "roll_rate_plant.h"
 
-/* sizes */
-#define ROLL_RATE_NX 67                      /* controller state entries */
-#define ROLL_RATE_NP 11                      /* runtime parameters */
-#define ROLL_RATE_NYBAR 0                    /* measured outputs besides y */
-#define ROLL_RATE_NDIAG 10                   /* diagnostics */
+/* sizes of the closed-loop drivers */
 #define ROLL_RATE_NX_PLANT 2                 /* plant state entries */
 #define ROLL_RATE_SUBSTEPS 2                 /* RK4 substeps per controller sample */
 #define ROLL_RATE_MAX_DELAY 1024             /* largest input delay, RK4 substeps */
-#define ROLL_RATE_SAMPLE_TIME 0.01           /* controller sample time, s */
 #define ROLL_RATE_NNORMS 4                   /* columns of out_norms */
-
-/* controller state: offset and size of each segment */
-#define ROLL_RATE_STATE_X_RM_OFFSET 0
-#define ROLL_RATE_STATE_X_RM_SIZE 1
-#define ROLL_RATE_STATE_ETA_OFFSET 1
-#define ROLL_RATE_STATE_ETA_SIZE 0
-#define ROLL_RATE_STATE_E_HAT_OFFSET 1
-#define ROLL_RATE_STATE_E_HAT_SIZE 1
-#define ROLL_RATE_STATE_V_OFFSET 2
-#define ROLL_RATE_STATE_V_SIZE 48
-#define ROLL_RATE_STATE_W_OFFSET 50
-#define ROLL_RATE_STATE_W_SIZE 9
-#define ROLL_RATE_STATE_V_HIST_OFFSET 59
-#define ROLL_RATE_STATE_V_HIST_SIZE 3
-#define ROLL_RATE_STATE_Y_HIST_OFFSET 62
-#define ROLL_RATE_STATE_Y_HIST_SIZE 4
-#define ROLL_RATE_STATE_DELTA_C_HAT_OFFSET 66
-#define ROLL_RATE_STATE_DELTA_C_HAT_SIZE 1
-
-/* runtime parameters: index */
-#define ROLL_RATE_PARAM_NN_ENABLED 0
-#define ROLL_RATE_PARAM_HEDGING_ENABLED 1
-#define ROLL_RATE_PARAM_GAMMA_V 2
-#define ROLL_RATE_PARAM_GAMMA_W 3
-#define ROLL_RATE_PARAM_K 4
-#define ROLL_RATE_PARAM_V_NORM_BOUND 5
-#define ROLL_RATE_PARAM_W_NORM_BOUND 6
-#define ROLL_RATE_PARAM_MAGNITUDE_LIMIT 7
-#define ROLL_RATE_PARAM_RATE_LIMIT 8
-#define ROLL_RATE_PARAM_L_P_HAT 9
-#define ROLL_RATE_PARAM_L_D_HAT 10
-
-/* diagnostics: index */
-#define ROLL_RATE_DIAG_V 0
-#define ROLL_RATE_DIAG_V_RM 1
-#define ROLL_RATE_DIAG_V_DC 2
-#define ROLL_RATE_DIAG_V_AD 3
-#define ROLL_RATE_DIAG_V_H 4
-#define ROLL_RATE_DIAG_E 5
-#define ROLL_RATE_DIAG_E_HAT 6
-#define ROLL_RATE_DIAG_Y_RM 7
-#define ROLL_RATE_DIAG_DELTA_C_HAT 8
-#define ROLL_RATE_DIAG_STATUS 9
-
-/* bits of the STATUS diagnostic */
-#define ROLL_RATE_STATUS_INPUT_REJECTED 1    /* input or runtime parameter rejected: state held */
-#define ROLL_RATE_STATUS_UPDATE_REJECTED 2   /* update not finite or out of range: state held */
-#define ROLL_RATE_STATUS_ACTUATOR_LIMITED 4  /* actuator estimate limited (magnitude or rate) */
-#define ROLL_RATE_STATUS_INVERSION_FALLBACK 8 /* inversion fell back: last achievable command held */
 
 /* columns of out_norms */
 #define ROLL_RATE_W_NORM 0                   /* ||W||_F after the step */

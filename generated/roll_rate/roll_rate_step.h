@@ -36,6 +36,24 @@ int roll_rate_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int
 #define roll_rate_step_SZ_RES 3
 #define roll_rate_step_SZ_IW 0
 #define roll_rate_step_SZ_W 0
+int roll_rate_initial_state(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int roll_rate_initial_state_checkout(void);
+void roll_rate_initial_state_release(int mem);
+void roll_rate_initial_state_incref(void);
+void roll_rate_initial_state_decref(void);
+casadi_int roll_rate_initial_state_n_in(void);
+casadi_int roll_rate_initial_state_n_out(void);
+casadi_real roll_rate_initial_state_default_in(casadi_int i);
+const char* roll_rate_initial_state_name_in(casadi_int i);
+const char* roll_rate_initial_state_name_out(casadi_int i);
+const casadi_int* roll_rate_initial_state_sparsity_in(casadi_int i);
+const casadi_int* roll_rate_initial_state_sparsity_out(casadi_int i);
+int roll_rate_initial_state_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int roll_rate_initial_state_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define roll_rate_initial_state_SZ_ARG 1
+#define roll_rate_initial_state_SZ_RES 1
+#define roll_rate_initial_state_SZ_IW 0
+#define roll_rate_initial_state_SZ_W 0
 void roll_rate_step_casadi_version(int* major, int* minor, int* patch);
 int roll_rate_step_casadi_int_size(void);
 int roll_rate_step_casadi_real_size(void);

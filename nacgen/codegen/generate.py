@@ -8,10 +8,13 @@ Files of a design ``NAME``:
 * ``NAME_step.casadi`` - the step serialised with ``Function.save``;
 * ``NAME_plant.c``, ``NAME_plant.h`` - the simulated plant over one sample (RK4),
   for closed-loop simulation in C;
+* ``NAME_controller.c``, ``NAME_controller.h`` - the embedded API: the guarded
+  step ``NAME_controller_step`` (the held state bit for bit) and
+  ``NAME_controller_init``, with the named interface (sizes, state offsets,
+  parameter and diagnostic indices, status bits), from ``templates/controller.in.*``;
 * ``NAME_sim.c``, ``NAME_sim.h`` - nacgen's drivers over the step (closed-loop runs,
-  a loop of steps, a batch of controllers) and the named interface (sizes,
-  offsets, indices, status bits, the run-settings struct, the error codes),
-  from ``templates/sim.in.c`` and ``sim.in.h``;
+  a loop of steps, a batch of controllers), the run-settings struct and the error
+  codes, from ``templates/sim.in.c`` and ``sim.in.h``;
 * ``NAME_main.c`` - a stand-alone closed-loop run (for valgrind and sanitizers);
 * ``design_record.json`` - every matrix, eigenvalue and parameter.
 
@@ -39,14 +42,12 @@ from nacgen.design.linear import LinearDesign
 from nacgen.design.spec import DesignSpec
 from nacgen.fileio import write_folder
 from nacgen.plant import discrete
-from nacgen.plant.discrete import delay_substeps
+from nacgen.plant.discrete import MAX_DELAY_SUBSTEPS, delay_substeps
 from nacgen.plant.model import Plant, Signal
 
 #: Options of CasADi's CodeGenerator.
 CODEGEN_OPTIONS = {"with_header": True, "casadi_int": "long long int", "casadi_real": "double"}
 RECORD_FILE = "design_record.json"
-#: Largest input delay the C closed-loop driver accepts, in RK4 substeps.
-MAX_DELAY_SUBSTEPS = 1024
 #: Length of the stand-alone run of ``NAME_main.c``, s.
 MAIN_DURATION = 5.0
 #: Start of the stand-alone run's step command, s.
@@ -77,13 +78,19 @@ class GenerationInputs:
 
 def file_names(name: str) -> tuple[str, ...]:
     """Names of the generated files of design ``name``."""
-    return (f"{name}_step.c", f"{name}_step.h", f"{name}_step.casadi", f"{name}_plant.c",
-            f"{name}_plant.h", f"{name}_sim.c", f"{name}_sim.h", f"{name}_main.c", RECORD_FILE)
+    return (f"{name}_step.c", f"{name}_step.h", f"{name}_step.casadi", f"{name}_controller.c",
+            f"{name}_controller.h", f"{name}_plant.c", f"{name}_plant.h", f"{name}_sim.c",
+            f"{name}_sim.h", f"{name}_main.c", RECORD_FILE)
 
 
 def c_sources(name: str) -> tuple[str, ...]:
     """The C files that make up the library of design ``name``."""
-    return (f"{name}_step.c", f"{name}_plant.c", f"{name}_sim.c")
+    return (f"{name}_step.c", f"{name}_controller.c", f"{name}_plant.c", f"{name}_sim.c")
+
+
+def controller_sources(name: str) -> tuple[str, ...]:
+    """The C files an embedded caller of the controller needs (no plant, no drivers)."""
+    return (f"{name}_step.c", f"{name}_controller.c")
 
 
 def banner(origin: str) -> str:
@@ -115,11 +122,12 @@ def driver_sources(inputs: GenerationInputs) -> dict[str, str]:
     sizes = interface.Sizes(nx=fn.numel_in(0), np=fn.numel_in(4), nybar=fn.numel_in(2),
                             ndiag=fn.numel_out(2), nx_plant=plant.n,
                             substeps=spec.plant_substeps, max_delay=MAX_DELAY_SUBSTEPS,
-                            sample_time=ts)
+                            sample_time=ts, safe_command=step.safe_command)
     values = {
         "name": name, "P": interface.prefix(name),
-        "macros": interface.macros(name, sizes, step.state_layout, step.param_layout,
-                                   DIAGNOSTICS),
+        "controller_macros": interface.controller_macros(name, sizes, step.state_layout,
+                                                         step.param_layout, DIAGNOSTICS),
+        "sim_macros": interface.sim_macros(name, sizes),
         "settings_struct": interface.settings_struct(name),
         "error_enum": interface.error_enum(name),
         "n_steps": int(round(MAIN_DURATION / ts)), "duration": f"{MAIN_DURATION:g}",
@@ -131,7 +139,9 @@ def driver_sources(inputs: GenerationInputs) -> dict[str, str]:
     }
     templates = resources.files("nacgen.codegen") / "templates"
     out = {}
-    for template, file in (("sim.in.c", f"{name}_sim.c"), ("sim.in.h", f"{name}_sim.h"),
+    for template, file in (("controller.in.c", f"{name}_controller.c"),
+                           ("controller.in.h", f"{name}_controller.h"),
+                           ("sim.in.c", f"{name}_sim.c"), ("sim.in.h", f"{name}_sim.h"),
                            ("main.in.c", f"{name}_main.c")):
         text = (templates / template).read_text(encoding="utf-8")
         out[file] = string.Template(text).substitute(values, banner=banner(f"template {template}"))
@@ -146,7 +156,7 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
                                      f"{name}_plant"),
                  discrete.output(plant, f"{name}_plant_output")]
     with tempfile.TemporaryDirectory(prefix="nacgen-gen-") as tmp:
-        _casadi_c([fn], fn.name(), tmp)
+        _casadi_c([fn, inputs.step.initial], fn.name(), tmp)
         _casadi_c(plant_fns, f"{name}_plant", tmp)
         fn.save(os.path.join(tmp, f"{fn.name()}.casadi"))
         files = {n: Path(tmp, n).read_bytes() for n in file_names(name)

@@ -1,7 +1,9 @@
-"""The named C interface of a design's drivers: macros, the run-settings struct, error codes.
+"""The named C interface of a design: macros, the run-settings struct, error codes.
 
-One description serves both sides: :func:`macros` and :func:`settings_struct`
-render the generated header ``NAME_sim.h``, and :mod:`nacgen.native.drivers`
+One description serves both sides: :func:`controller_macros` renders the
+embedded API's header ``NAME_controller.h`` (sizes, state layout, parameter and
+diagnostic indices, status bits), :func:`sim_macros`, :func:`settings_struct`
+and :func:`error_enum` the drivers' header ``NAME_sim.h``; :mod:`nacgen.native.drivers`
 builds its ``ctypes.Structure`` from :data:`RUN_SETTINGS_FIELDS` and its error
 messages from :data:`DRIVER_ERRORS`, so C and Python cannot drift apart. Macro
 names are upper case and prefixed by the design name (``MY_PLANT_NX``), as in
@@ -13,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from nacgen.controller.layout import Layout
-from nacgen.controller.status import Status
+from nacgen.controller.status import HELD, Status
 
 #: Fields of ``NAME_run_settings``, one closed-loop run's settings: (name, C type, meaning).
 RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = (
@@ -65,7 +67,7 @@ def prefix(design_name: str) -> str:
 
 @dataclass(frozen=True)
 class Sizes:
-    """The sizes a design's drivers are generated for."""
+    """The sizes a design's controller and drivers are generated for."""
 
     nx: int  # controller state
     np: int  # runtime parameters
@@ -75,6 +77,7 @@ class Sizes:
     substeps: int  # RK4 substeps per controller sample
     max_delay: int  # largest input delay, RK4 substeps
     sample_time: float  # the design's controller sample time, s
+    safe_command: float  # the command after a state reset
 
 
 def _define(name: str, value, comment: str = "") -> str:
@@ -82,20 +85,17 @@ def _define(name: str, value, comment: str = "") -> str:
     return f"{text:<44} /* {comment} */" if comment else text
 
 
-def macros(design_name: str, sizes: Sizes, state: Layout, params: Layout,
-           diagnostics: tuple[str, ...]) -> str:
-    """The ``#define`` block of ``NAME_sim.h``: sizes, layouts, indices, status bits."""
+def controller_macros(design_name: str, sizes: Sizes, state: Layout, params: Layout,
+                      diagnostics: tuple[str, ...]) -> str:
+    """The ``#define`` block of ``NAME_controller.h``: sizes, layouts, indices, status bits."""
     p = prefix(design_name)
     lines = ["/* sizes */",
              _define(f"{p}_NX", sizes.nx, "controller state entries"),
              _define(f"{p}_NP", sizes.np, "runtime parameters"),
              _define(f"{p}_NYBAR", sizes.nybar, "measured outputs besides y"),
              _define(f"{p}_NDIAG", sizes.ndiag, "diagnostics"),
-             _define(f"{p}_NX_PLANT", sizes.nx_plant, "plant state entries"),
-             _define(f"{p}_SUBSTEPS", sizes.substeps, "RK4 substeps per controller sample"),
-             _define(f"{p}_MAX_DELAY", sizes.max_delay, "largest input delay, RK4 substeps"),
              _define(f"{p}_SAMPLE_TIME", repr(sizes.sample_time), "controller sample time, s"),
-             _define(f"{p}_NNORMS", len(NORMS), "columns of out_norms"),
+             _define(f"{p}_SAFE_COMMAND", repr(sizes.safe_command), "command after a reset"),
              "", "/* controller state: offset and size of each segment */"]
     for entry in state.to_record():
         name = f"{p}_STATE_{entry['name'].upper()}"
@@ -108,7 +108,19 @@ def macros(design_name: str, sizes: Sizes, state: Layout, params: Layout,
     lines += [_define(f"{p}_DIAG_{name.upper()}", i) for i, name in enumerate(diagnostics)]
     lines += ["", "/* bits of the STATUS diagnostic */"]
     lines += [_define(f"{p}_STATUS_{bit.name}", int(bit), bit.meaning) for bit in Status]
-    lines += ["", "/* columns of out_norms */"]
+    lines.append(_define(f"{p}_STATUS_HELD", int(HELD), "bits after which the state is held"))
+    return "\n".join(lines)
+
+
+def sim_macros(design_name: str, sizes: Sizes) -> str:
+    """The ``#define`` block of ``NAME_sim.h``: the plant and driver sizes, norm columns."""
+    p = prefix(design_name)
+    lines = ["/* sizes of the closed-loop drivers */",
+             _define(f"{p}_NX_PLANT", sizes.nx_plant, "plant state entries"),
+             _define(f"{p}_SUBSTEPS", sizes.substeps, "RK4 substeps per controller sample"),
+             _define(f"{p}_MAX_DELAY", sizes.max_delay, "largest input delay, RK4 substeps"),
+             _define(f"{p}_NNORMS", len(NORMS), "columns of out_norms"),
+             "", "/* columns of out_norms */"]
     lines += [_define(f"{p}_{name}", i, meaning) for i, (name, meaning) in enumerate(NORMS)]
     return "\n".join(lines)
 

@@ -1,15 +1,22 @@
-"""The guard of the step: finite, in-range inputs, parameters and updates, or the state holds.
+"""The guard of the step: an intact state, finite in-range inputs, parameters and updates.
 
-When an input or runtime parameter is non-finite or out of range, or the
-updated state is not finite and within :data:`STATE_BOUND`, the step leaves
-its state unchanged and holds delta_c at the last achievable command; the
-``status`` diagnostic says why (:class:`~nacgen.controller.status.Status`).
+* A state that is not intact (:func:`state_intact`: an entry non-finite or out of
+  its range) is not used: the step re-initialises it from the measurement, as
+  ``initial_state(y)`` does, and outputs the design's safe command
+  (``Status.STATE_RESET``).
+* When an input or runtime parameter is non-finite or out of range, or the
+  updated state is not finite and within :data:`STATE_BOUND`, the step leaves
+  its state unchanged and holds delta_c at the last achievable command.
+
+The ``status`` diagnostic says which (:class:`~nacgen.controller.status.Status`).
 Every test is a comparison, never ``fmin``/``fmax``, so NaN is never hidden;
 and no division in the step divides by zero, not even in a branch that
 ``if_else`` discards (:func:`safe_divisor`).
 """
 
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 
@@ -21,8 +28,12 @@ INPUT_BOUND = 1e6
 PARAM_BOUND = 1e12
 #: An updated state entry beyond this magnitude counts as diverged.
 STATE_BOUND = 1e12
-#: A command beyond this magnitude counts as diverged.
-COMMAND_BOUND = 1e300
+#: A command beyond this magnitude counts as diverged (it fits a float too).
+COMMAND_BOUND = 1e12
+#: An incoming state is intact when its weights are within this factor of their norm
+#: bounds and its actuator estimate within this factor of the magnitude limit (the
+#: slack lets a bound be lowered at run time without a reset).
+INTEGRITY_SLACK = 2.0
 
 #: Runtime flags, which must lie in [0, 1].
 FLAGS = ("nn_enabled", "hedging_enabled")
@@ -40,6 +51,18 @@ def all_within(x: ca.SX, bound: float) -> ca.SX:
     return ok
 
 
+def one_norm(x: ca.SX) -> ca.SX:
+    """``sum |x_i|``: NaN or inf if any entry is, at least each ``|x_i|`` otherwise.
+
+    ``one_norm(x) <= bound`` checks finiteness and range of a whole vector at two
+    operations an entry (a test per entry costs three).
+    """
+    total = ca.SX(0)
+    for i in range(x.numel()):
+        total = total + ca.fabs(x[i])
+    return total
+
+
 def clamp(x, lo, hi):
     """``lo <= x <= hi`` by comparisons, so that NaN propagates (fmin/fmax would hide it)."""
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
@@ -49,6 +72,22 @@ def safe_divisor(d):
     """``d``, or 1 where it is 0: SX ``if_else`` evaluates both branches, so a quotient
     that a branch discards must still not divide by zero (the C must be free of it)."""
     return ca.if_else(d != 0, d, 1.0)
+
+
+def parameter_violation(name: str, value: float) -> str | None:
+    """Why the guard rejects runtime parameter ``name`` at ``value`` (None if it accepts).
+
+    The rules of :func:`parameters_in_range`, in Python, for checks before generation.
+    """
+    if not (math.isfinite(value) and abs(value) <= PARAM_BOUND):
+        return f"not finite and within +-{PARAM_BOUND:g}"
+    if name in FLAGS and not 0 <= value <= 1:
+        return "outside [0, 1]"
+    if name in GAINS and value < 0:
+        return "negative"
+    if name in LIMITS and value <= 0:
+        return "not > 0"
+    return None
 
 
 def parameters_in_range(p: dict) -> ca.SX:
@@ -64,23 +103,51 @@ def parameters_in_range(p: dict) -> ca.SX:
     return ok
 
 
-def inputs_ok(y, ybar, y_c, p: dict) -> ca.SX:
+def inputs_ok(y, ybar, y_c, params_ok: ca.SX) -> ca.SX:
     """1 when the measurements, the command and every runtime parameter may be used."""
-    return ca.logic_and(all_within(ca.vertcat(y, ybar, y_c), INPUT_BOUND), parameters_in_range(p))
+    return ca.logic_and(all_within(ca.vertcat(y, ybar, y_c), INPUT_BOUND), params_ok)
 
 
 def update_ok(state_next, delta_c) -> ca.SX:
-    """1 when the updated state and the command are finite and within their bounds."""
-    return ca.logic_and(all_within(state_next, STATE_BOUND), all_within(delta_c, COMMAND_BOUND))
+    """1 when the updated state (its 1-norm within :data:`STATE_BOUND`) and the command
+    (within :data:`COMMAND_BOUND`) are finite and in range."""
+    return ca.logic_and(one_norm(state_next) <= STATE_BOUND, all_within(delta_c, COMMAND_BOUND))
 
 
-def status_word(inputs: ca.SX, update: ca.SX, ok: ca.SX, limited: ca.SX, inverted: ca.SX
-                ) -> ca.SX:
+def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
+    """1 when the incoming state may be used (0 for NaN, inf or an entry out of range).
+
+    Ranges: the 1-norm of the reference model, compensator, observer, v history and
+    actuator estimate within :data:`STATE_BOUND` (what an update may reach), of the
+    y history within :data:`INPUT_BOUND` per entry (what a measurement may be),
+    ``||V||_F`` and ``||W||_F`` within :data:`STATE_BOUND`; and, when the runtime
+    parameters are valid (``params_ok``), ``||V||_F``, ``||W||_F`` within
+    :data:`INTEGRITY_SLACK` times their norm bounds and the actuator estimate
+    within :data:`INTEGRITY_SLACK` times the magnitude limit. (With invalid
+    parameters the step is rejected and the state held; they do not reset it.)
+    """
+    linear = ca.vertcat(x["x_rm"], x["eta"], x["E_hat"], x["v_hist"], x["delta_c_hat"])
+    n_y = x["y_hist"].numel()
+    ss_v, ss_w = ca.sumsqr(x["V"]), ca.sumsqr(x["W"])
+    in_range = ca.logic_and(
+        ca.logic_and(one_norm(linear) <= STATE_BOUND, one_norm(x["y_hist"]) <= INPUT_BOUND * n_y),
+        ca.logic_and(ss_v <= STATE_BOUND ** 2, ss_w <= STATE_BOUND ** 2))
+    bounded = ca.logic_and(
+        ca.logic_and(ss_v <= (INTEGRITY_SLACK * p["v_norm_bound"]) ** 2,
+                     ss_w <= (INTEGRITY_SLACK * p["w_norm_bound"]) ** 2),
+        ca.fabs(x["delta_c_hat"][0]) <= INTEGRITY_SLACK * p["magnitude_limit"])
+    return ca.logic_and(in_range, ca.logic_or(bounded, ca.logic_not(params_ok)))
+
+
+def status_word(intact: ca.SX, inputs: ca.SX, update: ca.SX, ok: ca.SX, limited: ca.SX,
+                inverted: ca.SX) -> ca.SX:
     """The ``status`` diagnostic: the sum of the :class:`Status` bits that apply.
 
-    ``ok`` is ``inputs and update`` (the same expression the step selects on).
+    ``ok`` is ``intact and inputs and update`` (the expression the step selects on).
     """
     return (int(Status.INPUT_REJECTED) * ca.logic_not(inputs)
-            + int(Status.UPDATE_REJECTED) * ca.logic_and(inputs, ca.logic_not(update))
+            + int(Status.UPDATE_REJECTED) * ca.logic_and(ca.logic_and(intact, inputs),
+                                                         ca.logic_not(update))
             + int(Status.ACTUATOR_LIMITED) * ca.logic_and(ok, limited)
-            + int(Status.INVERSION_FALLBACK) * ca.logic_and(ok, ca.logic_not(inverted)))
+            + int(Status.INVERSION_FALLBACK) * ca.logic_and(ok, ca.logic_not(inverted))
+            + int(Status.STATE_RESET) * ca.logic_not(intact))

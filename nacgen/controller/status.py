@@ -19,6 +19,7 @@ class Status(enum.IntFlag):
     UPDATE_REJECTED = 2  # the updated state or command was not finite or in range
     ACTUATOR_LIMITED = 4  # the actuator estimate delta_c_hat clipped delta_c
     INVERSION_FALLBACK = 8  # no inverse / Newton did not converge: the last command is held
+    STATE_RESET = 16  # the incoming state was corrupt: re-initialised, safe command out
 
     @property
     def meaning(self) -> str:
@@ -36,7 +37,19 @@ _MEANINGS = {
     Status.UPDATE_REJECTED: "update not finite or out of range: state held",
     Status.ACTUATOR_LIMITED: "actuator estimate limited (magnitude or rate)",
     Status.INVERSION_FALLBACK: "inversion fell back: last achievable command held",
+    Status.STATE_RESET: "state corrupt: re-initialised from y, safe command output",
 }
+
+#: Bits after which the step's output state is its input state (held, bit for bit).
+HELD = Status.INPUT_REJECTED | Status.UPDATE_REJECTED
+#: Bits that make a run unhealthy wherever they occur.
+UNHEALTHY = Status.INPUT_REJECTED | Status.UPDATE_REJECTED | Status.STATE_RESET
+
+
+def holds(status: float) -> bool:
+    """Whether a step with this status returned its input state unchanged (not a reset)."""
+    bits = int(status) if 0 <= status < 2 ** 16 else 0
+    return bool(bits & HELD) and not bits & Status.STATE_RESET
 
 
 def counts(status: np.ndarray) -> dict[str, int]:

@@ -28,9 +28,17 @@ holds that command (status 8); the rest of the state updates as usual.
 No division in the generated C divides by zero, not even in a branch that
 ``if_else`` discards (every divisor goes through :func:`safe_divisor`).
 
-Guard: when an input or runtime parameter is non-finite or out of range, or
-the updated state is not finite, the state is left unchanged and delta_c is
-held at the last achievable command; the status output says which.
+Guard (:mod:`nacgen.controller.guard`): a corrupt incoming state is
+re-initialised from the measurement and the safe command is output (status 16);
+when an input or runtime parameter is non-finite or out of range, or the
+updated state is not finite, the state is left unchanged and delta_c is held at
+the last achievable command (status 1 or 2). On a held or reset step the
+diagnostics of the update (v, v_rm, v_dc, v_ad, v_h, e) are 0, while ``e_hat``,
+``y_rm`` and ``delta_c_hat`` describe the state the step returns. The returned
+state equals the incoming one only up to the sign of zeros and the payload of
+NaNs (CasADi selects by arithmetic); the generated wrapper
+``NAME_controller_step`` and the Python backends return the incoming state bit
+for bit when it is held.
 """
 
 from __future__ import annotations
@@ -47,6 +55,9 @@ from nacgen.design.spec import DesignSpec
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
+#: Options of the step's Function: common-subexpression elimination (the same values,
+#: computed once; 4036 -> 3587 operations on R-50).
+FUNCTION_OPTIONS = {"cse": True}
 #: Runtime parameters besides the model's own estimates, in order.
 BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
                "w_norm_bound", "magnitude_limit", "rate_limit")
@@ -57,15 +68,33 @@ DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_
 
 @dataclass(frozen=True)
 class ControllerStep:
-    """The symbolic controller step and the layouts of its vectors."""
+    """The symbolic controller step and the layouts of its vectors.
+
+    Attributes
+    ----------
+    function : casadi.Function
+        ``<name>_step(state, y, ybar, y_c, params) -> (state_next, delta_c, diag)``.
+    initial : casadi.Function
+        ``<name>_initial_state(y) -> state``: the state at rest at output y, which
+        :meth:`initial_state` computes in numpy and the step uses for a reset.
+    state_layout, param_layout : Layout
+    v0, w0 : ndarray
+        Initial weights V0 (n_mu x n2) and W0 (n2 + 1).
+    default_params : ndarray
+    delay_samples : int
+    safe_command : float
+        The command output after a state reset (the initial delta_c_hat).
+    """
 
     function: ca.Function
+    initial: ca.Function
     state_layout: Layout
     param_layout: Layout
-    v0: np.ndarray  # initial V (n_mu x n2)
-    w0: np.ndarray  # initial W (n2 + 1)
+    v0: np.ndarray
+    w0: np.ndarray
     default_params: np.ndarray
     delay_samples: int
+    safe_command: float
 
     @property
     def name(self) -> str:
@@ -73,12 +102,14 @@ class ControllerStep:
         return self.function.name()
 
     def initial_state(self, y0: float = 0.0) -> np.ndarray:
-        """State at rest at output y0: reference model at y0, weights (V0, W0)."""
+        """State at rest at output y0: reference model at y0, weights (V0, W0), the safe
+        command as actuator estimate."""
         parts = {name: np.zeros(n) for name, n in self.state_layout.entries}
         parts["x_rm"][0] = y0
         parts["y_hist"][:] = y0
         parts["V"] = self.v0
         parts["W"] = self.w0
+        parts["delta_c_hat"][0] = self.safe_command
         return self.state_layout.join(parts)
 
     def params(self, **overrides: float) -> np.ndarray:
@@ -114,6 +145,17 @@ def initial_weights(spec: DesignSpec) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(spec.network.seed)
     v0 = canonical(spec.network.init_scale * rng.standard_normal((n_mu, spec.network.n2)))
     return v0, np.zeros(spec.network.n2 + 1)
+
+
+def rest_state(layout: Layout, y, v0: np.ndarray, w0: np.ndarray, safe_command: float
+               ) -> ca.SX:
+    """The state at rest at output y (an SX expression of y), as ``initial_state(y)``."""
+    parts = {name: ca.DM.zeros(n) for name, n in layout.entries}
+    parts["x_rm"] = ca.vertcat(y, ca.DM.zeros(layout.slices()["x_rm"].stop - 1))
+    parts["y_hist"] = ca.repmat(y, parts["y_hist"].numel(), 1)
+    parts["V"], parts["W"] = ca.DM(v0), ca.DM(w0)
+    parts["delta_c_hat"] = ca.DM(safe_command)
+    return layout.join_sx(parts)
 
 
 def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> ControllerStep:
@@ -180,20 +222,36 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         "delta_c_hat": delta_c_hat,
     })
 
-    inputs_ok = guard.inputs_ok(y, ybar, y_c, p)
+    params_ok = guard.parameters_in_range(p)
+    intact = guard.state_intact(x, p, params_ok)
+    inputs_ok = guard.inputs_ok(y, ybar, y_c, params_ok)
     update_ok = guard.update_ok(state_next, delta_c)
-    ok = ca.logic_and(inputs_ok, update_ok)
-    status = guard.status_word(inputs_ok, update_ok, ok, delta_c_hat != delta_c, inverted)
-    state_out = ca.if_else(ok, state_next, state)
-    delta_out = ca.if_else(ok, delta_c, prev)
+    ok = ca.logic_and(ca.logic_and(intact, inputs_ok), update_ok)
+    status = guard.status_word(intact, inputs_ok, update_ok, ok, delta_c_hat != delta_c,
+                               inverted)
+    safe = spec.actuator.safe_command
+    y_rest = ca.if_else(guard.all_within(y, guard.INPUT_BOUND), y, 0.0)
+    reset = rest_state(s_layout, y_rest, v0, w0, safe)
+    held = ca.if_else(ok, state_next, state)
+    state_out = ca.if_else(intact, held, reset)
+    delta_out = ca.if_else(intact, ca.if_else(ok, delta_c, prev), safe)
+    returned = s_layout.split(state_out)
     diag = ca.vertcat(v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, status)
-    diag = ca.if_else(ok, diag, ca.vertcat(ca.DM.zeros(len(DIAGNOSTICS) - 1), status))
+    diag = ca.if_else(ok, diag, ca.vertcat(ca.DM.zeros(DIAGNOSTICS.index("e_hat")),
+                                           returned["E_hat"][0],
+                                           returned["x_rm"][0], returned["delta_c_hat"],
+                                           status))
 
     fn = ca.Function(f"{spec.name}_step", [state, y, ybar, y_c, params],
                      [ca.densify(state_out), ca.densify(delta_out), ca.densify(diag)],
-                     ["state", "y", "ybar", "y_c", "params"], ["state_next", "delta_c", "diag"])
-    return ControllerStep(fn, s_layout, p_layout, v0, w0, default_params(spec, model, p_layout),
-                          spec.delay_samples)
+                     ["state", "y", "ybar", "y_c", "params"], ["state_next", "delta_c", "diag"],
+                     FUNCTION_OPTIONS)
+    y0 = ca.SX.sym("y")
+    initial = ca.Function(f"{spec.name}_initial_state", [y0],
+                          [ca.densify(rest_state(s_layout, y0, v0, w0, safe))], ["y"],
+                          ["state"])
+    return ControllerStep(fn, initial, s_layout, p_layout, v0, w0,
+                          default_params(spec, model, p_layout), spec.delay_samples, safe)
 
 
 def default_params(spec: DesignSpec, model: ApproximateModel, layout: Layout) -> np.ndarray:

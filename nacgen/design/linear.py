@@ -37,6 +37,34 @@ def poly_from_poles(poles) -> np.ndarray:
     return np.real(np.poly(np.asarray(poles, dtype=complex)))
 
 
+def place(a: np.ndarray, b: np.ndarray, poles, what: str) -> np.ndarray:
+    """``control.place``: the gain F with ``eig(a - b F) = poles``, as a 2-D array.
+
+    Raises
+    ------
+    DesignCheckError
+        python-control refuses the poles (a pole repeated more often than b has
+        columns, a placement too ill-conditioned to succeed) or gives a
+        non-finite gain; the message names the design-file key.
+    """
+    try:
+        gain = np.atleast_2d(ct.place(a, b, poles))
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise DesignCheckError(f"{what}: pole placement failed ({str(exc).splitlines()[0]}); "
+                               "use distinct poles of moderate speed") from None
+    if not np.all(np.isfinite(gain)):
+        raise DesignCheckError(f"{what}: pole placement gave a non-finite gain: use slower "
+                               "poles")
+    return gain
+
+
+def require_finite(name: str, m: np.ndarray) -> None:
+    """Raise when a design matrix holds NaN or inf (a design value that overflows)."""
+    if not np.all(np.isfinite(m)):
+        raise DesignCheckError(f"{name} has non-finite entries: a design value overflows "
+                               "(check target.b0 and the poles)")
+
+
 def chain(r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The r-integrator chain ``(A, b, c)`` of (18')."""
     return np.eye(r, k=1), np.eye(r)[:, [r - 1]], np.eye(r)[[0], :]
@@ -125,7 +153,7 @@ def compensator(spec: DesignSpec, a_g: np.ndarray) -> Compensator:
     r, b0 = spec.relative_degree, spec.target.b0
     a_ch, b_ch, _ = chain(r)
     a_e = a_ch - b_ch @ a_g[None, :]
-    f = np.atleast_2d(ct.place(a_e, b0 * b_ch, spec.compensator.feedback_poles))
+    f = place(a_e, b0 * b_ch, spec.compensator.feedback_poles, "compensator.feedback_poles")
     if r == 1:
         zero = np.zeros((0, 0))
         return Compensator(zero, np.zeros((0, 1)), np.zeros((1, 0)), canonical(f),
@@ -133,7 +161,7 @@ def compensator(spec: DesignSpec, a_g: np.ndarray) -> Compensator:
     b_e = -b0 * b_ch
     a11, a12, a21, a22 = a_e[:1, :1], a_e[:1, 1:], a_e[1:, :1], a_e[1:, 1:]
     b1, b2 = b_e[:1], b_e[1:]
-    ell = np.atleast_2d(ct.place(a22.T, a12.T, spec.compensator.observer_poles)).T
+    ell = place(a22.T, a12.T, spec.compensator.observer_poles, "compensator.observer_poles").T
     f1, f2 = f[:, :1], f[:, 1:]
     c_c = f2
     d_c = f1 + f2 @ ell
@@ -194,21 +222,27 @@ def linear_design(spec: DesignSpec) -> LinearDesign:
     rm = reference_model(spec)
     comp = compensator(spec, a_g)
     abar, bbar = error_dynamics(r, b0, a_g, comp)
+    for name, m in (("reference model (30)", rm.discrete.phi), ("compensator (17)", comp.c_c),
+                    ("compensator (17) d_c", comp.d_c), ("Abar (18)", abar)):
+        require_finite(name, m)
     _require_hurwitz(abar, "Abar (18)")
     cbar = np.zeros((r, 2 * r - 1))
     cbar[0, 0] = 1.0
     cbar[1:, r:] = np.eye(r - 1)
-    k = canonical(np.atleast_2d(ct.place(abar.T, cbar.T, spec.observer.poles)).T)
+    k = canonical(place(abar.T, cbar.T, spec.observer.poles, "observer.poles").T)
     _require_hurwitz(abar - k @ cbar, "Abar - K Cbar (19)")
     q = np.diag(spec.lyapunov.q_diag)
+    require_finite("K of (19)", k)
     p = canonical(ct.lyap(abar.T, q, method="scipy"))
     p = canonical((p + p.T) / 2)
+    require_finite("P of (27)", p)
     residual = lyapunov_residual(abar, p, q)
     if residual > LYAPUNOV_TOLERANCE:
         raise DesignCheckError(f"Lyapunov residual {residual:.3g} exceeds {LYAPUNOV_TOLERANCE:g}")
     if np.min(np.linalg.eigvalsh(p)) <= 0:
         raise DesignCheckError("P of (27) is not positive definite")
     observer = discretise(abar - k @ cbar, k, spec.sample_time)
+    require_finite("the discrete observer (19)-(20)", observer.phi)
     return LinearDesign(
         r=r, b0=b0, a=a_g, g_d=g_d, reference_model=rm, compensator=comp, abar=abar,
         bbar=bbar, cbar=cbar, k=k, q=q, p=p, observer=observer, sample_time=spec.sample_time,

@@ -9,7 +9,9 @@ Poles are written as a real number, or ``[re, im]`` for the pair re +- j im.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
+import re
 import tomllib
 import typing
 from dataclasses import dataclass
@@ -18,6 +20,36 @@ from pathlib import Path
 from nacgen.errors import DesignFileError
 
 Poles = tuple[complex, ...]
+
+#: Resource limits: sizes beyond them are refused before anything is built.
+LIMITS = {
+    "sample_time_min": 1e-5,  # s
+    "sample_time_max": 10.0,  # s
+    "plant_substeps": 1000,
+    "n1": 100,
+    "n2": 500,
+    "weights": 20_000,  # entries of V and W together
+    "delay_line": 10_000,  # samples held in the network's delay lines
+    "newton_iterations": 50,
+}
+#: The keywords of C99 (no design name may be one: it prefixes C symbols).
+C_KEYWORDS = frozenset({
+    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
+    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
+    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
+    "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary"})
+_C_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def c_identifier(name: str) -> bool:
+    """Whether ``name`` can prefix C symbols: ASCII letters, digits, underscores, no keyword."""
+    return bool(_C_IDENTIFIER.fullmatch(name)) and name not in C_KEYWORDS
+
+
+def closest(name: str, known) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known``, or empty."""
+    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
 
 
 @dataclass(frozen=True)
@@ -86,8 +118,9 @@ class AdaptationSpec:
 class ActuatorSpec:
     """Known actuator limits used by the hedge (35) and the simulated actuator."""
 
-    magnitude_limit: float  # |delta_c| bound, rad
-    rate_limit: float  # |d delta_c / dt| bound, rad/s
+    magnitude_limit: float  # |delta_c| bound, in the input's model unit
+    rate_limit: float  # |d delta_c / dt| bound, per second
+    safe_command: float = 0.0  # the command after a state reset (optional, default 0)
 
 
 @dataclass(frozen=True)
@@ -178,11 +211,17 @@ def _build(cls, table: dict, where: str):
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(table) - set(names))
     if unknown:
-        raise DesignFileError(f"{where}: unknown key(s) {', '.join(unknown)}")
-    missing = [n for n in names if n not in table]
+        kind = "key" if where else "key or section"
+        raise DesignFileError(f"{where or 'top level'}: unknown {kind}(s) "
+                              f"{', '.join(unknown)}{closest(unknown[0], names)}; known: "
+                              f"{', '.join(names)}")
+    required = [f.name for f in dataclasses.fields(cls)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]
+    missing = [n for n in required if n not in table]
     if missing:
-        raise DesignFileError(f"{where}: missing key(s) {', '.join(missing)}")
-    kwargs = {n: _convert(table[n], hints[n], f"{where}.{n}" if where else n) for n in names}
+        raise DesignFileError(f"{where or 'top level'}: missing key(s) {', '.join(missing)}")
+    kwargs = {n: _convert(table[n], hints[n], f"{where}.{n}" if where else n) for n in names
+              if n in table}
     return cls(**kwargs)
 
 
@@ -196,10 +235,17 @@ def _validate(spec: DesignSpec) -> None:
 
     need(r >= 1, f"relative_degree must be >= 1, got {r}")
     need(spec.sample_time > 0, f"sample_time must be > 0, got {spec.sample_time}")
-    need(spec.plant_substeps >= 1, "plant_substeps must be >= 1")
-    need(spec.name.isidentifier(), f"name must be a C identifier, got {spec.name!r}")
+    need(LIMITS["sample_time_min"] <= spec.sample_time <= LIMITS["sample_time_max"],
+         f"sample_time = {spec.sample_time} s is outside {LIMITS['sample_time_min']:g}.."
+         f"{LIMITS['sample_time_max']:g} s")
+    need(1 <= spec.plant_substeps <= LIMITS["plant_substeps"],
+         f"plant_substeps must be 1..{LIMITS['plant_substeps']}, got {spec.plant_substeps}")
+    need(c_identifier(spec.name), f"name must be a C identifier (ASCII letters, digits, _; "
+         f"not a C keyword), got {spec.name!r}")
     need(spec.target.b0 > 0, "target.b0 must be > 0")
-    need(len(spec.target.a) == r, f"target.a must have r={r} entries a_0..a_{r-1}")
+    need(len(spec.target.a) == r, f"target.a has {len(spec.target.a)} entries, but "
+         f"relative_degree = {r} needs {r} (a_0..a_{r - 1}): fix target.a, or relative_degree "
+         f"if it is not the plant's")
     need(len(spec.reference_model.poles) == r, f"reference_model.poles: need {r} poles")
     need(len(spec.compensator.feedback_poles) == r, f"compensator.feedback_poles: need {r} poles")
     need(len(spec.compensator.observer_poles) == r - 1,
@@ -209,19 +255,32 @@ def _validate(spec: DesignSpec) -> None:
     need(all(q > 0 for q in spec.lyapunov.q_diag), "lyapunov.q_diag: entries must be > 0 (Q > 0)")
     net = spec.network
     need(net.n1 >= r, f"network.n1 must be >= relative_degree={r}")
-    need(net.n2 >= 1, "network.n2 must be >= 1")
+    need(net.n1 <= LIMITS["n1"], f"network.n1 = {net.n1} exceeds the limit {LIMITS['n1']}")
+    need(1 <= net.n2 <= LIMITS["n2"], f"network.n2 must be 1..{LIMITS['n2']}, got {net.n2}")
+    n_mu = 1 + 2 * net.n1 - r
+    weights = n_mu * net.n2 + net.n2 + 1
+    need(weights <= LIMITS["weights"], f"network: n1 = {net.n1}, n2 = {net.n2} give {weights} "
+         f"weights, above the limit {LIMITS['weights']}")
+    need(net.seed >= 0, f"network.seed must be >= 0, got {net.seed}")
     need(net.activation_potential > 0, "network.activation_potential must be > 0")
     need(net.y_scale > 0 and net.v_scale > 0, "network.y_scale and v_scale must be > 0")
     need(net.init_scale >= 0, "network.init_scale must be >= 0")
     ratio = net.sample_spacing / spec.sample_time
     need(net.sample_spacing > 0 and abs(ratio - round(ratio)) < 1e-9,
          "network.sample_spacing must be a positive multiple of sample_time")
+    line = (net.n1 - 1) * round(ratio)
+    need(line <= LIMITS["delay_line"], f"network: n1 = {net.n1} samples spaced "
+         f"{net.sample_spacing} s hold {line} samples, above the limit {LIMITS['delay_line']}")
     ad = spec.adaptation
     need(ad.gamma_v >= 0 and ad.gamma_w >= 0 and ad.k >= 0, "adaptation gains must be >= 0")
     need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
     need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
          "actuator limits must be > 0")
-    need(1 <= spec.inversion.newton_iterations <= 50, "inversion.newton_iterations: 1 to 50")
+    need(abs(spec.actuator.safe_command) <= spec.actuator.magnitude_limit,
+         f"actuator.safe_command = {spec.actuator.safe_command} is outside the magnitude "
+         f"limit +-{spec.actuator.magnitude_limit}")
+    need(1 <= spec.inversion.newton_iterations <= LIMITS["newton_iterations"],
+         f"inversion.newton_iterations must be 1..{LIMITS['newton_iterations']}")
     need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
 
 
@@ -238,6 +297,9 @@ def load_design(path: str | Path) -> DesignSpec:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise DesignFileError(f"{path}: cannot read design file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise DesignFileError(f"{path}: not a text (UTF-8) file, byte {exc.start} "
+                              f"({exc.reason}): is this the design file?") from None
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -9,12 +9,14 @@
 
 from __future__ import annotations
 
+import ctypes
 from pathlib import Path
 from typing import Literal
 
 import casadi as ca
 import numpy as np
 
+from nacgen.controller.status import holds
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.arrays import as_input, as_scalar
 from nacgen.native.library import build
@@ -27,7 +29,8 @@ def _sizes(fn: ca.Function) -> tuple[list[int], list[int]]:
 
 
 class SymbolicStep:
-    """The step evaluated by CasADi's virtual machine."""
+    """The step evaluated by CasADi's virtual machine, holding a rejected state bit for bit
+    (as the generated ``NAME_controller_step`` does)."""
 
     name = "symbolic"
 
@@ -37,50 +40,79 @@ class SymbolicStep:
     def step(self, state, y, ybar, y_c, params):
         """One sample: ``(state_next, delta_c, diag)``."""
         out = self.function.call([state, y, ybar, y_c, params])
-        return np.array(out[0]).ravel(), float(out[1]), np.array(out[2]).ravel()
+        diag = np.array(out[2]).ravel()
+        state_next = (np.array(state, dtype=float).ravel().copy() if holds(diag[-1])
+                      else np.array(out[0]).ravel())
+        return state_next, float(out[1]), diag
+
+
+_real_p = ctypes.POINTER(ctypes.c_double)
 
 
 class CompiledStep:
-    """The generated C step called through ctypes, with preallocated buffers.
+    """The generated ``NAME_controller_step`` called through ctypes, with preallocated buffers.
 
     Two ways to call it:
 
     * :meth:`step` is pure, like :class:`SymbolicStep`: copies in, copies out;
     * :meth:`advance` keeps the controller state in the C-side buffers (two of
       them, alternating as input and output, so nothing is copied): set it with
-      :meth:`reset`, set the parameters with :meth:`set_params`, then call
-      ``advance(y, ybar, y_c)`` once per sample, as an embedded caller would.
+      :meth:`reset` (or :meth:`initialise`), set the parameters with
+      :meth:`set_params`, then call ``advance(y, ybar, y_c)`` once per sample, as
+      an embedded caller would.
     """
 
     name = "compiled"
 
-    def __init__(self, compiled: CompiledFunction):
+    def __init__(self, compiled: CompiledFunction, design_name: str):
         self.compiled = compiled
-        self._state, self._y, self._ybar, self._yc, self._params = compiled.inputs
-        self._state_next, self._delta, self._diag = compiled.outputs
-        self._n_ybar = compiled.sizes_in[2]
-        # advance(): state alternates between the two buffers, tables prebuilt for both
-        inputs, outputs = compiled.inputs, compiled.outputs
-        tables = (compiled.pointer_table(inputs, outputs),
-                  compiled.pointer_table([outputs[0], *inputs[1:]], [inputs[0], *outputs[1:]]))
-        self._calls = tuple((*t, compiled.iw, compiled.w, 0) for t in tables)
-        self._fn = compiled.c_function
+        nx, _, n_ybar, _, n_params = compiled.sizes_in
+        self._n_ybar = n_ybar
+        try:
+            self._fn = getattr(compiled.lib, f"{design_name}_controller_step")
+            self._init = getattr(compiled.lib, f"{design_name}_controller_init")
+        except AttributeError as exc:
+            raise BuildError(f"{compiled.library.name} lacks the controller API ({exc})") from None
+        self._fn.argtypes = [_real_p, ctypes.c_double, _real_p, ctypes.c_double, _real_p,
+                             _real_p, _real_p, _real_p]
+        self._init.argtypes = [ctypes.c_double, _real_p]
+        for fn in (self._fn, self._init):
+            fn.restype = ctypes.c_int
+        self._states = (np.zeros(nx), np.zeros(nx))
+        self._ybar, self._params = np.zeros(max(n_ybar, 1)), np.zeros(n_params)
+        self._delta, self._diag = np.zeros(1), np.zeros(compiled.outputs[2].size)
+        ptr = [a.ctypes.data_as(_real_p) for a in (*self._states, self._ybar, self._params,
+                                                   self._delta, self._diag)]
+        self._ptrs = ((ptr[0], ptr[1]), (ptr[1], ptr[0]))
+        self._io = ptr[2:]
         self._parity = 0
+
+    def _call(self, y: float, y_c: float) -> None:
+        source, target = self._ptrs[self._parity]
+        ybar, params, delta, diag = self._io
+        if self._fn(source, y, ybar, y_c, params, target, delta, diag) != 0:
+            raise BuildError(f"{self.compiled.name} returned an error code")
 
     def step(self, state, y, ybar, y_c, params):
         """One sample: ``(state_next, delta_c, diag)``; every argument checked first."""
-        self._state[:] = as_input("state", state, self._state.shape, contiguous=False)
-        self._y[0] = as_scalar("y", y)
+        self._parity = 0
+        self._states[0][:] = as_input("state", state, self._states[0].shape, contiguous=False)
         self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
-        self._yc[0] = as_scalar("y_c", y_c)
         self._params[:] = as_input("params", params, self._params.shape, contiguous=False)
-        self.compiled.call()
-        return self._state_next.copy(), float(self._delta[0]), self._diag.copy()
+        self._call(as_scalar("y", y), as_scalar("y_c", y_c))
+        return self._states[1].copy(), float(self._delta[0]), self._diag.copy()
 
     def reset(self, state) -> None:
         """Load the controller state for :meth:`advance`."""
-        self._state[:] = as_input("state", state, self._state.shape, contiguous=False)
+        self._states[0][:] = as_input("state", state, self._states[0].shape, contiguous=False)
         self._parity = 0
+
+    def initialise(self, y: float) -> np.ndarray:
+        """``NAME_controller_init``: the state at rest at output y, loaded for :meth:`advance`."""
+        self._parity = 0
+        if self._init(as_scalar("y", y), self._ptrs[0][0]) != 0:
+            raise BuildError(f"{self.compiled.name}: the initialisation returned an error code")
+        return self._states[0].copy()
 
     def set_params(self, params) -> None:
         """Runtime parameters for :meth:`advance`."""
@@ -89,16 +121,13 @@ class CompiledStep:
     @property
     def state(self) -> np.ndarray:
         """A copy of the controller state after the last :meth:`advance`."""
-        return (self._state if self._parity == 0 else self._state_next).copy()
+        return self._states[self._parity].copy()
 
     def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
         """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
-        self._y[0] = as_scalar("y", y)
         if self._n_ybar:
             self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
-        self._yc[0] = as_scalar("y_c", y_c)
-        if self._fn(*self._calls[self._parity]):
-            raise BuildError(f"{self.compiled.name} returned an error code")
+        self._call(as_scalar("y", y), as_scalar("y_c", y_c))
         self._parity ^= 1
         return float(self._delta[0]), self._diag
 
@@ -108,7 +137,8 @@ def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledS
     name = function.name()
     library = build(name.removesuffix("_step"), generated_dir)
     sizes_in, sizes_out = _sizes(function)
-    return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out))
+    return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out),
+                        name.removesuffix("_step"))
 
 
 def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,

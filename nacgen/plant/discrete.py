@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 from nacgen.errors import NacgenError
@@ -39,11 +41,30 @@ def output(plant: Plant, name: str = "plant_output") -> ca.Function:
                        ["x"], ["y", "ybar"])
 
 
-def delay_substeps(input_delay: float, sample_time: float, substeps: int) -> int:
-    """The input delay in RK4 substeps; it must be a whole number of them."""
+#: Largest input delay the C closed-loop driver holds, in RK4 substeps.
+MAX_DELAY_SUBSTEPS = 1024
+
+
+def delay_substeps(input_delay: float, sample_time: float, substeps: int,
+                   what: str = "input delay") -> int:
+    """The input delay in RK4 substeps: a whole number of them, at most MAX_DELAY_SUBSTEPS.
+
+    Raises
+    ------
+    NacgenError
+        Negative, not finite, not a multiple of the RK4 step, or longer than the
+        C driver's delay line.
+    """
     h = sample_time / substeps
+    if not (math.isfinite(input_delay) and input_delay >= 0):
+        raise NacgenError(f"{what} {input_delay} s must be finite and >= 0")
     ratio = input_delay / h
-    if input_delay < 0 or abs(ratio - round(ratio)) > 1e-6:
-        raise NacgenError(f"input delay {input_delay} s is not a multiple of the plant step "
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise NacgenError(f"{what} {input_delay} s is not a multiple of the plant step "
                           f"{h:g} s")
-    return int(round(ratio))
+    subs = int(round(ratio))
+    if subs > MAX_DELAY_SUBSTEPS:
+        raise NacgenError(f"{what} {input_delay:g} s is {subs} RK4 substeps; the C driver "
+                          f"holds at most {MAX_DELAY_SUBSTEPS}: shorten it, or raise "
+                          f"sample_time / lower plant_substeps")
+    return subs

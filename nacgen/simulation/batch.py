@@ -63,7 +63,8 @@ class CRunner:
                     runs[i].t, out.y[j], runs[i].y_c, out.delta_c[j], out.delta_applied[j],
                     out.diag[j], out.norm("W_NORM")[j], out.norm("V_NORM")[j],
                     float(np.max(out.norm("W_MAX_ABS")[j])),
-                    float(np.max(out.norm("V_MAX_ABS")[j])), wall)
+                    float(np.max(out.norm("V_MAX_ABS")[j])), wall, runs[i].w_bound,
+                    runs[i].v_bound)
         return histories
 
     def settings(self, run: RunSetup) -> RunSettings:

@@ -29,6 +29,8 @@ class History:
         Largest weight entry over the run.
     wall_s : float
         Wall time of the loop (or of the C call, per run).
+    w_bound, v_bound : float
+        The run's norm bounds of W and V (runtime parameters), for the health check.
     """
 
     t: np.ndarray
@@ -42,6 +44,8 @@ class History:
     max_abs_w: float
     max_abs_v: float
     wall_s: float
+    w_bound: float = float("inf")
+    v_bound: float = float("inf")
 
     def diagnostic(self, name: str) -> np.ndarray:
         """The history of one diagnostic output by name."""

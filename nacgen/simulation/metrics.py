@@ -1,11 +1,14 @@
-"""Summary numbers of a run, in the unit shown of the plant's output."""
+"""Summary numbers of a run, in the unit shown of the plant's output, and its health."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from nacgen.compat import deprecated_metric_aliases
+from nacgen.controller.status import counts
+from nacgen.design.linear import ReferenceModel
 from nacgen.plant.model import Signal
+from nacgen.simulation.health import assess, ideal_response, time_at_bound
 from nacgen.simulation.history import History
 
 
@@ -13,27 +16,41 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x ** 2)))
 
 
-def metrics(history: History, output: Signal) -> dict:
+def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict:
     """Summary numbers of a run.
 
     ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference
-    model's output), ``rms_command_error`` of ``y_c - y``, in the output's unit
-    shown (``unit``); ``max_abs_delta_c`` in the input's model unit. The
-    ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    model's trajectory: a held or reset step reports the state's own y_rm, never
+    0), ``rms_ideal_error``/``max_ideal_error`` of ``y_ideal - y`` (the reference
+    model without hedging, :func:`~nacgen.simulation.health.ideal_response`),
+    ``rms_command_error`` of ``y_c - y``, all in the output's unit shown
+    (``unit``); ``max_abs_delta_c`` in the input's model unit; ``count_<bit>`` the
+    samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
+    ``reasons``. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
     """
+    y_ideal = ideal_response(reference, history.y_c, float(history.y[0]))
     e = history.diagnostic("y_rm") - history.y
+    e_ideal = y_ideal - history.y
     ec = history.y_c - history.y
     arrays = (history.y, history.delta_c, history.diag, history.w_norm, history.v_norm)
     finite = bool(all(np.all(np.isfinite(a)) for a in arrays))
     model_units = {"rms_error": _rms(e), "max_error": float(np.max(np.abs(e))),
+                   "rms_ideal_error": _rms(e_ideal),
+                   "max_ideal_error": float(np.max(np.abs(e_ideal))),
                    "rms_command_error": _rms(ec)}
+    at_bound = time_at_bound(history)
+    healthy, reasons = assess(history, finite, at_bound)
     return {
         **{key: output.shown(value) for key, value in model_units.items()},
         "unit": output.unit,
         "max_abs_delta_c": float(np.max(np.abs(history.delta_c))),
         "max_abs_W": history.max_abs_w,
         "max_abs_V": history.max_abs_v,
+        "time_at_weight_bound_s": at_bound,
+        **{f"count_{key}": n for key, n in counts(history.diagnostic("status")).items()},
         "finite": finite,
+        "healthy": healthy,
+        "reasons": reasons,
         "steps": int(history.t.size),
         "wall_s": history.wall_s,
         **deprecated_metric_aliases(model_units),

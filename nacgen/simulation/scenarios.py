@@ -123,6 +123,10 @@ class Scenario:
     input_disturbance : float
         A constant added to the achieved actuator command before the delay
         (a persistent input disturbance, in input units).
+    expect_healthy : bool
+        False for a scenario that demonstrates a failure (the hedge switched off
+        under tight limits): ``nacgen validate`` then does not fail when it is
+        unhealthy.
     """
 
     name: str
@@ -136,6 +140,7 @@ class Scenario:
     actuator: tuple[float, float] | None = None
     noise: Noise | None = None
     input_disturbance: float = 0.0
+    expect_healthy: bool = True
 
 
 def repeat(command: StepCommand, period: float, count: int) -> StepCommand:
@@ -145,7 +150,20 @@ def repeat(command: StepCommand, period: float, count: int) -> StepCommand:
 
 
 def library(scenarios: list[Scenario]) -> dict[str, Scenario]:
-    """Scenarios by name; a library must hold one called ``nominal``."""
+    """Scenarios by name; a library must hold one called ``nominal``.
+
+    Raises
+    ------
+    NacgenError
+        An entry is not a Scenario, names repeat, or none is called ``nominal``.
+    """
+    for i, s in enumerate(scenarios):
+        if not isinstance(s, Scenario):
+            raise NacgenError(f"scenario library: entry {i} is {type(s).__name__}, not a "
+                              "Scenario")
+        if not (math.isfinite(s.duration) and s.duration > 0):
+            raise NacgenError(f"scenario {s.name!r}: duration must be finite and > 0, got "
+                              f"{s.duration!r}")
     out = {s.name: s for s in scenarios}
     if len(out) != len(scenarios) or "nominal" not in out:
         raise NacgenError("a scenario library needs unique names and one called 'nominal'")

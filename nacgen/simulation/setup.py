@@ -19,6 +19,9 @@ from nacgen.plant.discrete import delay_substeps
 from nacgen.plant.model import LEGACY_OUTPUT, Plant
 from nacgen.simulation.scenarios import Scale, Scenario
 
+#: Longest run, in controller samples (its histories are held in memory).
+MAX_RUN_STEPS = 2_000_000
+
 
 @dataclass(frozen=True)
 class RunSetup:
@@ -48,6 +51,8 @@ class RunSetup:
         The plant's initial state.
     input_disturbance : float
         Added to the achieved actuator command before the delay.
+    w_bound, v_bound : float
+        The norm bounds of W and V among ``params``.
     """
 
     scenario: Scenario
@@ -62,6 +67,8 @@ class RunSetup:
     state0: np.ndarray
     plant_x0: np.ndarray
     input_disturbance: float
+    w_bound: float
+    v_bound: float
 
 
 def override_value(name: str, value, default: float, where: str) -> float:
@@ -117,16 +124,24 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
     """The :class:`RunSetup` of ``scenario`` for this design."""
     ts, subs = spec.sample_time, spec.plant_substeps
     n = int(round(scenario.duration / ts))
+    if not 1 <= n <= MAX_RUN_STEPS:
+        raise NacgenError(f"scenario {scenario.name!r}: {scenario.duration:g} s is {n} samples "
+                          f"of {ts:g} s; a run holds 1..{MAX_RUN_STEPS}: shorten it")
     delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
     limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
     y0, _ = plant.output_function()(np.zeros(plant.n))
     t = np.arange(n) * ts
     output = plant.output if plant.output is not None else LEGACY_OUTPUT
+    params = runtime_params(step, scenario)
+    slices = step.param_layout.slices()
     return RunSetup(
         scenario=scenario, steps=n, t=t, y_c=scenario.command.sample(t, output),
-        delay_substeps=delay_substeps(delay, ts, subs), magnitude_limit=float(limits[0]),
-        rate_limit=float(limits[1]), params=runtime_params(step, scenario),
+        delay_substeps=delay_substeps(delay, ts, subs, f"scenario {scenario.name!r}: input "
+                                      "delay"), magnitude_limit=float(limits[0]),
+        rate_limit=float(limits[1]), params=params,
         noise=measurement_noise(scenario, n, plant.n_ybar),
         state0=step.initial_state(float(y0)), plant_x0=np.zeros(plant.n),
         input_disturbance=float(scenario.input_disturbance),
+        w_bound=float(params[slices["w_norm_bound"]][0]),
+        v_bound=float(params[slices["v_norm_bound"]][0]),
     )

@@ -14,15 +14,12 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from nacgen.design.spec import C_KEYWORDS
 from nacgen.errors import BuildError
 
 HEAP_FUNCTIONS = ("malloc", "calloc", "realloc", "free")
 
-_C_KEYWORDS = frozenset({
-    "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",
-    "enum", "extern", "float", "for", "goto", "if", "inline", "int", "long", "register",
-    "restrict", "return", "short", "signed", "sizeof", "static", "struct", "switch", "typedef",
-    "union", "unsigned", "void", "volatile", "while", "_Bool", "_Complex", "_Imaginary"})
+_C_KEYWORDS = C_KEYWORDS
 
 
 @dataclass(frozen=True)

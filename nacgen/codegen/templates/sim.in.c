@@ -8,15 +8,12 @@ ${banner}
 
 /* Work arrays of the CasADi functions, sized from their generated *_SZ_* numbers
  * (C99 has no zero-length arrays: at least one entry). */
-#define ${P}_STEP_IW ((${name}_step_SZ_IW > 0) ? ${name}_step_SZ_IW : 1)
-#define ${P}_STEP_W ((${name}_step_SZ_W > 0) ? ${name}_step_SZ_W : 1)
 #define ${P}_PLANT_IW ((${name}_plant_SZ_IW > 0) ? ${name}_plant_SZ_IW : 1)
 #define ${P}_PLANT_W ((${name}_plant_SZ_W > 0) ? ${name}_plant_SZ_W : 1)
 #define ${P}_OUTPUT_IW ((${name}_plant_output_SZ_IW > 0) ? ${name}_plant_output_SZ_IW : 1)
 #define ${P}_OUTPUT_W ((${name}_plant_output_SZ_W > 0) ? ${name}_plant_output_SZ_W : 1)
 
 /* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char ${name}_assert_step_tables[((${name}_step_SZ_ARG >= 5) && (${name}_step_SZ_RES >= 3)) ? 1 : -1];
 typedef char ${name}_assert_plant_tables[((${name}_plant_SZ_ARG >= 2) && (${name}_plant_SZ_RES >= 3)) ? 1 : -1];
 typedef char ${name}_assert_output_tables[((${name}_plant_output_SZ_ARG >= 1) && (${name}_plant_output_SZ_RES >= 2)) ? 1 : -1];
 typedef char ${name}_assert_norm_columns[((${P}_W_MAX_ABS == (${P}_W_NORM + 1)) && (${P}_V_MAX_ABS == (${P}_V_NORM + 1))) ? 1 : -1];
@@ -42,23 +39,6 @@ static double actuator_apply(double command, double position, double magnitude, 
     }
   }
   return achieved;
-}
-
-static int call_step(const double* state, double y, const double* ybar, double y_c,
-    const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[${name}_step_SZ_ARG];
-  casadi_real* res[${name}_step_SZ_RES];
-  casadi_int iw[${P}_STEP_IW];
-  casadi_real w[${P}_STEP_W];
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  return ${name}_step(arg, res, iw, w, 0);
 }
 
 static int call_output(const double* x, double* y, double* ybar) {
@@ -160,7 +140,7 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
       for (j = 0; j < ${P}_NYBAR; ++j) {
         ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }
-      if (call_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
+      if (${name}_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = ${P}_ERR_STEP;
       } else {
@@ -221,7 +201,7 @@ ${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double
   long long k;
   ${name}_driver_status status = ${P}_OK;
   for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
-    if (call_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
+    if (${name}_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = ${P}_ERR_STEP;
     } else {
       (void) memcpy(state, next, sizeof next);
@@ -236,7 +216,7 @@ ${name}_driver_status ${name}_step_batch(long long n, const double* state,
   long long i;
   ${name}_driver_status status = ${P}_OK;
   for (i = 0; (i < n) && (status == ${P}_OK); ++i) {
-    if (call_step(&state[i * ${P}_NX], y[i], &ybar[i * ${P}_NYBAR], y_c[i],
+    if (${name}_controller_step(&state[i * ${P}_NX], y[i], &ybar[i * ${P}_NYBAR], y_c[i],
         &params[i * ${P}_NP], &state_next[i * ${P}_NX], &delta_c[i],
         &diag[i * ${P}_NDIAG]) != 0) {
       status = ${P}_ERR_STEP;

@@ -17,10 +17,10 @@ ${banner}
 #ifndef ${P}_SIM_H
 #define ${P}_SIM_H
 
-#include "${name}_step.h"
+#include "${name}_controller.h"
 #include "${name}_plant.h"
 
-${macros}
+${sim_macros}
 
 ${settings_struct}
 

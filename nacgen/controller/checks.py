@@ -1,0 +1,56 @@
+"""Checks of a built step before any code is generated: a design the guard would reject at
+every sample, or whose sizes exceed what the C drivers hold, is refused with one line."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nacgen.controller.guard import parameter_violation
+from nacgen.controller.status import UNHEALTHY, Status
+from nacgen.controller.step import ControllerStep
+from nacgen.errors import DesignCheckError
+
+#: Where each base runtime parameter's default comes from in the design file.
+DESIGN_KEYS = {"gamma_v": "adaptation.gamma_v", "gamma_w": "adaptation.gamma_w",
+               "k": "adaptation.k", "v_norm_bound": "adaptation.v_norm_bound",
+               "w_norm_bound": "adaptation.w_norm_bound",
+               "magnitude_limit": "actuator.magnitude_limit",
+               "rate_limit": "actuator.rate_limit"}
+
+
+def check_defaults(step: ControllerStep) -> None:
+    """Every runtime parameter's default is one the guard accepts.
+
+    Raises
+    ------
+    DesignCheckError
+        Naming the design-file key (or the model's estimate) and the rule.
+    """
+    for name, value in zip(step.param_layout.names, step.default_params, strict=True):
+        why = parameter_violation(name, float(value))
+        if why:
+            where = DESIGN_KEYS.get(name, f"the model's nominal {name}")
+            raise DesignCheckError(f"{where} = {value:g} is {why}: the step's guard would "
+                                   f"reject every sample")
+
+
+def check_first_sample(step: ControllerStep, y0: float, n_ybar: int) -> None:
+    """One sample from rest at the plant's initial output is accepted with finite outputs.
+
+    Catches what no single key shows: constants of the step that overflow, an
+    initial state the integrity check refuses, a model that is NaN at rest.
+
+    Raises
+    ------
+    DesignCheckError
+        The status of that sample, or the first non-finite output.
+    """
+    out = step.function(step.initial_state(y0), y0, np.zeros(n_ybar), y0, step.default_params)
+    state, delta_c, diag = (np.array(o, dtype=float).ravel() for o in out)
+    status = int(diag[-1]) if np.isfinite(diag[-1]) else -1
+    bad = [bit.key for bit in Status if status >= 0 and status & bit & UNHEALTHY]
+    if status < 0 or bad or not (np.all(np.isfinite(state)) and np.isfinite(delta_c[0])
+                                 and np.all(np.isfinite(diag))):
+        why = ", ".join(bad) if bad else "non-finite outputs"
+        raise DesignCheckError(f"the step rejects its first sample from rest ({why}): a design "
+                               "value is out of range (check target.b0, the gains and limits)")
