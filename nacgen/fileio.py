@@ -56,9 +56,13 @@ def set_operation_hook(hook: Callable[[str], None] | None) -> None:
     _before_operation = hook
 
 
-def _step(label: str) -> None:
+def checkpoint(label: str) -> None:
+    """Mark a file operation (the hook of :func:`set_operation_hook` runs here)."""
     if _before_operation is not None:
         _before_operation(label)
+
+
+_step = checkpoint
 
 
 def umask() -> int:

@@ -143,7 +143,9 @@ def write_starter(name: str, folder: str | Path = "design") -> tuple[Path, Path]
     folder = Path(folder)
     files = {folder / f"{name}.toml": DESIGN_TEMPLATE.format(name=name),
              folder / f"{name}_plant.py": PLANT_TEMPLATE.format(name=name)}
-    existing = [str(p) for p in files if p.exists()]
+    # a file identical to the starter's is what an interrupted earlier run wrote: no conflict
+    existing = [str(p) for p, text in files.items()
+                if p.exists() and not (p.is_file() and p.read_bytes() == text.encode())]
     if existing:
         raise GenerationError(f"{existing[0]} exists: choose another name or remove it")
     written = []

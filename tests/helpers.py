@@ -46,8 +46,8 @@ def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: s
     for line in lines:
         key, _, value = line.partition("=")
         ref = value.split("#")[0].strip().strip('"').strip("'")
-        if key.strip() in ("plant", "model", "scenarios") and ".py:" in ref \
-                and not Path(ref.split(":")[0]).is_absolute():
+        if key.strip() in ("plant", "model", "scenarios") and key.strip() not in (replace or {}) \
+                and ".py:" in ref and not Path(ref.split(":")[0]).is_absolute():
             text = text.replace(f'"{ref}"', f'"{(source.parent / ref).as_posix()}"')
     path = tmp_path / "design" / "d.toml"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -152,7 +152,35 @@ def exercise(prepared, step, drivers) -> dict[str, np.ndarray]:
     out["batch_state"], out["batch_delta_c"], out["batch_diag"] = batch
     out["loop_nan_state"], _ = drivers.step_loop(10, state1, math.nan, [0.0], 0.1,
                                                  prepared.step.params())
+    out["bad_arrays_refused"] = np.array(bad_array_calls(prepared, drivers))
     return out
+
+
+def bad_array_calls(prepared, drivers) -> list[bool]:
+    """Calls of the drivers with arrays of the wrong length, dtype, layout or None: whether
+    each was refused (in the sanitized process, nothing of them may reach the C)."""
+    from nacgen.errors import NacgenError
+
+    state, params = prepared.step.initial_state(), prepared.step.params()
+    calls = [
+        lambda: drivers.step_loop(5, state[:80], 0.0, [0.0], 0.0, params),
+        lambda: drivers.step_loop(5, state, 0.0, [0.0], 0.0, None),
+        lambda: drivers.step_batch(state[None, :80], np.zeros(1), np.zeros((1, 1)),
+                                   np.zeros(1), params[None]),
+        lambda: drivers.step_batch(state[None], np.zeros(1), np.zeros((1, 1)), np.zeros(1),
+                                   params[None], out=(np.zeros((1, 10)), np.zeros(1),
+                                                      np.zeros((1, 10)))),
+        lambda: drivers.sim(np.zeros((1, 6)), state[None, :80], params[None],
+                            np.zeros((1, 3)), []),
+    ]
+    refused = []
+    for call in calls:
+        try:
+            call()
+            refused.append(False)
+        except NacgenError:
+            refused.append(True)
+    return refused
 
 
 def load(prepared, library: Path):
@@ -235,6 +263,12 @@ def test_bad_inputs_are_rejected_and_leave_the_state(r50, sanitized_run):
         np.testing.assert_array_equal(rows[:, :nx], state, err_msg=label)
         assert np.all(np.isfinite(rows))
     np.testing.assert_array_equal(results["loop_nan_state"], results["bad_adapted_state"][0])
+
+
+def test_bad_arrays_are_refused_in_the_sanitized_process(sanitized_run):
+    _, results = sanitized_run
+    assert results, "the sanitized run failed"
+    assert results["bad_arrays_refused"].all()
 
 
 def test_sanitized_run_has_no_float_division_by_zero(sanitized_run):

@@ -1,6 +1,7 @@
 """nacgen new: the starter design works through every command before any edit."""
 
 import json
+import os
 
 from tests.helpers import assert_one_line_error
 from tests.helpers import run_cli as run
@@ -27,9 +28,20 @@ def test_new_design_runs_through_every_command(tmp_path):
 
 def test_new_refuses_to_overwrite(tmp_path):
     assert run("new", "p", "--dir", tmp_path).returncode == 0
-    before = (tmp_path / "p.toml").read_text()
+    edited = (tmp_path / "p.toml").read_text() + "# my edit\n"
+    (tmp_path / "p.toml").write_text(edited)
     assert_one_line_error(run("new", "p", "--dir", tmp_path), "exists")
-    assert (tmp_path / "p.toml").read_text() == before
+    assert (tmp_path / "p.toml").read_text() == edited
+
+
+def test_new_honours_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        assert run("new", "q", "--dir", tmp_path).returncode == 0
+    finally:
+        os.umask(old)
+    assert (tmp_path / "q.toml").stat().st_mode & 0o777 == 0o640
+    assert (tmp_path / "q_plant.py").stat().st_mode & 0o777 == 0o640
 
 
 def test_new_refuses_a_bad_name(tmp_path):

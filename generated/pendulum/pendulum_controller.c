@@ -51,6 +51,10 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
   return flag;
 }
 
+const char* pendulum_nacgen_identity(void) {
+  return "design=pendulum;record=6784ef87f3a087677a1cc06c47e530da008dd07d42d6ed3ee0da3edec901c565";
+}
+
 int pendulum_controller_init(double y, double* state) {
   const casadi_real* arg[pendulum_initial_state_SZ_ARG];
   casadi_real* res[pendulum_initial_state_SZ_RES];

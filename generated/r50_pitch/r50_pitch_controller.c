@@ -51,6 +51,10 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
   return flag;
 }
 
+const char* r50_pitch_nacgen_identity(void) {
+  return "design=r50_pitch;record=a7c2c487774e7e5898ec7c28a52802e5c0a0ed11f1d4dcbeab76604c052cfafd";
+}
+
 int r50_pitch_controller_init(double y, double* state) {
   const casadi_real* arg[r50_pitch_initial_state_SZ_ARG];
   casadi_real* res[r50_pitch_initial_state_SZ_RES];

@@ -88,4 +88,8 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
  * as actuator estimate): the start-up state, and what a reset writes. Returns 0. */
 int r50_pitch_controller_init(double y, double* state);
 
+/* "design=r50_pitch;record=<SHA-256 of the design_record.json this code was generated with>":
+ * which design a binary carries (nacgen's loader checks it after loading). */
+const char* r50_pitch_nacgen_identity(void);
+
 #endif

@@ -51,6 +51,10 @@ int roll_rate_controller_step(const double* state, double y, const double* ybar,
   return flag;
 }
 
+const char* roll_rate_nacgen_identity(void) {
+  return "design=roll_rate;record=f63cf3cde7a15907631351cb5d4b0ce407518faf4b62a87b66d3eee5c91fdabd";
+}
+
 int roll_rate_controller_init(double y, double* state) {
   const casadi_real* arg[roll_rate_initial_state_SZ_ARG];
   casadi_real* res[roll_rate_initial_state_SZ_RES];

@@ -25,6 +25,7 @@ byte-identical files, and :func:`check` compares a folder with a fresh generatio
 
 from __future__ import annotations
 
+import hashlib
 import os
 import string
 import tempfile
@@ -115,8 +116,12 @@ def _numbers(values) -> str:
     return ", ".join(repr(float(v)) for v in values)
 
 
-def driver_sources(inputs: GenerationInputs) -> dict[str, str]:
-    """``NAME_sim.c``, ``NAME_sim.h`` and ``NAME_main.c`` from the templates, for this design."""
+def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, str]:
+    """The files of nacgen's templates (controller, drivers, main), for this design.
+
+    ``record_digest`` (the SHA-256 of the design record) goes into the identity
+    the library reports.
+    """
     spec, step, plant = inputs.spec, inputs.step, inputs.plant
     name, fn, ts = spec.name, step.function, spec.sample_time
     sizes = interface.Sizes(nx=fn.numel_in(0), np=fn.numel_in(4), nybar=fn.numel_in(2),
@@ -124,7 +129,7 @@ def driver_sources(inputs: GenerationInputs) -> dict[str, str]:
                             substeps=spec.plant_substeps, max_delay=MAX_DELAY_SUBSTEPS,
                             sample_time=ts, safe_command=step.safe_command)
     values = {
-        "name": name, "P": interface.prefix(name),
+        "name": name, "P": interface.prefix(name), "record_digest": record_digest,
         "controller_macros": interface.controller_macros(name, sizes, step.state_layout,
                                                          step.param_layout, DIAGNOSTICS),
         "sim_macros": interface.sim_macros(name, sizes),
@@ -163,7 +168,8 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
                  if Path(tmp, n).is_file()}
     record = design_record(spec, plant, inputs.linear, inputs.step, inputs.output)
     files[RECORD_FILE] = dumps(record).encode()
-    files.update({f: text.encode() for f, text in driver_sources(inputs).items()})
+    digest = hashlib.sha256(files[RECORD_FILE]).hexdigest()
+    files.update({f: text.encode() for f, text in driver_sources(inputs, digest).items()})
     return {n: files[n] for n in file_names(name)}
 
 

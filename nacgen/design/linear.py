@@ -202,6 +202,16 @@ def _require_lhp(poles, what: str) -> None:
 
 
 def linear_design(spec: DesignSpec) -> LinearDesign:
+    """Design every linear part of ``spec`` and check it (see :func:`_linear_design`).
+
+    Floating-point overflow inside the numerics is not printed: the checks
+    refuse a non-finite result with one line.
+    """
+    with np.errstate(all="ignore"):
+        return _linear_design(spec)
+
+
+def _linear_design(spec: DesignSpec) -> LinearDesign:
     """Design every linear part of ``spec`` and check it.
 
     Raises

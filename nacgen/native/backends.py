@@ -19,7 +19,7 @@ import numpy as np
 from nacgen.controller.status import holds
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.arrays import as_input, as_scalar
-from nacgen.native.library import build
+from nacgen.native.library import build, check_identity, record_fingerprint
 from nacgen.native.loader import CompiledFunction
 
 
@@ -135,10 +135,12 @@ class CompiledStep:
 def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledStep:
     """Compile the generated C beside ``function`` and load its step."""
     name = function.name()
-    library = build(name.removesuffix("_step"), generated_dir)
+    design = name.removesuffix("_step")
+    library = build(design, generated_dir)
     sizes_in, sizes_out = _sizes(function)
-    return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out),
-                        name.removesuffix("_step"))
+    compiled = CompiledFunction(library, name, sizes_in, sizes_out)
+    check_identity(compiled.lib, library, design, record_fingerprint(generated_dir))
+    return CompiledStep(compiled, design)
 
 
 def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,

@@ -1,20 +1,29 @@
-"""The shared library of a design: compiled once per content, cached by a content hash.
+"""The shared library of a design: compiled once per content, cached, verified before use.
 
 The library's file name contains a hash of the sources, flags and compiler, so a
 regenerated library never shares a path with one already loaded in the
-process (ctypes would silently return the old code).
+process (ctypes would silently return the old code). The cache does not trust
+file names: beside every library it records (``<library>.json``) the sources'
+hash and the SHA-256 of the library file it compiled, and a cached library is
+used only when both match; a truncated, foreign or corrupted file is rebuilt
+before it is ever loaded (so no constructor of it runs). After loading,
+:func:`check_identity` compares the design name and the fingerprint of the
+design record that the library carries (``NAME_nacgen_identity``) with the
+design's own.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
+import json
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from nacgen.codegen.generate import c_sources
-from nacgen.errors import BuildError
+from nacgen.codegen.generate import RECORD_FILE, c_sources
+from nacgen.errors import BuildError, GenerationError
+from nacgen.fileio import TMP_PREFIX, checkpoint, clean_litter, write_file
 from nacgen.native.toolchain import STRICT_FLAGS, compile_c, find_compiler
 
 
@@ -45,9 +54,46 @@ def source_digest(parts: Sequence[str], sources: Sequence[Path]) -> str:
     return digest.hexdigest()
 
 
+def file_digest(path: Path) -> str | None:
+    """Hex SHA-256 of a file's bytes (None if it cannot be read)."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def record_path(lib: Path) -> Path:
+    """The build record beside a cached library."""
+    return lib.with_name(lib.name + ".json")
+
+
+def verified(lib: Path, sources_digest: str) -> bool:
+    """Whether ``lib`` is the library the cache compiled from sources of this digest."""
+    try:
+        record = json.loads(record_path(lib).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return (isinstance(record, dict) and record.get("sources") == sources_digest
+            and record.get("library") is not None and record.get("library") == file_digest(lib))
+
+
+def _remove(*paths: Path) -> None:
+    for path in paths:
+        try:
+            path.unlink()
+        except FileNotFoundError:
+            pass
+        except OSError as exc:
+            raise BuildError(f"cannot replace {path} in the build folder ({exc.strerror})"
+                             ) from None
+
+
 def compile_library(sources: Sequence[Path], stem: str, flags: Sequence[str] = STRICT_FLAGS,
                     out_dir: Path | None = None, extra: Sequence[str] = ()) -> Path:
-    """Compile ``sources`` into ``<out_dir>/lib<stem>_<hash>.so``, reusing an existing build.
+    """Compile ``sources`` into ``<out_dir>/lib<stem>_<hash>.so``, reusing a verified build.
+
+    A cached file that does not match its build record (or has none) is
+    rebuilt, never loaded.
 
     Raises
     ------
@@ -60,21 +106,31 @@ def compile_library(sources: Sequence[Path], stem: str, flags: Sequence[str] = S
     out_dir = build_dir() if out_dir is None else Path(out_dir)
     digest = source_digest((cc, *flags, *extra), sources)
     lib = out_dir / f"lib{stem}_{digest[:16]}.so"
-    if lib.is_file():
+    if verified(lib, digest):
         return lib
+    tmp = out_dir / f"{TMP_PREFIX}{os.getpid()}-{lib.name}"
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", dir=out_dir)
-        os.close(fd)
+        clean_litter(lib)
     except OSError as exc:
         raise BuildError(f"cannot write into build folder {out_dir} ({exc.strerror})") from None
+    _remove(lib, record_path(lib))
     try:
+        checkpoint(f"compile {lib.name}")
         compile_c(sources, tmp, (*flags, *extra), f"C compiler on {Path(sources[0]).name}",
                   cc=cc)
+        checkpoint(f"replace {lib.name}")
         os.replace(tmp, lib)
+    except OSError as exc:
+        raise BuildError(f"cannot write into build folder {out_dir} ({exc.strerror})") from None
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        if tmp.exists():
+            tmp.unlink()
+    try:
+        write_file(record_path(lib), json.dumps({"sources": digest,
+                                                 "library": file_digest(lib)}) + "\n")
+    except GenerationError as exc:
+        raise BuildError(str(exc)) from None
     return lib
 
 
@@ -85,3 +141,40 @@ def build(design_name: str, generated_dir: str | Path) -> Path:
         if not source.is_file():
             raise BuildError(f"{source} not found: run 'nacgen generate' first")
     return compile_library(sources, design_name)
+
+
+def record_fingerprint(generated_dir: str | Path) -> str:
+    """The fingerprint of a design record: the SHA-256 of ``design_record.json``.
+
+    Raises
+    ------
+    BuildError
+        The record cannot be read.
+    """
+    digest = file_digest(Path(generated_dir) / RECORD_FILE)
+    if digest is None:
+        raise BuildError(f"{Path(generated_dir) / RECORD_FILE} not found: run 'nacgen "
+                         "generate' first")
+    return digest
+
+
+def check_identity(lib: ctypes.CDLL, library: Path, design_name: str, fingerprint: str) -> None:
+    """The loaded library carries this design's name and record fingerprint.
+
+    Raises
+    ------
+    BuildError
+        It carries none (not a nacgen library) or another design's.
+    """
+    try:
+        fn = getattr(lib, f"{design_name}_nacgen_identity")
+    except AttributeError:
+        raise BuildError(f"{library.name} is not a nacgen library of design "
+                         f"{design_name!r} (no identity): refused") from None
+    fn.restype = ctypes.c_char_p
+    fn.argtypes = []
+    expected = f"design={design_name};record={fingerprint}"
+    found = (fn() or b"").decode(errors="replace")
+    if found != expected:
+        raise BuildError(f"{library.name} was built for {found!r}, not for this design "
+                         f"record ({expected[:60]}...): refused; regenerate and rebuild")

@@ -51,6 +51,10 @@ int ${name}_controller_step(const double* state, double y, const double* ybar, d
   return flag;
 }
 
+const char* ${name}_nacgen_identity(void) {
+  return "design=${name};record=${record_digest}";
+}
+
 int ${name}_controller_init(double y, double* state) {
   const casadi_real* arg[${name}_initial_state_SZ_ARG];
   casadi_real* res[${name}_initial_state_SZ_RES];

@@ -31,4 +31,8 @@ int ${name}_controller_step(const double* state, double y, const double* ybar, d
  * as actuator estimate): the start-up state, and what a reset writes. Returns 0. */
 int ${name}_controller_init(double y, double* state);
 
+/* "design=${name};record=<SHA-256 of the design_record.json this code was generated with>":
+ * which design a binary carries (nacgen's loader checks it after loading). */
+const char* ${name}_nacgen_identity(void);
+
 #endif

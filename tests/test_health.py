@@ -1,0 +1,61 @@
+"""Health: a run that did nothing cannot read as perfect; y_ideal is the unhedged reference."""
+
+from dataclasses import replace
+
+import control as ct
+import numpy as np
+import pytest
+
+from nacgen import pipeline
+from nacgen.simulation.health import ideal_response
+from tests.helpers import R50, run_cli
+
+
+def test_y_ideal_is_the_reference_model_simulated_by_python_control(r50):
+    rm = r50.linear.reference_model
+    t = np.arange(2000) * r50.spec.sample_time
+    y_c = r50.scenario("nominal").command.sample(t, r50.output)
+    cont = ct.ss(rm.a, rm.b[:, :1], np.eye(1, rm.a.shape[0]), 0)
+    sampled = ct.c2d(cont, r50.spec.sample_time, method="zoh")
+    response = ct.forced_response(sampled, T=t, U=y_c)
+    np.testing.assert_allclose(ideal_response(rm, y_c, 0.0), np.ravel(response.outputs),
+                               rtol=0, atol=1e-10)
+    assert np.max(np.abs(response.outputs)) > 0.15  # it followed the 10 deg steps
+
+
+def test_a_dead_controller_is_not_healthy(r50, r50_drivers):
+    """Every step rejected (a negative gain at run time): delta_c stays 0, the plant never
+    moves, the hedged y_rm error is 0 -- and the run is flagged, with the ideal error large."""
+    scenario = replace(r50.scenario("nominal"), params={"gamma_w": -1.0})
+    (history, summary), = pipeline.simulate_many(r50, [scenario], r50_drivers)
+    assert np.all(history.delta_c == 0) and summary["rms_error"] == 0.0
+    assert summary["healthy"] is False
+    assert summary["count_input_rejected"] == summary["steps"] == 2000
+    assert summary["reasons"] == ["2000 steps input rejected"]
+    assert summary["rms_ideal_error"] > 5.0  # degrees: the command went to +-10 deg
+
+
+def test_pinned_weights_are_not_healthy(r50, r50_drivers):
+    scenario = replace(r50.scenario("limits-unhedged"),
+                       params={"gamma_w": 15.0, "gamma_v": 30.0})
+    (_, summary), = pipeline.simulate_many(r50, [scenario], r50_drivers)
+    assert not summary["healthy"]
+    assert summary["time_at_weight_bound_s"] > 1.0
+    assert any(r.startswith("weights at their norm bound for") for r in summary["reasons"])
+
+
+def test_a_healthy_run_says_so(r50, r50_drivers):
+    (_, summary), = pipeline.simulate_many(r50, [r50.scenario("nominal")], r50_drivers)
+    assert summary["healthy"] and summary["reasons"] == []
+    assert summary["rms_ideal_error"] == pytest.approx(summary["rms_error"], rel=1e-12)
+    assert all(summary[f"count_{k}"] == 0 for k in ("input_rejected", "update_rejected",
+                                                    "state_reset"))
+
+
+def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed():
+    result = run_cli("simulate", R50, "--scenario", "limits-unhedged", "--json")
+    assert result.returncode == 1
+    assert "unhealthy run (limits-unhedged): weights at their norm bound" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert run_cli("simulate", R50, "--scenario", "limits-unhedged", "--json",
+                   "--allow-unhealthy").returncode == 0
