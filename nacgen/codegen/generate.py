@@ -49,8 +49,10 @@ from nacgen.plant.model import Plant, Signal
 #: Options of CasADi's CodeGenerator.
 CODEGEN_OPTIONS = {"with_header": True, "casadi_int": "long long int", "casadi_real": "double"}
 RECORD_FILE = "design_record.json"
-#: Length of the stand-alone run of ``NAME_main.c``, s.
+#: Length of the stand-alone run of ``NAME_main.c``, s, and its cap in samples (its
+#: histories are on the stack: 2000 samples keep it near 300 kB).
 MAIN_DURATION = 5.0
+MAIN_MAX_STEPS = 2000
 #: Start of the stand-alone run's step command, s.
 MAIN_STEP_START = 0.1
 
@@ -135,7 +137,8 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "sim_macros": interface.sim_macros(name, sizes),
         "settings_struct": interface.settings_struct(name),
         "error_enum": interface.error_enum(name),
-        "n_steps": int(round(MAIN_DURATION / ts)), "duration": f"{MAIN_DURATION:g}",
+        "n_steps": min(int(round(MAIN_DURATION / ts)), MAIN_MAX_STEPS),
+        "duration": f"{min(MAIN_DURATION, MAIN_MAX_STEPS * ts):g}",
         "step_start": int(round(MAIN_STEP_START / ts)), "step": repr(inputs.main_command),
         "output": inputs.output.name,
         "state0": _numbers(step.initial_state()), "params": _numbers(step.default_params),

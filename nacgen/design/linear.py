@@ -12,6 +12,7 @@ run on the rounded matrices.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import control as ct
@@ -48,10 +49,16 @@ def place(a: np.ndarray, b: np.ndarray, poles, what: str) -> np.ndarray:
         non-finite gain; the message names the design-file key.
     """
     try:
-        gain = np.atleast_2d(ct.place(a, b, poles))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            gain = np.atleast_2d(ct.place(a, b, poles))
     except (ValueError, np.linalg.LinAlgError) as exc:
         raise DesignCheckError(f"{what}: pole placement failed ({str(exc).splitlines()[0]}); "
                                "use distinct poles of moderate speed") from None
+    if caught:
+        raise DesignCheckError(f"{what}: pole placement did not converge "
+                               f"({str(caught[0].message).splitlines()[0]}); use distinct "
+                               "poles of moderate speed")
     if not np.all(np.isfinite(gain)):
         raise DesignCheckError(f"{what}: pole placement gave a non-finite gain: use slower "
                                "poles")
@@ -192,7 +199,8 @@ def _require_hurwitz(m: np.ndarray, what: str) -> None:
     worst = float(np.max(eig.real))
     if worst >= 0:
         raise DesignCheckError(f"{what} is not Hurwitz (largest real part of an eigenvalue "
-                               f"{worst:.4g})")
+                               f"{worst:.4g}): the placement did not achieve the poles asked "
+                               "for; use slower, distinct poles")
 
 
 def _require_lhp(poles, what: str) -> None:
