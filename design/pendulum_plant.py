@@ -27,12 +27,18 @@ def thrust(u):
 
 
 def plant() -> Plant:
-    """The true pendulum; measured: angle y = x1 and rate ybar = x2."""
+    """The true pendulum; measured: angle y = x1 and rate ybar = x2.
+
+    Physical parameters (runtime inputs of the generated plant): w0^2, damping, thrust.
+    """
     x = ca.SX.sym("x", 2)
     u = ca.SX.sym("u")
-    xdot = ca.vertcat(x[1], -W0_SQUARED * ca.sin(x[0]) - DAMPING * x[1] + THRUST * thrust(u))
+    p = ca.SX.sym("p", 3)
+    xdot = ca.vertcat(x[1], -p[0] * ca.sin(x[0]) - p[1] * x[1] + p[2] * thrust(u))
     return Plant("pendulum", x, u, xdot, x[0], x[1], ("angle", "rate"), INPUT_DELAY,
-                 output=Signal.degrees("angle"), input=Signal("u"))
+                 output=Signal.degrees("angle"), input=Signal("u"), parameters=p,
+                 parameter_names=("w0_squared", "damping", "thrust"),
+                 parameter_nominal=(W0_SQUARED, DAMPING, THRUST))
 
 
 def model() -> ApproximateModel:

@@ -38,23 +38,36 @@ INPUT_DELAY = 0.03
 STATE_NAMES = ("u", "q", "theta", "beta", "w", "delta")
 
 
+#: The true plant's parameters a campaign varies (the designer's estimates M_q_hat and
+#: M_delta_hat of the model are separate): pitch damping, control derivative, actuator lag.
+PARAMETERS = ("M_q", "M_delta", "tau")
+
+
 def plant(input_delay: float = INPUT_DELAY) -> Plant:
-    """The sixth-order pitch dynamics (9) with measured outputs ``[q, theta]`` (10)."""
+    """The sixth-order pitch dynamics (9) with measured outputs ``[q, theta]`` (10).
+
+    M_q, M_delta and tau are physical parameters (runtime inputs of the generated
+    plant), the rest of the table fixed.
+    """
     d = DERIVATIVES
     x = ca.SX.sym("x", 6)
     u_c = ca.SX.sym("delta_c")
+    p = ca.SX.sym("p", len(PARAMETERS))
+    m_q, m_d, tau = p[0], p[1], p[2]
     u, q, th, b, w, de = (x[i] for i in range(6))
     xdot = ca.vertcat(
         d["Xu"] * u + d["Xq"] * q + d["Xth"] * th + d["Xb"] * b + d["Xw"] * w + d["Xd"] * de,
-        d["Mu"] * u + d["Mq"] * q + d["Mb"] * b + d["Mw"] * w + d["Md"] * de,
+        d["Mu"] * u + m_q * q + d["Mb"] * b + d["Mw"] * w + m_d * de,
         q,
         d["Bu"] * u - q + d["Bb"] * b + d["Bd"] * de,
         d["Zu"] * u + d["Zq"] * q + d["Zth"] * th + d["Zb"] * b + d["Zw"] * w + d["Zd"] * de,
-        (u_c - de) / TAU,
+        (u_c - de) / tau,
     )
     return Plant(name="r50_pitch", x=x, u=u_c, xdot=xdot, y=th, ybar=q,
                  state_names=STATE_NAMES, input_delay=input_delay,
-                 output=Signal.degrees("theta"), input=Signal("delta_c", "rad"))
+                 output=Signal.degrees("theta"), input=Signal("delta_c", "rad"),
+                 parameters=p, parameter_names=PARAMETERS,
+                 parameter_nominal=(d["Mq"], d["Md"], TAU))
 
 
 def model() -> ApproximateModel:

@@ -23,14 +23,20 @@ INPUT_DELAY = 0.02  # s
 
 
 def plant() -> Plant:
-    """The true roll dynamics; measured: y = p only."""
+    """The true roll dynamics; measured: y = p only.
+
+    Physical parameters (runtime inputs of the generated plant): L_p, L_pp, L_d.
+    """
     x = ca.SX.sym("x", 2)
     u = ca.SX.sym("u")
+    c = ca.SX.sym("c", 3)
     p = x[0]
-    xdot = ca.vertcat(L_P * p - L_PP * p * ca.fabs(p) + 1.5 * x[1] + L_D * u,
+    xdot = ca.vertcat(c[0] * p - c[1] * p * ca.fabs(p) + 1.5 * x[1] + c[2] * u,
                       -0.5 * x[1] + 0.3 * p)
     return Plant("roll_rate", x, u, xdot, p, ca.SX(0, 1), ("p", "x2"), INPUT_DELAY,
-                 output=Signal.degrees("p", per_second=True), input=Signal("delta_a", "rad"))
+                 output=Signal.degrees("p", per_second=True), input=Signal("delta_a", "rad"),
+                 parameters=c, parameter_names=("L_p", "L_pp", "L_d"),
+                 parameter_nominal=(L_P, L_PP, L_D))
 
 
 def model() -> ApproximateModel:

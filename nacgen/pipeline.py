@@ -180,8 +180,8 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     lin = linear_design(spec)
     step = build_step(spec, lin, model)
     checks.check_defaults(step)
-    y0, _ = plant.output_function()(np.zeros(plant.n))
-    checks.check_first_sample(step, float(y0), plant.n_ybar)
+    y0, _ = plant.outputs_at(np.zeros(plant.n))
+    checks.check_first_sample(step, y0, plant.n_ybar)
     delay_substeps(plant.input_delay, spec.sample_time, spec.plant_substeps,
                    f"plant {plant.name!r}: input_delay")
     scenarios = library(call_user(spec.scenarios, base, (list, tuple)))
@@ -240,7 +240,8 @@ def backend(prepared: PreparedDesign, kind: BackendKind = "compiled",
 def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None) -> CompiledDrivers:
     """The compiled C drivers (whole closed-loop runs, step loops, batches) of the design."""
     step = backend(prepared, "compiled", out_dir)
-    return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n)
+    return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n,
+                           prepared.plant.n_parameters)
 
 
 def python_runner(prepared: PreparedDesign, controller) -> PythonRunner:

@@ -93,15 +93,19 @@ def test_step_batch_checks_inputs_and_output_buffers(r50, r50_drivers):
 
 
 def test_sim_checks_every_array_and_the_settings(r50, r50_drivers):
-    settings = [RunSettings(0.35, 3.0, 0.01, 0.0, 12)]
+    settings = [RunSettings(magnitude_limit=0.35, rate_limit=3.0, sample_time=0.01,
+                            delay_substeps=12)]
     x0, s0, p0 = np.zeros((1, 6)), r50.step.initial_state()[None], r50.step.params()[None]
+    pp = r50.plant.nominal_parameters[None]
     y_c = np.zeros((1, 20))
     sim = r50_drivers.sim
-    _call_bad(lambda v: sim(v, s0, p0, y_c, settings), "plant_x0", np.zeros((1, 5)))
-    _call_bad(lambda v: sim(x0, v, p0, y_c, settings), "state0", None)
-    _call_bad(lambda v: sim(x0, s0, v, y_c, settings), "params", p0.astype(np.float32))
-    _call_bad(lambda v: sim(x0, s0, p0, v, settings), "y_c", np.zeros(20))
-    _call_bad(lambda v: sim(x0, s0, p0, y_c, settings, noise=v), "noise", np.zeros((1, 20, 1)))
-    _call_bad(lambda v: sim(x0, s0, p0, y_c, v), "settings", settings * 2)
-    out = sim(x0, s0, p0, y_c, settings)  # and the good call works
+    _call_bad(lambda v: sim(v, pp, s0, p0, y_c, settings), "plant_x0", np.zeros((1, 5)))
+    _call_bad(lambda v: sim(x0, v, s0, p0, y_c, settings), "plant_params", np.zeros((1, 2)))
+    _call_bad(lambda v: sim(x0, pp, v, p0, y_c, settings), "state0", None)
+    _call_bad(lambda v: sim(x0, pp, s0, v, y_c, settings), "params", p0.astype(np.float32))
+    _call_bad(lambda v: sim(x0, pp, s0, p0, v, settings), "y_c", np.zeros(20))
+    _call_bad(lambda v: sim(x0, pp, s0, p0, y_c, settings, noise=v), "noise",
+              np.zeros((1, 20, 1)))
+    _call_bad(lambda v: sim(x0, pp, s0, p0, y_c, v), "settings", settings * 2)
+    out = sim(x0, pp, s0, p0, y_c, settings)  # and the good call works
     assert out.y.shape == (1, 20) and np.all(np.isfinite(out.diag))

@@ -1,11 +1,14 @@
 """The generated C drivers: whole closed-loop runs, step loops and batches against Python."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from nacgen import pipeline
 from nacgen.errors import BuildError
 from nacgen.native.drivers import RunSettings
+from nacgen.simulation.scenarios import Scale
 from tests.helpers import random_inputs
 
 #: Scenarios of every design compared C loop against Python loop (8 s each).
@@ -68,9 +71,9 @@ def test_step_loop_equals_repeated_steps(r50, compiled, r50_drivers):
 def test_driver_rejects_excessive_delay_by_name(r50, r50_drivers):
     x0 = r50.step.initial_state()
     settings = RunSettings(magnitude_limit=0.3, rate_limit=3.0, sample_time=0.01,
-                           input_disturbance=0.0, delay_substeps=5000)
+                           delay_substeps=5000)
     with pytest.raises(BuildError, match="error code 1 .ERR_SETTINGS: .*delay_substeps"):
-        r50_drivers.sim(np.zeros((1, 6)), x0[None], r50.step.default_params[None],
+        r50_drivers.sim(np.zeros((1, 6)), np.zeros((1, 3)), x0[None], r50.step.default_params[None],
                         np.zeros((1, 5)), [settings])
 
 
@@ -89,3 +92,31 @@ def test_advance_equals_pure_steps(r50):
         np.testing.assert_array_equal(diag_fast, diag_pure)
     np.testing.assert_array_equal(fast.state, state)
     assert not np.array_equal(state, r50.step.initial_state())
+
+
+@pytest.mark.parametrize("variant", [
+    {"input_delay": 0.0312},                                  # a fraction of an RK4 substep
+    {"actuator_bandwidth": 40.0, "actuator_damping": 0.6},    # unmodelled actuator in series
+    {"input_gain": 1.3, "plant_params": {"M_q": Scale(1.2), "tau": 0.05}},
+    {"input_delay": 0.0451, "actuator_bandwidth": 60.0, "input_gain": 0.8},
+])
+def test_c_and_python_agree_on_perturbed_true_plants(r50, compiled, r50_drivers, variant):
+    run = replace(r50.scenario("nominal", duration=4.0), **variant)
+    (h_c, m_c), = pipeline.run(r50, pipeline.c_runner(r50, r50_drivers), [run])
+    h_p, m_p = pipeline.simulate(r50, run, compiled)
+    np.testing.assert_allclose(h_c.y, h_p.y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h_c.delta_c, h_p.delta_c, rtol=0, atol=1e-12)
+    nominal, = pipeline.c_runner(r50, r50_drivers).run([r50.scenario("nominal", duration=4.0)])
+    assert np.max(np.abs(h_c.y - nominal.y)) > 1e-6  # the perturbation changed the run
+
+
+def test_the_substep_path_equals_the_fast_path(r50, r50_drivers):
+    """A zero fraction taken through the substep-by-substep path (a tiny actuator bandwidth
+    would change the plant, so: the fast path vs a delay of exactly 12 substeps + 0)."""
+    from nacgen.simulation.setup import run_setup
+
+    run = run_setup(r50.spec, r50.plant, r50.step, r50.scenario("nominal", duration=3.0))
+    fast, = pipeline.c_runner(r50, r50_drivers).run_setups([run])
+    # fraction 1e-300 > 0 forces the substep path; the first piece has length ~0
+    slow, = pipeline.c_runner(r50, r50_drivers).run_setups([replace(run, delay_fraction=1e-300)])
+    np.testing.assert_allclose(slow.y, fast.y, rtol=0, atol=1e-13)

@@ -170,8 +170,8 @@ def bad_array_calls(prepared, drivers) -> list[bool]:
         lambda: drivers.step_batch(state[None], np.zeros(1), np.zeros((1, 1)), np.zeros(1),
                                    params[None], out=(np.zeros((1, 10)), np.zeros(1),
                                                       np.zeros((1, 10)))),
-        lambda: drivers.sim(np.zeros((1, 6)), state[None, :80], params[None],
-                            np.zeros((1, 3)), []),
+        lambda: drivers.sim(np.zeros((1, 6)), np.zeros((1, 3)), state[None, :80],
+                            params[None], np.zeros((1, 3)), []),
     ]
     refused = []
     for call in calls:
@@ -191,7 +191,8 @@ def load(prepared, library: Path):
     fn = prepared.step.function
     step = CompiledFunction(library, fn.name(), [fn.numel_in(i) for i in range(fn.n_in())],
                             [fn.numel_out(i) for i in range(fn.n_out())])
-    return step, CompiledDrivers(step, prepared.spec.name, prepared.plant.n)
+    return step, CompiledDrivers(step, prepared.spec.name, prepared.plant.n,
+                                 prepared.plant.n_parameters)
 
 
 def child(library: str, out: str) -> int:

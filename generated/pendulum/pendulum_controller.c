@@ -52,7 +52,7 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
 }
 
 const char* pendulum_nacgen_identity(void) {
-  return "design=pendulum;record=6784ef87f3a087677a1cc06c47e530da008dd07d42d6ed3ee0da3edec901c565";
+  return "design=pendulum;record=6acd5137b8c21d0d6b4b5c11a104acdae867361d660740dca684c302ae38f695";
 }
 
 int pendulum_controller_init(double y, double* state) {

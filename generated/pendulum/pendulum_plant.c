@@ -32,9 +32,13 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -60,6 +64,8 @@ casadi_real casadi_fabs(casadi_real x) {
 #endif
 }
 
+casadi_real casadi_sq(casadi_real x) { return x*x;}
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void pendulum_plant_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -70,149 +76,159 @@ CASADI_SYMBOL_EXPORT int pendulum_plant_casadi_int_size(void) { return (int) siz
 CASADI_SYMBOL_EXPORT int pendulum_plant_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
-static const casadi_int casadi_s1[3] = {1, 1, 1};
+static const casadi_int casadi_s1[3] = {3, 1, 1};
+static const casadi_int casadi_s2[3] = {1, 1, 1};
 
-/* pendulum_plant:(x[2],u_seq[2])->(x_next[2],y,ybar) */
+/* pendulum_plant:(x[2],u_seq[2],p[3])->(x_next[2],y,ybar) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15;
+  casadi_real a12, a13, a14, a15, a16;
   a00=arg[0]? arg[0][0] : 0;
   a01=8.3333333333333339e-04;
   a02=arg[0]? arg[0][1] : 0;
   a03=2.5000000000000001e-03;
-  a04=-6.;
-  a05=sin(a00);
-  a05=(a04*a05);
-  a05=(a05-a02);
-  a06=3.;
-  a07=arg[1]? arg[1][0] : 0;
-  a08=5.0000000000000000e-01;
-  a09=(a08*a07);
-  a10=casadi_fabs(a07);
-  a09=(a09*a10);
-  a09=(a07+a09);
-  a09=(a06*a09);
-  a05=(a05+a09);
-  a09=(a03*a05);
+  a04=arg[2]? arg[2][2] : 0;
+  a05=arg[1]? arg[1][0] : 0;
+  a06=5.0000000000000000e-01;
+  a07=(a06*a05);
+  a08=casadi_fabs(a05);
+  a07=(a07*a08);
+  a07=(a05+a07);
+  a07=(a04*a07);
+  a08=arg[2]? arg[2][0] : 0;
+  a09=sin(a00);
+  a09=(a08*a09);
+  a10=arg[2]? arg[2][1] : 0;
+  a11=(a10*a02);
+  a09=(a09+a11);
+  a07=(a07-a09);
+  a09=(a03*a07);
   a09=(a02+a09);
-  a10=(2.*a09);
-  a10=(a02+a10);
-  a11=(a03*a02);
-  a11=(a00+a11);
-  a11=sin(a11);
-  a11=(a04*a11);
-  a11=(a11-a09);
-  a12=(a08*a07);
-  a13=casadi_fabs(a07);
+  a11=(2.*a09);
+  a11=(a02+a11);
+  a12=(a06*a05);
+  a13=casadi_fabs(a05);
   a12=(a12*a13);
-  a12=(a07+a12);
-  a12=(a06*a12);
-  a11=(a11+a12);
-  a12=(a03*a11);
-  a12=(a02+a12);
-  a13=(2.*a12);
-  a10=(a10+a13);
-  a13=5.0000000000000001e-03;
+  a12=(a05+a12);
+  a12=(a04*a12);
+  a13=(a03*a02);
+  a13=(a00+a13);
+  a13=sin(a13);
+  a13=(a08*a13);
+  a14=(a10*a09);
+  a13=(a13+a14);
+  a12=(a12-a13);
+  a13=(a03*a12);
+  a13=(a02+a13);
+  a14=(2.*a13);
+  a11=(a11+a14);
+  a14=5.0000000000000001e-03;
+  a15=(a06*a05);
+  a16=casadi_fabs(a05);
+  a15=(a15*a16);
+  a15=(a05+a15);
+  a15=(a04*a15);
   a09=(a03*a09);
   a09=(a00+a09);
   a09=sin(a09);
-  a09=(a04*a09);
-  a09=(a09-a12);
-  a14=(a08*a07);
-  a15=casadi_fabs(a07);
-  a14=(a14*a15);
-  a14=(a07+a14);
-  a14=(a06*a14);
-  a09=(a09+a14);
-  a14=(a13*a09);
-  a14=(a02+a14);
-  a10=(a10+a14);
-  a10=(a01*a10);
-  a10=(a00+a10);
-  a11=(2.*a11);
-  a05=(a05+a11);
-  a09=(2.*a09);
-  a05=(a05+a09);
-  a12=(a13*a12);
-  a00=(a00+a12);
-  a00=sin(a00);
-  a00=(a04*a00);
-  a00=(a00-a14);
-  a14=(a08*a07);
-  a12=casadi_fabs(a07);
-  a14=(a14*a12);
-  a07=(a07+a14);
-  a07=(a06*a07);
-  a00=(a00+a07);
-  a05=(a05+a00);
-  a05=(a01*a05);
-  a02=(a02+a05);
-  a05=sin(a10);
-  a05=(a04*a05);
-  a05=(a05-a02);
-  a00=arg[1]? arg[1][1] : 0;
-  a07=(a08*a00);
-  a14=casadi_fabs(a00);
-  a07=(a07*a14);
-  a07=(a00+a07);
-  a07=(a06*a07);
-  a05=(a05+a07);
-  a07=(a03*a05);
-  a07=(a02+a07);
-  a14=(2.*a07);
-  a14=(a02+a14);
-  a12=(a03*a02);
-  a12=(a10+a12);
-  a12=sin(a12);
-  a12=(a04*a12);
-  a12=(a12-a07);
-  a09=(a08*a00);
-  a11=casadi_fabs(a00);
-  a09=(a09*a11);
-  a09=(a00+a09);
-  a09=(a06*a09);
-  a12=(a12+a09);
-  a09=(a03*a12);
+  a09=(a08*a09);
+  a16=(a10*a13);
+  a09=(a09+a16);
+  a15=(a15-a09);
+  a09=(a14*a15);
   a09=(a02+a09);
-  a11=(2.*a09);
-  a14=(a14+a11);
-  a03=(a03*a07);
-  a03=(a10+a03);
+  a11=(a11+a09);
+  a11=(a01*a11);
+  a11=(a00+a11);
+  a12=(2.*a12);
+  a07=(a07+a12);
+  a15=(2.*a15);
+  a07=(a07+a15);
+  a15=(a06*a05);
+  a12=casadi_fabs(a05);
+  a15=(a15*a12);
+  a05=(a05+a15);
+  a05=(a04*a05);
+  a13=(a14*a13);
+  a00=(a00+a13);
+  a00=sin(a00);
+  a00=(a08*a00);
+  a09=(a10*a09);
+  a00=(a00+a09);
+  a05=(a05-a00);
+  a07=(a07+a05);
+  a07=(a01*a07);
+  a02=(a02+a07);
+  a07=arg[1]? arg[1][1] : 0;
+  a05=(a06*a07);
+  a00=casadi_fabs(a07);
+  a05=(a05*a00);
+  a05=(a07+a05);
+  a05=(a04*a05);
+  a00=sin(a11);
+  a00=(a08*a00);
+  a09=(a10*a02);
+  a00=(a00+a09);
+  a05=(a05-a00);
+  a00=(a03*a05);
+  a00=(a02+a00);
+  a09=(2.*a00);
+  a09=(a02+a09);
+  a13=(a06*a07);
+  a15=casadi_fabs(a07);
+  a13=(a13*a15);
+  a13=(a07+a13);
+  a13=(a04*a13);
+  a15=(a03*a02);
+  a15=(a11+a15);
+  a15=sin(a15);
+  a15=(a08*a15);
+  a12=(a10*a00);
+  a15=(a15+a12);
+  a13=(a13-a15);
+  a15=(a03*a13);
+  a15=(a02+a15);
+  a12=(2.*a15);
+  a09=(a09+a12);
+  a12=(a06*a07);
+  a16=casadi_fabs(a07);
+  a12=(a12*a16);
+  a12=(a07+a12);
+  a12=(a04*a12);
+  a03=(a03*a00);
+  a03=(a11+a03);
   a03=sin(a03);
-  a03=(a04*a03);
-  a03=(a03-a09);
-  a07=(a08*a00);
-  a11=casadi_fabs(a00);
-  a07=(a07*a11);
-  a07=(a00+a07);
-  a07=(a06*a07);
-  a03=(a03+a07);
-  a07=(a13*a03);
-  a07=(a02+a07);
-  a14=(a14+a07);
-  a14=(a01*a14);
-  a14=(a10+a14);
-  if (res[0]!=0) res[0][0]=a14;
+  a03=(a08*a03);
+  a00=(a10*a15);
+  a03=(a03+a00);
+  a12=(a12-a03);
+  a03=(a14*a12);
+  a03=(a02+a03);
+  a09=(a09+a03);
+  a09=(a01*a09);
+  a09=(a11+a09);
+  if (res[0]!=0) res[0][0]=a09;
+  a13=(2.*a13);
+  a05=(a05+a13);
   a12=(2.*a12);
   a05=(a05+a12);
-  a03=(2.*a03);
-  a05=(a05+a03);
-  a13=(a13*a09);
-  a10=(a10+a13);
-  a10=sin(a10);
-  a04=(a04*a10);
-  a04=(a04-a07);
-  a08=(a08*a00);
-  a07=casadi_fabs(a00);
-  a08=(a08*a07);
-  a00=(a00+a08);
-  a06=(a06*a00);
-  a04=(a04+a06);
+  a06=(a06*a07);
+  a12=casadi_fabs(a07);
+  a06=(a06*a12);
+  a07=(a07+a06);
+  a04=(a04*a07);
+  a14=(a14*a15);
+  a11=(a11+a14);
+  a11=sin(a11);
+  a08=(a08*a11);
+  a10=(a10*a03);
+  a08=(a08+a10);
+  a04=(a04-a08);
   a05=(a05+a04);
   a01=(a01*a05);
   a02=(a02+a01);
   if (res[0]!=0) res[0][1]=a02;
-  if (res[1]!=0) res[1][0]=a14;
+  if (res[1]!=0) res[1][0]=a09;
   if (res[2]!=0) res[2][0]=a02;
   return 0;
 }
@@ -234,7 +250,7 @@ CASADI_SYMBOL_EXPORT void pendulum_plant_incref(void) {
 CASADI_SYMBOL_EXPORT void pendulum_plant_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_n_in(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_n_out(void) { return 3;}
 
@@ -248,6 +264,7 @@ CASADI_SYMBOL_EXPORT const char* pendulum_plant_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "u_seq";
+    case 2: return "p";
     default: return 0;
   }
 }
@@ -265,6 +282,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_sparsity_in(casadi_int i) 
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
+    case 2: return casadi_s1;
     default: return 0;
   }
 }
@@ -272,14 +290,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_sparsity_in(casadi_int i) 
 CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    case 2: return casadi_s1;
+    case 1: return casadi_s2;
+    case 2: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int pendulum_plant_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
+  if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -287,14 +305,14 @@ CASADI_SYMBOL_EXPORT int pendulum_plant_work(casadi_int *sz_arg, casadi_int* sz_
 }
 
 CASADI_SYMBOL_EXPORT int pendulum_plant_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* pendulum_plant_output:(x[2])->(y,ybar) */
+/* pendulum_plant_output:(x[2],p[3])->(y,ybar) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0;
   a0=arg[0]? arg[0][0] : 0;
@@ -321,7 +339,7 @@ CASADI_SYMBOL_EXPORT void pendulum_plant_output_incref(void) {
 CASADI_SYMBOL_EXPORT void pendulum_plant_output_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_output_n_in(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_output_n_in(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_output_n_out(void) { return 2;}
 
@@ -334,6 +352,7 @@ CASADI_SYMBOL_EXPORT casadi_real pendulum_plant_output_default_in(casadi_int i) 
 CASADI_SYMBOL_EXPORT const char* pendulum_plant_output_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
+    case 1: return "p";
     default: return 0;
   }
 }
@@ -349,20 +368,21 @@ CASADI_SYMBOL_EXPORT const char* pendulum_plant_output_name_out(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_output_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_output_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s1;
+    case 0: return casadi_s2;
+    case 1: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int pendulum_plant_output_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
+  if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -370,7 +390,404 @@ CASADI_SYMBOL_EXPORT int pendulum_plant_output_work(casadi_int *sz_arg, casadi_i
 }
 
 CASADI_SYMBOL_EXPORT int pendulum_plant_output_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* pendulum_plant_step:(x[2],u,h,p[3])->(x_next[2]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[0]? arg[0][1] : 0;
+  a04=2.;
+  a05=(a01/a04);
+  a06=arg[3]? arg[3][2] : 0;
+  a07=arg[1]? arg[1][0] : 0;
+  a08=5.0000000000000000e-01;
+  a09=(a08*a07);
+  a10=casadi_fabs(a07);
+  a09=(a09*a10);
+  a09=(a07+a09);
+  a09=(a06*a09);
+  a10=arg[3]? arg[3][0] : 0;
+  a11=sin(a00);
+  a11=(a10*a11);
+  a12=arg[3]? arg[3][1] : 0;
+  a13=(a12*a03);
+  a11=(a11+a13);
+  a09=(a09-a11);
+  a11=(a05*a09);
+  a11=(a03+a11);
+  a13=(2.*a11);
+  a13=(a03+a13);
+  a04=(a01/a04);
+  a14=(a08*a07);
+  a15=casadi_fabs(a07);
+  a14=(a14*a15);
+  a14=(a07+a14);
+  a14=(a06*a14);
+  a05=(a05*a03);
+  a05=(a00+a05);
+  a05=sin(a05);
+  a05=(a10*a05);
+  a15=(a12*a11);
+  a05=(a05+a15);
+  a14=(a14-a05);
+  a05=(a04*a14);
+  a05=(a03+a05);
+  a15=(2.*a05);
+  a13=(a13+a15);
+  a15=(a08*a07);
+  a16=casadi_fabs(a07);
+  a15=(a15*a16);
+  a15=(a07+a15);
+  a15=(a06*a15);
+  a04=(a04*a11);
+  a04=(a00+a04);
+  a04=sin(a04);
+  a04=(a10*a04);
+  a11=(a12*a05);
+  a04=(a04+a11);
+  a15=(a15-a04);
+  a04=(a01*a15);
+  a04=(a03+a04);
+  a13=(a13+a04);
+  a13=(a02*a13);
+  a13=(a00+a13);
+  if (res[0]!=0) res[0][0]=a13;
+  a14=(2.*a14);
+  a09=(a09+a14);
+  a15=(2.*a15);
+  a09=(a09+a15);
+  a08=(a08*a07);
+  a15=casadi_fabs(a07);
+  a08=(a08*a15);
+  a07=(a07+a08);
+  a06=(a06*a07);
+  a01=(a01*a05);
+  a00=(a00+a01);
+  a00=sin(a00);
+  a10=(a10*a00);
+  a12=(a12*a04);
+  a10=(a10+a12);
+  a06=(a06-a10);
+  a09=(a09+a06);
+  a02=(a02*a09);
+  a03=(a03+a02);
+  if (res[0]!=0) res[0][1]=a03;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_step_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_plant_step_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_plant_step_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_plant_step_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_step_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_step_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real pendulum_plant_step_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pendulum_plant_step_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "h";
+    case 3: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pendulum_plant_step_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_step_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s2;
+    case 2: return casadi_s2;
+    case 3: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_step_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* pendulum_plant_actuated_step:(x[2],a[2],u,h,p[3],act[2])->(x_next[2],a_next[2]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[0]? arg[0][1] : 0;
+  a04=2.;
+  a05=(a01/a04);
+  a06=arg[4]? arg[4][2] : 0;
+  a07=arg[1]? arg[1][0] : 0;
+  a08=5.0000000000000000e-01;
+  a09=(a08*a07);
+  a10=casadi_fabs(a07);
+  a09=(a09*a10);
+  a09=(a07+a09);
+  a09=(a06*a09);
+  a10=arg[4]? arg[4][0] : 0;
+  a11=sin(a00);
+  a11=(a10*a11);
+  a12=arg[4]? arg[4][1] : 0;
+  a13=(a12*a03);
+  a11=(a11+a13);
+  a09=(a09-a11);
+  a11=(a05*a09);
+  a11=(a03+a11);
+  a13=(2.*a11);
+  a13=(a03+a13);
+  a04=(a01/a04);
+  a14=arg[1]? arg[1][1] : 0;
+  a15=(a05*a14);
+  a15=(a07+a15);
+  a16=(a08*a15);
+  a17=casadi_fabs(a15);
+  a16=(a16*a17);
+  a16=(a15+a16);
+  a16=(a06*a16);
+  a17=(a05*a03);
+  a17=(a00+a17);
+  a17=sin(a17);
+  a17=(a10*a17);
+  a18=(a12*a11);
+  a17=(a17+a18);
+  a16=(a16-a17);
+  a17=(a04*a16);
+  a17=(a03+a17);
+  a18=(2.*a17);
+  a13=(a13+a18);
+  a18=arg[5]? arg[5][0] : 0;
+  a19=casadi_sq(a18);
+  a20=arg[2]? arg[2][0] : 0;
+  a21=(a20-a07);
+  a19=(a19*a21);
+  a21=arg[5]? arg[5][1] : 0;
+  a22=(2.*a21);
+  a22=(a22*a18);
+  a22=(a22*a14);
+  a19=(a19-a22);
+  a05=(a05*a19);
+  a05=(a14+a05);
+  a22=(a04*a05);
+  a22=(a07+a22);
+  a23=(a08*a22);
+  a24=casadi_fabs(a22);
+  a23=(a23*a24);
+  a23=(a22+a23);
+  a23=(a06*a23);
+  a11=(a04*a11);
+  a11=(a00+a11);
+  a11=sin(a11);
+  a11=(a10*a11);
+  a24=(a12*a17);
+  a11=(a11+a24);
+  a23=(a23-a11);
+  a11=(a01*a23);
+  a11=(a03+a11);
+  a13=(a13+a11);
+  a13=(a02*a13);
+  a13=(a00+a13);
+  if (res[0]!=0) res[0][0]=a13;
+  a16=(2.*a16);
+  a09=(a09+a16);
+  a23=(2.*a23);
+  a09=(a09+a23);
+  a23=casadi_sq(a18);
+  a15=(a20-a15);
+  a23=(a23*a15);
+  a15=(2.*a21);
+  a15=(a15*a18);
+  a15=(a15*a05);
+  a23=(a23-a15);
+  a04=(a04*a23);
+  a04=(a14+a04);
+  a15=(a01*a04);
+  a15=(a07+a15);
+  a08=(a08*a15);
+  a16=casadi_fabs(a15);
+  a08=(a08*a16);
+  a08=(a15+a08);
+  a06=(a06*a08);
+  a17=(a01*a17);
+  a00=(a00+a17);
+  a00=sin(a00);
+  a10=(a10*a00);
+  a12=(a12*a11);
+  a10=(a10+a12);
+  a06=(a06-a10);
+  a09=(a09+a06);
+  a09=(a02*a09);
+  a03=(a03+a09);
+  if (res[0]!=0) res[0][1]=a03;
+  a05=(2.*a05);
+  a05=(a14+a05);
+  a03=(2.*a04);
+  a05=(a05+a03);
+  a03=casadi_sq(a18);
+  a22=(a20-a22);
+  a03=(a03*a22);
+  a22=(2.*a21);
+  a22=(a22*a18);
+  a22=(a22*a04);
+  a03=(a03-a22);
+  a01=(a01*a03);
+  a01=(a14+a01);
+  a05=(a05+a01);
+  a05=(a02*a05);
+  a07=(a07+a05);
+  if (res[1]!=0) res[1][0]=a07;
+  a23=(2.*a23);
+  a19=(a19+a23);
+  a03=(2.*a03);
+  a19=(a19+a03);
+  a03=casadi_sq(a18);
+  a20=(a20-a15);
+  a03=(a03*a20);
+  a21=(2.*a21);
+  a21=(a21*a18);
+  a21=(a21*a01);
+  a03=(a03-a21);
+  a19=(a19+a03);
+  a02=(a02*a19);
+  a14=(a14+a02);
+  if (res[1]!=0) res[1][1]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_actuated_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_actuated_step_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_plant_actuated_step_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_plant_actuated_step_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void pendulum_plant_actuated_step_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_actuated_step_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int pendulum_plant_actuated_step_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real pendulum_plant_actuated_step_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pendulum_plant_actuated_step_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "a";
+    case 2: return "u";
+    case 3: return "h";
+    case 4: return "p";
+    case 5: return "act";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* pendulum_plant_actuated_step_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    case 1: return "a_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_actuated_step_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s2;
+    case 3: return casadi_s2;
+    case 4: return casadi_s1;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* pendulum_plant_actuated_step_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_actuated_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int pendulum_plant_actuated_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -32,7 +32,7 @@ const casadi_int* pendulum_plant_sparsity_in(casadi_int i);
 const casadi_int* pendulum_plant_sparsity_out(casadi_int i);
 int pendulum_plant_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int pendulum_plant_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define pendulum_plant_SZ_ARG 2
+#define pendulum_plant_SZ_ARG 3
 #define pendulum_plant_SZ_RES 3
 #define pendulum_plant_SZ_IW 0
 #define pendulum_plant_SZ_W 0
@@ -50,10 +50,46 @@ const casadi_int* pendulum_plant_output_sparsity_in(casadi_int i);
 const casadi_int* pendulum_plant_output_sparsity_out(casadi_int i);
 int pendulum_plant_output_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int pendulum_plant_output_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define pendulum_plant_output_SZ_ARG 1
+#define pendulum_plant_output_SZ_ARG 2
 #define pendulum_plant_output_SZ_RES 2
 #define pendulum_plant_output_SZ_IW 0
 #define pendulum_plant_output_SZ_W 0
+int pendulum_plant_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pendulum_plant_step_checkout(void);
+void pendulum_plant_step_release(int mem);
+void pendulum_plant_step_incref(void);
+void pendulum_plant_step_decref(void);
+casadi_int pendulum_plant_step_n_in(void);
+casadi_int pendulum_plant_step_n_out(void);
+casadi_real pendulum_plant_step_default_in(casadi_int i);
+const char* pendulum_plant_step_name_in(casadi_int i);
+const char* pendulum_plant_step_name_out(casadi_int i);
+const casadi_int* pendulum_plant_step_sparsity_in(casadi_int i);
+const casadi_int* pendulum_plant_step_sparsity_out(casadi_int i);
+int pendulum_plant_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pendulum_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pendulum_plant_step_SZ_ARG 4
+#define pendulum_plant_step_SZ_RES 1
+#define pendulum_plant_step_SZ_IW 0
+#define pendulum_plant_step_SZ_W 0
+int pendulum_plant_actuated_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pendulum_plant_actuated_step_checkout(void);
+void pendulum_plant_actuated_step_release(int mem);
+void pendulum_plant_actuated_step_incref(void);
+void pendulum_plant_actuated_step_decref(void);
+casadi_int pendulum_plant_actuated_step_n_in(void);
+casadi_int pendulum_plant_actuated_step_n_out(void);
+casadi_real pendulum_plant_actuated_step_default_in(casadi_int i);
+const char* pendulum_plant_actuated_step_name_in(casadi_int i);
+const char* pendulum_plant_actuated_step_name_out(casadi_int i);
+const casadi_int* pendulum_plant_actuated_step_sparsity_in(casadi_int i);
+const casadi_int* pendulum_plant_actuated_step_sparsity_out(casadi_int i);
+int pendulum_plant_actuated_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pendulum_plant_actuated_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pendulum_plant_actuated_step_SZ_ARG 6
+#define pendulum_plant_actuated_step_SZ_RES 2
+#define pendulum_plant_actuated_step_SZ_IW 0
+#define pendulum_plant_actuated_step_SZ_W 0
 void pendulum_plant_casadi_version(int* major, int* minor, int* patch);
 int pendulum_plant_casadi_int_size(void);
 int pendulum_plant_casadi_real_size(void);

@@ -7,6 +7,8 @@
  * pendulum_step_batch  one step of n independent controllers.
  *
  * Arrays are row-major: run (or controller) index first. Per run and step:
+ * plant_p holds the true plant's parameters of each run (PENDULUM_NP_PLANT, names in
+ * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
  * out_y, out_delta_c, out_delta_applied (1), out_diag (PENDULUM_NDIAG, indices
  * PENDULUM_DIAG_*), out_norms (PENDULUM_NNORMS, indices PENDULUM_W_NORM...); out_state is
  * the final state. settings holds one pendulum_run_settings per run. noise may
@@ -22,6 +24,7 @@
 
 /* sizes of the closed-loop drivers */
 #define PENDULUM_NX_PLANT 2                  /* plant state entries */
+#define PENDULUM_NP_PLANT 3                  /* plant parameters (runtime inputs) */
 #define PENDULUM_SUBSTEPS 2                  /* RK4 substeps per controller sample */
 #define PENDULUM_MAX_DELAY 1024              /* largest input delay, RK4 substeps */
 #define PENDULUM_NNORMS 4                    /* columns of out_norms */
@@ -37,21 +40,25 @@ typedef struct {
   double rate_limit;           /* true actuator: |rate of the achieved command| bound, per s */
   double sample_time;          /* controller sample time, s (the rate limit's step) */
   double input_disturbance;    /* added to the achieved command before the delay */
+  double input_gain;           /* factor on the plant's input (control effectiveness), 1 */
+  double delay_fraction;       /* input delay beyond delay_substeps, in substeps, [0, 1) */
+  double actuator_bandwidth;   /* unmodelled 2nd-order actuator, rad/s; 0: none */
+  double actuator_damping;     /* its damping ratio */
   long long delay_substeps;    /* input delay in RK4 substeps, 0..MAX_DELAY */
 } pendulum_run_settings;
 
 typedef enum {
   PENDULUM_OK = 0,             /* success */
-  PENDULUM_ERR_SETTINGS = 1,   /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, or a limit, sample time or disturbance not finite or not > 0) */
+  PENDULUM_ERR_SETTINGS = 1,   /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
   PENDULUM_ERR_STEP = 2,       /* the controller step returned an error */
   PENDULUM_ERR_PLANT = 3       /* the plant function returned an error */
 } pendulum_driver_status;
 
 pendulum_driver_status pendulum_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* state0, const double* params, const double* y_c,
-    const double* noise, const pendulum_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state);
+    const double* plant_x0, const double* plant_p, const double* state0, const double* params,
+    const double* y_c, const double* noise, const pendulum_run_settings* settings,
+    double* out_y, double* out_delta_c, double* out_delta_applied, double* out_diag,
+    double* out_norms, double* out_state);
 
 pendulum_driver_status pendulum_step_loop(long long n_steps, double* state, double y,
     const double* ybar, double y_c, const double* params, double* delta_c);

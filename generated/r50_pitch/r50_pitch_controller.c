@@ -52,7 +52,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=a7c2c487774e7e5898ec7c28a52802e5c0a0ed11f1d4dcbeab76604c052cfafd";
+  return "design=r50_pitch;record=1bc00594f0be43648ef69af6e50f31969e1f51124cddced2adc979d6903b0d41";
 }
 
 int r50_pitch_controller_init(double y, double* state) {

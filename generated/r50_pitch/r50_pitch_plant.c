@@ -32,9 +32,14 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -51,6 +56,8 @@ extern "C" {
   #endif
 #endif
 
+casadi_real casadi_sq(casadi_real x) { return x*x;}
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void r50_pitch_plant_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -62,9 +69,11 @@ CASADI_SYMBOL_EXPORT int r50_pitch_plant_casadi_real_size(void) { return (int) s
 
 static const casadi_int casadi_s0[3] = {6, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {1, 1, 1};
+static const casadi_int casadi_s2[3] = {3, 1, 1};
+static const casadi_int casadi_s3[3] = {1, 1, 1};
+static const casadi_int casadi_s4[3] = {2, 1, 1};
 
-/* r50_pitch_plant:(x[6],u_seq[4])->(x_next[6],y,ybar) */
+/* r50_pitch_plant:(x[6],u_seq[4],p[3])->(x_next[6],y,ybar) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -101,7 +110,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a02*a15);
   a17=2.3730000000000001e-01;
   a18=(a17*a00);
-  a19=-6.9424000000000001e+00;
+  a19=arg[2]? arg[2][0] : 0;
   a20=(a19*a05);
   a18=(a18+a20);
   a20=6.8289599999999993e+01;
@@ -110,7 +119,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a21=2.0000000000000000e-03;
   a22=(a21*a11);
   a18=(a18+a22);
-  a22=-3.8626500000000000e+01;
+  a22=arg[2]? arg[2][1] : 0;
   a23=(a22*a13);
   a18=(a18+a23);
   a23=(a14*a18);
@@ -157,7 +166,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a16=(a16+a38);
   a38=arg[1]? arg[1][0] : 0;
   a39=(a38-a13);
-  a40=4.0000000000000001e-02;
+  a40=arg[2]? arg[2][2] : 0;
   a39=(a39/a40);
   a41=(a14*a39);
   a41=(a13+a41);
@@ -1069,7 +1078,7 @@ CASADI_SYMBOL_EXPORT void r50_pitch_plant_incref(void) {
 CASADI_SYMBOL_EXPORT void r50_pitch_plant_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_n_in(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_n_out(void) { return 3;}
 
@@ -1083,6 +1092,7 @@ CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "u_seq";
+    case 2: return "p";
     default: return 0;
   }
 }
@@ -1100,6 +1110,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_sparsity_in(casadi_int i)
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s1;
+    case 2: return casadi_s2;
     default: return 0;
   }
 }
@@ -1107,14 +1118,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_sparsity_in(casadi_int i)
 CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s2;
-    case 2: return casadi_s2;
+    case 1: return casadi_s3;
+    case 2: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int r50_pitch_plant_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
+  if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -1122,14 +1133,14 @@ CASADI_SYMBOL_EXPORT int r50_pitch_plant_work(casadi_int *sz_arg, casadi_int* sz
 }
 
 CASADI_SYMBOL_EXPORT int r50_pitch_plant_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* r50_pitch_plant_output:(x[6])->(y,ybar) */
+/* r50_pitch_plant_output:(x[6],p[3])->(y,ybar) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0;
   a0=arg[0]? arg[0][2] : 0;
@@ -1156,7 +1167,7 @@ CASADI_SYMBOL_EXPORT void r50_pitch_plant_output_incref(void) {
 CASADI_SYMBOL_EXPORT void r50_pitch_plant_output_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_output_n_in(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_output_n_in(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_output_n_out(void) { return 2;}
 
@@ -1169,6 +1180,7 @@ CASADI_SYMBOL_EXPORT casadi_real r50_pitch_plant_output_default_in(casadi_int i)
 CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_output_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
+    case 1: return "p";
     default: return 0;
   }
 }
@@ -1184,20 +1196,21 @@ CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_output_name_out(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_output_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
+    case 1: return casadi_s2;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_output_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s2;
-    case 1: return casadi_s2;
+    case 0: return casadi_s3;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int r50_pitch_plant_output_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
+  if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -1205,7 +1218,795 @@ CASADI_SYMBOL_EXPORT int r50_pitch_plant_output_work(casadi_int *sz_arg, casadi_
 }
 
 CASADI_SYMBOL_EXPORT int r50_pitch_plant_output_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* r50_pitch_plant_step:(x[6],u,h,p[3])->(x_next[6]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=-5.5300000000000002e-02;
+  a04=(a03*a00);
+  a05=1.4130000000000000e+00;
+  a06=arg[0]? arg[0][1] : 0;
+  a07=(a05*a06);
+  a04=(a04+a07);
+  a07=-3.2173099999999998e+01;
+  a08=arg[0]? arg[0][2] : 0;
+  a09=(a07*a08);
+  a04=(a04+a09);
+  a09=-1.9903300000000002e+01;
+  a10=arg[0]? arg[0][3] : 0;
+  a11=(a09*a10);
+  a04=(a04+a11);
+  a11=3.8999999999999998e-03;
+  a12=arg[0]? arg[0][4] : 0;
+  a13=(a11*a12);
+  a04=(a04+a13);
+  a13=1.1257899999999999e+01;
+  a14=arg[0]? arg[0][5] : 0;
+  a15=(a13*a14);
+  a04=(a04+a15);
+  a15=2.;
+  a16=(a01/a15);
+  a17=(a16*a04);
+  a17=(a00+a17);
+  a18=(a03*a17);
+  a19=2.3730000000000001e-01;
+  a20=(a19*a00);
+  a21=arg[3]? arg[3][0] : 0;
+  a22=(a21*a06);
+  a20=(a20+a22);
+  a22=6.8289599999999993e+01;
+  a23=(a22*a10);
+  a20=(a20+a23);
+  a23=2.0000000000000000e-03;
+  a24=(a23*a12);
+  a20=(a20+a24);
+  a24=arg[3]? arg[3][1] : 0;
+  a25=(a24*a14);
+  a20=(a20+a25);
+  a25=(a16*a20);
+  a25=(a06+a25);
+  a26=(a05*a25);
+  a18=(a18+a26);
+  a26=(a16*a06);
+  a26=(a08+a26);
+  a27=(a07*a26);
+  a18=(a18+a27);
+  a27=1.0100000000000000e-02;
+  a28=(a27*a00);
+  a28=(a28-a06);
+  a29=-2.1633000000000000e+00;
+  a30=(a29*a10);
+  a28=(a28+a30);
+  a30=-4.2183999999999999e+00;
+  a31=(a30*a14);
+  a28=(a28+a31);
+  a31=(a16*a28);
+  a31=(a10+a31);
+  a32=(a09*a31);
+  a18=(a18+a32);
+  a32=2.7000000000000001e-03;
+  a33=(a32*a00);
+  a34=-2.3599999999999999e-02;
+  a35=(a34*a06);
+  a33=(a33+a35);
+  a35=-2.3580000000000001e-01;
+  a36=(a35*a08);
+  a33=(a33+a36);
+  a36=-1.2330000000000001e-01;
+  a37=(a36*a10);
+  a33=(a33+a37);
+  a37=-5.7269999999999999e-01;
+  a38=(a37*a12);
+  a33=(a33+a38);
+  a38=6.9800000000000001e-02;
+  a39=(a38*a14);
+  a33=(a33+a39);
+  a39=(a16*a33);
+  a39=(a12+a39);
+  a40=(a11*a39);
+  a18=(a18+a40);
+  a40=arg[1]? arg[1][0] : 0;
+  a41=(a40-a14);
+  a42=arg[3]? arg[3][2] : 0;
+  a41=(a41/a42);
+  a16=(a16*a41);
+  a16=(a14+a16);
+  a43=(a13*a16);
+  a18=(a18+a43);
+  a43=(2.*a18);
+  a04=(a04+a43);
+  a15=(a01/a15);
+  a18=(a15*a18);
+  a18=(a00+a18);
+  a43=(a03*a18);
+  a44=(a19*a17);
+  a45=(a21*a25);
+  a44=(a44+a45);
+  a45=(a22*a31);
+  a44=(a44+a45);
+  a45=(a23*a39);
+  a44=(a44+a45);
+  a45=(a24*a16);
+  a44=(a44+a45);
+  a45=(a15*a44);
+  a45=(a06+a45);
+  a46=(a05*a45);
+  a43=(a43+a46);
+  a46=(a15*a25);
+  a46=(a08+a46);
+  a47=(a07*a46);
+  a43=(a43+a47);
+  a47=(a27*a17);
+  a47=(a47-a25);
+  a48=(a29*a31);
+  a47=(a47+a48);
+  a48=(a30*a16);
+  a47=(a47+a48);
+  a48=(a15*a47);
+  a48=(a10+a48);
+  a49=(a09*a48);
+  a43=(a43+a49);
+  a17=(a32*a17);
+  a49=(a34*a25);
+  a17=(a17+a49);
+  a26=(a35*a26);
+  a17=(a17+a26);
+  a31=(a36*a31);
+  a17=(a17+a31);
+  a39=(a37*a39);
+  a17=(a17+a39);
+  a39=(a38*a16);
+  a17=(a17+a39);
+  a39=(a15*a17);
+  a39=(a12+a39);
+  a31=(a11*a39);
+  a43=(a43+a31);
+  a16=(a40-a16);
+  a16=(a16/a42);
+  a15=(a15*a16);
+  a15=(a14+a15);
+  a31=(a13*a15);
+  a43=(a43+a31);
+  a31=(2.*a43);
+  a04=(a04+a31);
+  a43=(a01*a43);
+  a43=(a00+a43);
+  a03=(a03*a43);
+  a31=(a19*a18);
+  a26=(a21*a45);
+  a31=(a31+a26);
+  a26=(a22*a48);
+  a31=(a31+a26);
+  a26=(a23*a39);
+  a31=(a31+a26);
+  a26=(a24*a15);
+  a31=(a31+a26);
+  a26=(a01*a31);
+  a26=(a06+a26);
+  a05=(a05*a26);
+  a03=(a03+a05);
+  a05=(a01*a45);
+  a05=(a08+a05);
+  a07=(a07*a05);
+  a03=(a03+a07);
+  a07=(a27*a18);
+  a07=(a07-a45);
+  a49=(a29*a48);
+  a07=(a07+a49);
+  a49=(a30*a15);
+  a07=(a07+a49);
+  a49=(a01*a07);
+  a49=(a10+a49);
+  a09=(a09*a49);
+  a03=(a03+a09);
+  a18=(a32*a18);
+  a09=(a34*a45);
+  a18=(a18+a09);
+  a46=(a35*a46);
+  a18=(a18+a46);
+  a48=(a36*a48);
+  a18=(a18+a48);
+  a39=(a37*a39);
+  a18=(a18+a39);
+  a39=(a38*a15);
+  a18=(a18+a39);
+  a39=(a01*a18);
+  a39=(a12+a39);
+  a11=(a11*a39);
+  a03=(a03+a11);
+  a15=(a40-a15);
+  a15=(a15/a42);
+  a01=(a01*a15);
+  a01=(a14+a01);
+  a13=(a13*a01);
+  a03=(a03+a13);
+  a04=(a04+a03);
+  a04=(a02*a04);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][0]=a00;
+  a44=(2.*a44);
+  a20=(a20+a44);
+  a31=(2.*a31);
+  a20=(a20+a31);
+  a19=(a19*a43);
+  a21=(a21*a26);
+  a19=(a19+a21);
+  a22=(a22*a49);
+  a19=(a19+a22);
+  a23=(a23*a39);
+  a19=(a19+a23);
+  a24=(a24*a01);
+  a19=(a19+a24);
+  a20=(a20+a19);
+  a20=(a02*a20);
+  a20=(a06+a20);
+  if (res[0]!=0) res[0][1]=a20;
+  a25=(2.*a25);
+  a06=(a06+a25);
+  a45=(2.*a45);
+  a06=(a06+a45);
+  a06=(a06+a26);
+  a06=(a02*a06);
+  a08=(a08+a06);
+  if (res[0]!=0) res[0][2]=a08;
+  a47=(2.*a47);
+  a28=(a28+a47);
+  a07=(2.*a07);
+  a28=(a28+a07);
+  a27=(a27*a43);
+  a27=(a27-a26);
+  a29=(a29*a49);
+  a27=(a27+a29);
+  a30=(a30*a01);
+  a27=(a27+a30);
+  a28=(a28+a27);
+  a28=(a02*a28);
+  a10=(a10+a28);
+  if (res[0]!=0) res[0][3]=a10;
+  a17=(2.*a17);
+  a33=(a33+a17);
+  a18=(2.*a18);
+  a33=(a33+a18);
+  a32=(a32*a43);
+  a34=(a34*a26);
+  a32=(a32+a34);
+  a35=(a35*a05);
+  a32=(a32+a35);
+  a36=(a36*a49);
+  a32=(a32+a36);
+  a37=(a37*a39);
+  a32=(a32+a37);
+  a38=(a38*a01);
+  a32=(a32+a38);
+  a33=(a33+a32);
+  a33=(a02*a33);
+  a12=(a12+a33);
+  if (res[0]!=0) res[0][4]=a12;
+  a16=(2.*a16);
+  a41=(a41+a16);
+  a15=(2.*a15);
+  a41=(a41+a15);
+  a40=(a40-a01);
+  a40=(a40/a42);
+  a41=(a41+a40);
+  a02=(a02*a41);
+  a14=(a14+a02);
+  if (res[0]!=0) res[0][5]=a14;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_step_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void r50_pitch_plant_step_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void r50_pitch_plant_step_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void r50_pitch_plant_step_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_step_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_step_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real r50_pitch_plant_step_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_step_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "h";
+    case 3: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_step_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_step_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s3;
+    case 2: return casadi_s3;
+    case 3: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_step_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* r50_pitch_plant_actuated_step:(x[6],a[2],u,h,p[3],act[2])->(x_next[6],a_next[2]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=-5.5300000000000002e-02;
+  a04=(a03*a00);
+  a05=1.4130000000000000e+00;
+  a06=arg[0]? arg[0][1] : 0;
+  a07=(a05*a06);
+  a04=(a04+a07);
+  a07=-3.2173099999999998e+01;
+  a08=arg[0]? arg[0][2] : 0;
+  a09=(a07*a08);
+  a04=(a04+a09);
+  a09=-1.9903300000000002e+01;
+  a10=arg[0]? arg[0][3] : 0;
+  a11=(a09*a10);
+  a04=(a04+a11);
+  a11=3.8999999999999998e-03;
+  a12=arg[0]? arg[0][4] : 0;
+  a13=(a11*a12);
+  a04=(a04+a13);
+  a13=1.1257899999999999e+01;
+  a14=arg[0]? arg[0][5] : 0;
+  a15=(a13*a14);
+  a04=(a04+a15);
+  a15=2.;
+  a16=(a01/a15);
+  a17=(a16*a04);
+  a17=(a00+a17);
+  a18=(a03*a17);
+  a19=2.3730000000000001e-01;
+  a20=(a19*a00);
+  a21=arg[4]? arg[4][0] : 0;
+  a22=(a21*a06);
+  a20=(a20+a22);
+  a22=6.8289599999999993e+01;
+  a23=(a22*a10);
+  a20=(a20+a23);
+  a23=2.0000000000000000e-03;
+  a24=(a23*a12);
+  a20=(a20+a24);
+  a24=arg[4]? arg[4][1] : 0;
+  a25=(a24*a14);
+  a20=(a20+a25);
+  a25=(a16*a20);
+  a25=(a06+a25);
+  a26=(a05*a25);
+  a18=(a18+a26);
+  a26=(a16*a06);
+  a26=(a08+a26);
+  a27=(a07*a26);
+  a18=(a18+a27);
+  a27=1.0100000000000000e-02;
+  a28=(a27*a00);
+  a28=(a28-a06);
+  a29=-2.1633000000000000e+00;
+  a30=(a29*a10);
+  a28=(a28+a30);
+  a30=-4.2183999999999999e+00;
+  a31=(a30*a14);
+  a28=(a28+a31);
+  a31=(a16*a28);
+  a31=(a10+a31);
+  a32=(a09*a31);
+  a18=(a18+a32);
+  a32=2.7000000000000001e-03;
+  a33=(a32*a00);
+  a34=-2.3599999999999999e-02;
+  a35=(a34*a06);
+  a33=(a33+a35);
+  a35=-2.3580000000000001e-01;
+  a36=(a35*a08);
+  a33=(a33+a36);
+  a36=-1.2330000000000001e-01;
+  a37=(a36*a10);
+  a33=(a33+a37);
+  a37=-5.7269999999999999e-01;
+  a38=(a37*a12);
+  a33=(a33+a38);
+  a38=6.9800000000000001e-02;
+  a39=(a38*a14);
+  a33=(a33+a39);
+  a39=(a16*a33);
+  a39=(a12+a39);
+  a40=(a11*a39);
+  a18=(a18+a40);
+  a40=arg[1]? arg[1][0] : 0;
+  a41=(a40-a14);
+  a42=arg[4]? arg[4][2] : 0;
+  a41=(a41/a42);
+  a43=(a16*a41);
+  a43=(a14+a43);
+  a44=(a13*a43);
+  a18=(a18+a44);
+  a44=(2.*a18);
+  a04=(a04+a44);
+  a15=(a01/a15);
+  a18=(a15*a18);
+  a18=(a00+a18);
+  a44=(a03*a18);
+  a45=(a19*a17);
+  a46=(a21*a25);
+  a45=(a45+a46);
+  a46=(a22*a31);
+  a45=(a45+a46);
+  a46=(a23*a39);
+  a45=(a45+a46);
+  a46=(a24*a43);
+  a45=(a45+a46);
+  a46=(a15*a45);
+  a46=(a06+a46);
+  a47=(a05*a46);
+  a44=(a44+a47);
+  a47=(a15*a25);
+  a47=(a08+a47);
+  a48=(a07*a47);
+  a44=(a44+a48);
+  a48=(a27*a17);
+  a48=(a48-a25);
+  a49=(a29*a31);
+  a48=(a48+a49);
+  a49=(a30*a43);
+  a48=(a48+a49);
+  a49=(a15*a48);
+  a49=(a10+a49);
+  a50=(a09*a49);
+  a44=(a44+a50);
+  a17=(a32*a17);
+  a50=(a34*a25);
+  a17=(a17+a50);
+  a26=(a35*a26);
+  a17=(a17+a26);
+  a31=(a36*a31);
+  a17=(a17+a31);
+  a39=(a37*a39);
+  a17=(a17+a39);
+  a39=(a38*a43);
+  a17=(a17+a39);
+  a39=(a15*a17);
+  a39=(a12+a39);
+  a31=(a11*a39);
+  a44=(a44+a31);
+  a31=arg[1]? arg[1][1] : 0;
+  a26=(a16*a31);
+  a26=(a40+a26);
+  a43=(a26-a43);
+  a43=(a43/a42);
+  a50=(a15*a43);
+  a50=(a14+a50);
+  a51=(a13*a50);
+  a44=(a44+a51);
+  a51=(2.*a44);
+  a04=(a04+a51);
+  a44=(a01*a44);
+  a44=(a00+a44);
+  a03=(a03*a44);
+  a51=(a19*a18);
+  a52=(a21*a46);
+  a51=(a51+a52);
+  a52=(a22*a49);
+  a51=(a51+a52);
+  a52=(a23*a39);
+  a51=(a51+a52);
+  a52=(a24*a50);
+  a51=(a51+a52);
+  a52=(a01*a51);
+  a52=(a06+a52);
+  a05=(a05*a52);
+  a03=(a03+a05);
+  a05=(a01*a46);
+  a05=(a08+a05);
+  a07=(a07*a05);
+  a03=(a03+a07);
+  a07=(a27*a18);
+  a07=(a07-a46);
+  a53=(a29*a49);
+  a07=(a07+a53);
+  a53=(a30*a50);
+  a07=(a07+a53);
+  a53=(a01*a07);
+  a53=(a10+a53);
+  a09=(a09*a53);
+  a03=(a03+a09);
+  a18=(a32*a18);
+  a09=(a34*a46);
+  a18=(a18+a09);
+  a47=(a35*a47);
+  a18=(a18+a47);
+  a49=(a36*a49);
+  a18=(a18+a49);
+  a39=(a37*a39);
+  a18=(a18+a39);
+  a39=(a38*a50);
+  a18=(a18+a39);
+  a39=(a01*a18);
+  a39=(a12+a39);
+  a11=(a11*a39);
+  a03=(a03+a11);
+  a11=arg[5]? arg[5][0] : 0;
+  a49=casadi_sq(a11);
+  a47=arg[2]? arg[2][0] : 0;
+  a09=(a47-a40);
+  a49=(a49*a09);
+  a09=arg[5]? arg[5][1] : 0;
+  a54=(2.*a09);
+  a54=(a54*a11);
+  a54=(a54*a31);
+  a49=(a49-a54);
+  a16=(a16*a49);
+  a16=(a31+a16);
+  a54=(a15*a16);
+  a54=(a40+a54);
+  a50=(a54-a50);
+  a50=(a50/a42);
+  a55=(a01*a50);
+  a55=(a14+a55);
+  a13=(a13*a55);
+  a03=(a03+a13);
+  a04=(a04+a03);
+  a04=(a02*a04);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][0]=a00;
+  a45=(2.*a45);
+  a20=(a20+a45);
+  a51=(2.*a51);
+  a20=(a20+a51);
+  a19=(a19*a44);
+  a21=(a21*a52);
+  a19=(a19+a21);
+  a22=(a22*a53);
+  a19=(a19+a22);
+  a23=(a23*a39);
+  a19=(a19+a23);
+  a24=(a24*a55);
+  a19=(a19+a24);
+  a20=(a20+a19);
+  a20=(a02*a20);
+  a20=(a06+a20);
+  if (res[0]!=0) res[0][1]=a20;
+  a25=(2.*a25);
+  a06=(a06+a25);
+  a46=(2.*a46);
+  a06=(a06+a46);
+  a06=(a06+a52);
+  a06=(a02*a06);
+  a08=(a08+a06);
+  if (res[0]!=0) res[0][2]=a08;
+  a48=(2.*a48);
+  a28=(a28+a48);
+  a07=(2.*a07);
+  a28=(a28+a07);
+  a27=(a27*a44);
+  a27=(a27-a52);
+  a29=(a29*a53);
+  a27=(a27+a29);
+  a30=(a30*a55);
+  a27=(a27+a30);
+  a28=(a28+a27);
+  a28=(a02*a28);
+  a10=(a10+a28);
+  if (res[0]!=0) res[0][3]=a10;
+  a17=(2.*a17);
+  a33=(a33+a17);
+  a18=(2.*a18);
+  a33=(a33+a18);
+  a32=(a32*a44);
+  a34=(a34*a52);
+  a32=(a32+a34);
+  a35=(a35*a05);
+  a32=(a32+a35);
+  a36=(a36*a53);
+  a32=(a32+a36);
+  a37=(a37*a39);
+  a32=(a32+a37);
+  a38=(a38*a55);
+  a32=(a32+a38);
+  a33=(a33+a32);
+  a33=(a02*a33);
+  a12=(a12+a33);
+  if (res[0]!=0) res[0][4]=a12;
+  a43=(2.*a43);
+  a41=(a41+a43);
+  a50=(2.*a50);
+  a41=(a41+a50);
+  a50=casadi_sq(a11);
+  a26=(a47-a26);
+  a50=(a50*a26);
+  a26=(2.*a09);
+  a26=(a26*a11);
+  a26=(a26*a16);
+  a50=(a50-a26);
+  a15=(a15*a50);
+  a15=(a31+a15);
+  a26=(a01*a15);
+  a26=(a40+a26);
+  a55=(a26-a55);
+  a55=(a55/a42);
+  a41=(a41+a55);
+  a41=(a02*a41);
+  a14=(a14+a41);
+  if (res[0]!=0) res[0][5]=a14;
+  a16=(2.*a16);
+  a16=(a31+a16);
+  a14=(2.*a15);
+  a16=(a16+a14);
+  a14=casadi_sq(a11);
+  a54=(a47-a54);
+  a14=(a14*a54);
+  a54=(2.*a09);
+  a54=(a54*a11);
+  a54=(a54*a15);
+  a14=(a14-a54);
+  a01=(a01*a14);
+  a01=(a31+a01);
+  a16=(a16+a01);
+  a16=(a02*a16);
+  a40=(a40+a16);
+  if (res[1]!=0) res[1][0]=a40;
+  a50=(2.*a50);
+  a49=(a49+a50);
+  a14=(2.*a14);
+  a49=(a49+a14);
+  a14=casadi_sq(a11);
+  a47=(a47-a26);
+  a14=(a14*a47);
+  a09=(2.*a09);
+  a09=(a09*a11);
+  a09=(a09*a01);
+  a14=(a14-a09);
+  a49=(a49+a14);
+  a02=(a02*a49);
+  a31=(a31+a02);
+  if (res[1]!=0) res[1][1]=a31;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_actuated_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_actuated_step_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void r50_pitch_plant_actuated_step_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void r50_pitch_plant_actuated_step_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void r50_pitch_plant_actuated_step_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_actuated_step_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int r50_pitch_plant_actuated_step_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real r50_pitch_plant_actuated_step_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_actuated_step_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "a";
+    case 2: return "u";
+    case 3: return "h";
+    case 4: return "p";
+    case 5: return "act";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* r50_pitch_plant_actuated_step_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    case 1: return "a_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_actuated_step_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s4;
+    case 2: return casadi_s3;
+    case 3: return casadi_s3;
+    case 4: return casadi_s2;
+    case 5: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* r50_pitch_plant_actuated_step_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_actuated_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int r50_pitch_plant_actuated_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -52,7 +52,7 @@ int roll_rate_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* roll_rate_nacgen_identity(void) {
-  return "design=roll_rate;record=f63cf3cde7a15907631351cb5d4b0ce407518faf4b62a87b66d3eee5c91fdabd";
+  return "design=roll_rate;record=a322a65382963d14a3bf09378de8639fe2d442397dd9e53487baced68f643691";
 }
 
 int roll_rate_controller_init(double y, double* state) {

@@ -19,6 +19,7 @@
 int main(void) {
   const double state0[ROLL_RATE_NX] = {0.0, 0.0, 0.204091912139, -0.0865213076275, 0.0481945388507, -0.0182838974598, 0.0882538967456, 0.0276445759521, -0.255566503131, 0.332299951664, -0.0238553606573, 0.0540525131755, 0.0580350016191, 0.0700544885349, 0.0418098846726, 0.0225786613228, 0.095775870296, 0.19350880341, 0.00915167032824, -0.0444767455683, -0.0567769606128, -0.0352630794342, -0.0199802129067, -0.0269620327342, 0.0670104354828, -0.10764058401, -0.045264929211, -0.0281287418151, 0.00242595650767, -0.0243558679079, -0.282816230684, 0.0026124833534, -0.021559716309, -0.0668046346109, 0.154582085121, 0.100231360128, 0.10213068175, -0.00527473082429, -0.201998612915, -0.105515055121, 0.0545105522688, -0.0886459943161, -0.0959644759808, 0.140559816602, -0.0231932377644, -0.0390800977235, -0.0505228735614, -0.029172023244, -0.166861984266, 0.0747407987479, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
   const double params[ROLL_RATE_NP] = {1.0, 1.0, 1.0, 3.0, 0.001, 10.0, 20.0, 2.0, 100.0, -2.0, 4.0};
+  const double plant_p[ROLL_RATE_NP_PLANT + 1] = {-2.0, 0.8, 4.0, 0.0};
   double plant_x0[ROLL_RATE_NX_PLANT];
   double y_c[N_STEPS];
   double out_y[N_STEPS];
@@ -35,6 +36,10 @@ int main(void) {
   settings.rate_limit = 100.0;
   settings.sample_time = ROLL_RATE_SAMPLE_TIME;
   settings.input_disturbance = 0.0;
+  settings.input_gain = 1.0;
+  settings.delay_fraction = 0.0;
+  settings.actuator_bandwidth = 0.0;
+  settings.actuator_damping = 0.0;
   settings.delay_substeps = 4;
   for (k = 0; k < ROLL_RATE_NX_PLANT; ++k) {
     plant_x0[k] = 0.0;
@@ -42,7 +47,8 @@ int main(void) {
   for (k = 0; k < N_STEPS; ++k) {
     y_c[k] = (k >= STEP_START) ? 1.0471975511965976 : 0.0;
   }
-  status = roll_rate_sim(1, N_STEPS, plant_x0, state0, params, y_c, NULL, &settings, out_y,
+  status = roll_rate_sim(1, N_STEPS, plant_x0, plant_p, state0, params, y_c, NULL, &settings,
+      out_y,
       out_delta_c, out_applied, out_diag, out_norms, out_state);
   if (status != ROLL_RATE_OK) {
     (void) printf("error %d\n", status);

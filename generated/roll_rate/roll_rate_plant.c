@@ -32,10 +32,14 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -61,6 +65,8 @@ casadi_real casadi_fabs(casadi_real x) {
 #endif
 }
 
+casadi_real casadi_sq(casadi_real x) { return x*x;}
+
 /* Configuration this file was compiled with */
 CASADI_SYMBOL_EXPORT void roll_rate_plant_casadi_version(int* major, int* minor, int* patch) {
   *major = 3;
@@ -71,18 +77,19 @@ CASADI_SYMBOL_EXPORT int roll_rate_plant_casadi_int_size(void) { return (int) si
 CASADI_SYMBOL_EXPORT int roll_rate_plant_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {2, 1, 1};
-static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {0, 1, 1};
+static const casadi_int casadi_s1[3] = {3, 1, 1};
+static const casadi_int casadi_s2[3] = {1, 1, 1};
+static const casadi_int casadi_s3[3] = {0, 1, 1};
 
-/* roll_rate_plant:(x[2],u_seq[2])->(x_next[2],y,ybar[0]) */
+/* roll_rate_plant:(x[2],u_seq[2],p[3])->(x_next[2],y,ybar[0]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20;
   a00=arg[0]? arg[0][0] : 0;
   a01=8.3333333333333339e-04;
-  a02=-2.;
+  a02=arg[2]? arg[2][0] : 0;
   a03=(a02*a00);
-  a04=8.0000000000000004e-01;
+  a04=arg[2]? arg[2][1] : 0;
   a05=(a04*a00);
   a06=casadi_fabs(a00);
   a05=(a05*a06);
@@ -91,7 +98,7 @@ static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a06=arg[0]? arg[0][1] : 0;
   a07=(a05*a06);
   a03=(a03+a07);
-  a07=4.;
+  a07=arg[2]? arg[2][2] : 0;
   a08=arg[1]? arg[1][0] : 0;
   a09=(a07*a08);
   a03=(a03+a09);
@@ -262,7 +269,7 @@ CASADI_SYMBOL_EXPORT void roll_rate_plant_incref(void) {
 CASADI_SYMBOL_EXPORT void roll_rate_plant_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_n_in(void) { return 2;}
+CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_n_in(void) { return 3;}
 
 CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_n_out(void) { return 3;}
 
@@ -276,6 +283,7 @@ CASADI_SYMBOL_EXPORT const char* roll_rate_plant_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
     case 1: return "u_seq";
+    case 2: return "p";
     default: return 0;
   }
 }
@@ -293,6 +301,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_sparsity_in(casadi_int i)
   switch (i) {
     case 0: return casadi_s0;
     case 1: return casadi_s0;
+    case 2: return casadi_s1;
     default: return 0;
   }
 }
@@ -300,14 +309,14 @@ CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_sparsity_in(casadi_int i)
 CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
-    case 1: return casadi_s1;
-    case 2: return casadi_s2;
+    case 1: return casadi_s2;
+    case 2: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int roll_rate_plant_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2;
+  if (sz_arg) *sz_arg = 3;
   if (sz_res) *sz_res = 3;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -315,14 +324,14 @@ CASADI_SYMBOL_EXPORT int roll_rate_plant_work(casadi_int *sz_arg, casadi_int* sz
 }
 
 CASADI_SYMBOL_EXPORT int roll_rate_plant_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 3*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
   return 0;
 }
 
-/* roll_rate_plant_output:(x[2])->(y,ybar[0]) */
+/* roll_rate_plant_output:(x[2],p[3])->(y,ybar[0]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0;
   a0=arg[0]? arg[0][0] : 0;
@@ -347,7 +356,7 @@ CASADI_SYMBOL_EXPORT void roll_rate_plant_output_incref(void) {
 CASADI_SYMBOL_EXPORT void roll_rate_plant_output_decref(void) {
 }
 
-CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_output_n_in(void) { return 1;}
+CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_output_n_in(void) { return 2;}
 
 CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_output_n_out(void) { return 2;}
 
@@ -360,6 +369,7 @@ CASADI_SYMBOL_EXPORT casadi_real roll_rate_plant_output_default_in(casadi_int i)
 CASADI_SYMBOL_EXPORT const char* roll_rate_plant_output_name_in(casadi_int i) {
   switch (i) {
     case 0: return "x";
+    case 1: return "p";
     default: return 0;
   }
 }
@@ -375,20 +385,21 @@ CASADI_SYMBOL_EXPORT const char* roll_rate_plant_output_name_out(casadi_int i) {
 CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_output_sparsity_in(casadi_int i) {
   switch (i) {
     case 0: return casadi_s0;
+    case 1: return casadi_s1;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_output_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s1;
-    case 1: return casadi_s2;
+    case 0: return casadi_s2;
+    case 1: return casadi_s3;
     default: return 0;
   }
 }
 
 CASADI_SYMBOL_EXPORT int roll_rate_plant_output_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1;
+  if (sz_arg) *sz_arg = 2;
   if (sz_res) *sz_res = 2;
   if (sz_iw) *sz_iw = 0;
   if (sz_w) *sz_w = 0;
@@ -396,7 +407,424 @@ CASADI_SYMBOL_EXPORT int roll_rate_plant_output_work(casadi_int *sz_arg, casadi_
 }
 
 CASADI_SYMBOL_EXPORT int roll_rate_plant_output_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
-  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 2*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* roll_rate_plant_step:(x[2],u,h,p[3])->(x_next[2]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[2]? arg[2][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[3]? arg[3][0] : 0;
+  a04=(a03*a00);
+  a05=arg[3]? arg[3][1] : 0;
+  a06=(a05*a00);
+  a07=casadi_fabs(a00);
+  a06=(a06*a07);
+  a04=(a04-a06);
+  a06=1.5000000000000000e+00;
+  a07=arg[0]? arg[0][1] : 0;
+  a08=(a06*a07);
+  a04=(a04+a08);
+  a08=arg[3]? arg[3][2] : 0;
+  a09=arg[1]? arg[1][0] : 0;
+  a10=(a08*a09);
+  a04=(a04+a10);
+  a10=2.;
+  a11=(a01/a10);
+  a12=(a11*a04);
+  a12=(a00+a12);
+  a13=(a03*a12);
+  a14=(a05*a12);
+  a15=casadi_fabs(a12);
+  a14=(a14*a15);
+  a13=(a13-a14);
+  a14=-5.0000000000000000e-01;
+  a15=(a14*a07);
+  a16=2.9999999999999999e-01;
+  a17=(a16*a00);
+  a15=(a15+a17);
+  a11=(a11*a15);
+  a11=(a07+a11);
+  a17=(a06*a11);
+  a13=(a13+a17);
+  a17=(a08*a09);
+  a13=(a13+a17);
+  a17=(2.*a13);
+  a04=(a04+a17);
+  a10=(a01/a10);
+  a13=(a10*a13);
+  a13=(a00+a13);
+  a17=(a03*a13);
+  a18=(a05*a13);
+  a19=casadi_fabs(a13);
+  a18=(a18*a19);
+  a17=(a17-a18);
+  a11=(a14*a11);
+  a12=(a16*a12);
+  a11=(a11+a12);
+  a10=(a10*a11);
+  a10=(a07+a10);
+  a12=(a06*a10);
+  a17=(a17+a12);
+  a12=(a08*a09);
+  a17=(a17+a12);
+  a12=(2.*a17);
+  a04=(a04+a12);
+  a17=(a01*a17);
+  a17=(a00+a17);
+  a03=(a03*a17);
+  a05=(a05*a17);
+  a12=casadi_fabs(a17);
+  a05=(a05*a12);
+  a03=(a03-a05);
+  a10=(a14*a10);
+  a13=(a16*a13);
+  a10=(a10+a13);
+  a01=(a01*a10);
+  a01=(a07+a01);
+  a06=(a06*a01);
+  a03=(a03+a06);
+  a08=(a08*a09);
+  a03=(a03+a08);
+  a04=(a04+a03);
+  a04=(a02*a04);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][0]=a00;
+  a11=(2.*a11);
+  a15=(a15+a11);
+  a10=(2.*a10);
+  a15=(a15+a10);
+  a14=(a14*a01);
+  a16=(a16*a17);
+  a14=(a14+a16);
+  a15=(a15+a14);
+  a02=(a02*a15);
+  a07=(a07+a02);
+  if (res[0]!=0) res[0][1]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f2(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_step_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void roll_rate_plant_step_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void roll_rate_plant_step_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void roll_rate_plant_step_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_step_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_step_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real roll_rate_plant_step_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* roll_rate_plant_step_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "u";
+    case 2: return "h";
+    case 3: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* roll_rate_plant_step_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_step_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s2;
+    case 2: return casadi_s2;
+    case 3: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_step_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* roll_rate_plant_actuated_step:(x[2],a[2],u,h,p[3],act[2])->(x_next[2],a_next[2]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26;
+  a00=arg[0]? arg[0][0] : 0;
+  a01=arg[3]? arg[3][0] : 0;
+  a02=6.;
+  a02=(a01/a02);
+  a03=arg[4]? arg[4][0] : 0;
+  a04=(a03*a00);
+  a05=arg[4]? arg[4][1] : 0;
+  a06=(a05*a00);
+  a07=casadi_fabs(a00);
+  a06=(a06*a07);
+  a04=(a04-a06);
+  a06=1.5000000000000000e+00;
+  a07=arg[0]? arg[0][1] : 0;
+  a08=(a06*a07);
+  a04=(a04+a08);
+  a08=arg[4]? arg[4][2] : 0;
+  a09=arg[1]? arg[1][0] : 0;
+  a10=(a08*a09);
+  a04=(a04+a10);
+  a10=2.;
+  a11=(a01/a10);
+  a12=(a11*a04);
+  a12=(a00+a12);
+  a13=(a03*a12);
+  a14=(a05*a12);
+  a15=casadi_fabs(a12);
+  a14=(a14*a15);
+  a13=(a13-a14);
+  a14=-5.0000000000000000e-01;
+  a15=(a14*a07);
+  a16=2.9999999999999999e-01;
+  a17=(a16*a00);
+  a15=(a15+a17);
+  a17=(a11*a15);
+  a17=(a07+a17);
+  a18=(a06*a17);
+  a13=(a13+a18);
+  a18=arg[1]? arg[1][1] : 0;
+  a19=(a11*a18);
+  a19=(a09+a19);
+  a20=(a08*a19);
+  a13=(a13+a20);
+  a20=(2.*a13);
+  a04=(a04+a20);
+  a10=(a01/a10);
+  a13=(a10*a13);
+  a13=(a00+a13);
+  a20=(a03*a13);
+  a21=(a05*a13);
+  a22=casadi_fabs(a13);
+  a21=(a21*a22);
+  a20=(a20-a21);
+  a17=(a14*a17);
+  a12=(a16*a12);
+  a17=(a17+a12);
+  a12=(a10*a17);
+  a12=(a07+a12);
+  a21=(a06*a12);
+  a20=(a20+a21);
+  a21=arg[5]? arg[5][0] : 0;
+  a22=casadi_sq(a21);
+  a23=arg[2]? arg[2][0] : 0;
+  a24=(a23-a09);
+  a22=(a22*a24);
+  a24=arg[5]? arg[5][1] : 0;
+  a25=(2.*a24);
+  a25=(a25*a21);
+  a25=(a25*a18);
+  a22=(a22-a25);
+  a11=(a11*a22);
+  a11=(a18+a11);
+  a25=(a10*a11);
+  a25=(a09+a25);
+  a26=(a08*a25);
+  a20=(a20+a26);
+  a26=(2.*a20);
+  a04=(a04+a26);
+  a20=(a01*a20);
+  a20=(a00+a20);
+  a03=(a03*a20);
+  a05=(a05*a20);
+  a26=casadi_fabs(a20);
+  a05=(a05*a26);
+  a03=(a03-a05);
+  a12=(a14*a12);
+  a13=(a16*a13);
+  a12=(a12+a13);
+  a13=(a01*a12);
+  a13=(a07+a13);
+  a06=(a06*a13);
+  a03=(a03+a06);
+  a06=casadi_sq(a21);
+  a19=(a23-a19);
+  a06=(a06*a19);
+  a19=(2.*a24);
+  a19=(a19*a21);
+  a19=(a19*a11);
+  a06=(a06-a19);
+  a10=(a10*a06);
+  a10=(a18+a10);
+  a19=(a01*a10);
+  a19=(a09+a19);
+  a08=(a08*a19);
+  a03=(a03+a08);
+  a04=(a04+a03);
+  a04=(a02*a04);
+  a00=(a00+a04);
+  if (res[0]!=0) res[0][0]=a00;
+  a17=(2.*a17);
+  a15=(a15+a17);
+  a12=(2.*a12);
+  a15=(a15+a12);
+  a14=(a14*a13);
+  a16=(a16*a20);
+  a14=(a14+a16);
+  a15=(a15+a14);
+  a15=(a02*a15);
+  a07=(a07+a15);
+  if (res[0]!=0) res[0][1]=a07;
+  a11=(2.*a11);
+  a11=(a18+a11);
+  a07=(2.*a10);
+  a11=(a11+a07);
+  a07=casadi_sq(a21);
+  a25=(a23-a25);
+  a07=(a07*a25);
+  a25=(2.*a24);
+  a25=(a25*a21);
+  a25=(a25*a10);
+  a07=(a07-a25);
+  a01=(a01*a07);
+  a01=(a18+a01);
+  a11=(a11+a01);
+  a11=(a02*a11);
+  a09=(a09+a11);
+  if (res[1]!=0) res[1][0]=a09;
+  a06=(2.*a06);
+  a22=(a22+a06);
+  a07=(2.*a07);
+  a22=(a22+a07);
+  a07=casadi_sq(a21);
+  a23=(a23-a19);
+  a07=(a07*a23);
+  a24=(2.*a24);
+  a24=(a24*a21);
+  a24=(a24*a01);
+  a07=(a07-a24);
+  a22=(a22+a07);
+  a02=(a02*a22);
+  a18=(a18+a02);
+  if (res[1]!=0) res[1][1]=a18;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_actuated_step(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_actuated_step_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void roll_rate_plant_actuated_step_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void roll_rate_plant_actuated_step_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void roll_rate_plant_actuated_step_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_actuated_step_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int roll_rate_plant_actuated_step_n_out(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_real roll_rate_plant_actuated_step_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* roll_rate_plant_actuated_step_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "x";
+    case 1: return "a";
+    case 2: return "u";
+    case 3: return "h";
+    case 4: return "p";
+    case 5: return "act";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* roll_rate_plant_actuated_step_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "x_next";
+    case 1: return "a_next";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_actuated_step_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s2;
+    case 3: return casadi_s2;
+    case 4: return casadi_s1;
+    case 5: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* roll_rate_plant_actuated_step_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_actuated_step_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 2;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int roll_rate_plant_actuated_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 2*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -6,17 +6,27 @@
 
 #include "roll_rate_sim.h"
 
-/* Work arrays of the CasADi functions, sized from their generated *_SZ_* numbers
- * (C99 has no zero-length arrays: at least one entry). */
-#define ROLL_RATE_PLANT_IW ((roll_rate_plant_SZ_IW > 0) ? roll_rate_plant_SZ_IW : 1)
-#define ROLL_RATE_PLANT_W ((roll_rate_plant_SZ_W > 0) ? roll_rate_plant_SZ_W : 1)
-#define ROLL_RATE_OUTPUT_IW ((roll_rate_plant_output_SZ_IW > 0) ? roll_rate_plant_output_SZ_IW : 1)
-#define ROLL_RATE_OUTPUT_W ((roll_rate_plant_output_SZ_W > 0) ? roll_rate_plant_output_SZ_W : 1)
+/* The CasADi functions of the plant, called through one routine with work arrays sized
+ * for the largest of them (from their generated *_SZ_* numbers; C99 has no zero-length
+ * arrays, so at least one entry). */
+#define ROLL_RATE_MAX2(a, b) (((a) > (b)) ? (a) : (b))
+#define ROLL_RATE_PLANT_IW ROLL_RATE_MAX2(1, ROLL_RATE_MAX2(ROLL_RATE_MAX2(roll_rate_plant_SZ_IW, roll_rate_plant_output_SZ_IW), ROLL_RATE_MAX2(roll_rate_plant_step_SZ_IW, roll_rate_plant_actuated_step_SZ_IW)))
+#define ROLL_RATE_PLANT_W ROLL_RATE_MAX2(1, ROLL_RATE_MAX2(ROLL_RATE_MAX2(roll_rate_plant_SZ_W, roll_rate_plant_output_SZ_W), ROLL_RATE_MAX2(roll_rate_plant_step_SZ_W, roll_rate_plant_actuated_step_SZ_W)))
+#define ROLL_RATE_PLANT_ARG ROLL_RATE_MAX2(ROLL_RATE_MAX2(roll_rate_plant_SZ_ARG, roll_rate_plant_output_SZ_ARG), ROLL_RATE_MAX2(roll_rate_plant_step_SZ_ARG, roll_rate_plant_actuated_step_SZ_ARG))
+#define ROLL_RATE_PLANT_RES ROLL_RATE_MAX2(ROLL_RATE_MAX2(roll_rate_plant_SZ_RES, roll_rate_plant_output_SZ_RES), ROLL_RATE_MAX2(roll_rate_plant_step_SZ_RES, roll_rate_plant_actuated_step_SZ_RES))
 
 /* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char roll_rate_assert_plant_tables[((roll_rate_plant_SZ_ARG >= 2) && (roll_rate_plant_SZ_RES >= 3)) ? 1 : -1];
-typedef char roll_rate_assert_output_tables[((roll_rate_plant_output_SZ_ARG >= 1) && (roll_rate_plant_output_SZ_RES >= 2)) ? 1 : -1];
+typedef char roll_rate_assert_plant_tables[((ROLL_RATE_PLANT_ARG >= 6) && (ROLL_RATE_PLANT_RES >= 3)) ? 1 : -1];
 typedef char roll_rate_assert_norm_columns[((ROLL_RATE_W_MAX_ABS == (ROLL_RATE_W_NORM + 1)) && (ROLL_RATE_V_MAX_ABS == (ROLL_RATE_V_NORM + 1))) ? 1 : -1];
+
+typedef int (*roll_rate_casadi_function)(const casadi_real** arg, casadi_real** res,
+    casadi_int* iw, casadi_real* w, int mem);
+
+static int call_casadi(roll_rate_casadi_function fn, const casadi_real** arg, casadi_real** res) {
+  casadi_int iw[ROLL_RATE_PLANT_IW];
+  casadi_real w[ROLL_RATE_PLANT_W];
+  return fn(arg, res, iw, w, 0);
+}
 
 /* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
 static double actuator_apply(double command, double position, double magnitude, double rate,
@@ -41,29 +51,92 @@ static double actuator_apply(double command, double position, double magnitude, 
   return achieved;
 }
 
-static int call_output(const double* x, double* y, double* ybar) {
-  const casadi_real* arg[roll_rate_plant_output_SZ_ARG];
-  casadi_real* res[roll_rate_plant_output_SZ_RES];
-  casadi_int iw[ROLL_RATE_OUTPUT_IW];
-  casadi_real w[ROLL_RATE_OUTPUT_W];
+/* (y, ybar) at plant state x */
+static int call_output(const double* x, const double* p, double* y, double* ybar) {
+  const casadi_real* arg[ROLL_RATE_PLANT_ARG];
+  casadi_real* res[ROLL_RATE_PLANT_RES];
   arg[0] = x;
+  arg[1] = p;
   res[0] = y;
   res[1] = ybar;
-  return roll_rate_plant_output(arg, res, iw, w, 0);
+  return call_casadi(roll_rate_plant_output, arg, res);
 }
 
-static int call_plant(const double* x, const double* inputs, double* x_next, double* y,
-    double* ybar) {
-  const casadi_real* arg[roll_rate_plant_SZ_ARG];
-  casadi_real* res[roll_rate_plant_SZ_RES];
-  casadi_int iw[ROLL_RATE_PLANT_IW];
-  casadi_real w[ROLL_RATE_PLANT_W];
-  arg[0] = x;
-  arg[1] = inputs;
-  res[0] = x_next;
-  res[1] = y;
-  res[2] = ybar;
-  return roll_rate_plant(arg, res, iw, w, 0);
+/* One plant step of length h with input u; an unmodelled actuator (a: position, rate) in
+ * series when its bandwidth is > 0. x (and a) are updated in place. */
+static int plant_piece(double* x, double* a, double u, double h, const double* p,
+    const roll_rate_run_settings* s) {
+  const casadi_real* arg[ROLL_RATE_PLANT_ARG];
+  casadi_real* res[ROLL_RATE_PLANT_RES];
+  double x_next[ROLL_RATE_NX_PLANT];
+  double a_next[2];
+  double act[2];
+  int flag;
+  act[0] = s->actuator_bandwidth;
+  act[1] = s->actuator_damping;
+  if (s->actuator_bandwidth > 0.0) {
+    arg[0] = x;
+    arg[1] = a;
+    arg[2] = &u;
+    arg[3] = &h;
+    arg[4] = p;
+    arg[5] = act;
+    res[0] = x_next;
+    res[1] = a_next;
+    flag = call_casadi(roll_rate_plant_actuated_step, arg, res);
+    (void) memcpy(a, a_next, sizeof a_next);
+  } else {
+    arg[0] = x;
+    arg[1] = &u;
+    arg[2] = &h;
+    arg[3] = p;
+    res[0] = x_next;
+    flag = call_casadi(roll_rate_plant_step, arg, res);
+  }
+  (void) memcpy(x, x_next, sizeof x_next);
+  return flag;
+}
+
+/* The plant over one sample. line[0..SUBSTEPS-1] are the inputs of its substeps, before the
+ * input of the substep before. The fast path (a whole-substep delay, no actuator model) is
+ * one call of NAME_plant; otherwise substep by substep, a fractional delay splitting each
+ * substep at the instant the delayed input changes: the same operations, so the same
+ * numbers when the fraction is 0. */
+static int plant_sample(double* x, double* a, const double* line, double before,
+    const double* p, const roll_rate_run_settings* s, double* y, double* ybar) {
+  int flag = 0;
+  if ((s->delay_fraction == 0.0) && (s->actuator_bandwidth == 0.0)) {
+    const casadi_real* arg[ROLL_RATE_PLANT_ARG];
+    casadi_real* res[ROLL_RATE_PLANT_RES];
+    double x_next[ROLL_RATE_NX_PLANT];
+    arg[0] = x;
+    arg[1] = line;
+    arg[2] = p;
+    res[0] = x_next;
+    res[1] = y;
+    res[2] = ybar;
+    flag = call_casadi(roll_rate_plant, arg, res);
+    (void) memcpy(x, x_next, sizeof x_next);
+  } else {
+    const double h = s->sample_time / (double) ROLL_RATE_SUBSTEPS;
+    const double first = s->delay_fraction * h;
+    const double second = h - first;
+    long long j;
+    for (j = 0; (j < ROLL_RATE_SUBSTEPS) && (flag == 0); ++j) {
+      if (s->delay_fraction > 0.0) {
+        flag = plant_piece(x, a, (j == 0) ? before : line[j - 1], first, p, s);
+        if (flag == 0) {
+          flag = plant_piece(x, a, line[j], second, p, s);
+        }
+      } else {
+        flag = plant_piece(x, a, line[j], h, p, s);
+      }
+    }
+    if (flag == 0) {
+      flag = call_output(x, p, y, ybar);
+    }
+  }
+  return flag;
 }
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
@@ -93,6 +166,14 @@ static int settings_ok(const roll_rate_run_settings* s) {
   if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
     ok = 0;
   }
+  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
+      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0)
+      || (s->actuator_damping < 0.0)) {
+    ok = 0;
+  }
+  if (!((s->delay_fraction >= 0.0) && (s->delay_fraction < 1.0))) {
+    ok = 0;
+  }
   if ((s->delay_substeps < 0) || (s->delay_substeps > ROLL_RATE_MAX_DELAY)) {
     ok = 0;
   }
@@ -100,20 +181,22 @@ static int settings_ok(const roll_rate_run_settings* s) {
 }
 
 static roll_rate_driver_status one_run(long long n_steps, const double* plant_x0,
-    const double* state0, const double* params, const double* y_c, const double* noise,
-    const roll_rate_run_settings* settings, double* out_y, double* out_delta_c,
-    double* out_delta_applied, double* out_diag, double* out_norms, double* out_state) {
+    const double* plant_p, const double* state0, const double* params, const double* y_c,
+    const double* noise, const roll_rate_run_settings* settings, double* out_y,
+    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
+    double* out_state) {
   roll_rate_driver_status status = ROLL_RATE_OK;
   if (settings_ok(settings) == 0) {
     status = ROLL_RATE_ERR_SETTINGS;
   } else {
     double x[ROLL_RATE_NX_PLANT];
-    double x_next[ROLL_RATE_NX_PLANT];
+    double a[2] = {0.0, 0.0};
     double state[ROLL_RATE_NX];
     double state_next[ROLL_RATE_NX];
     double ybar[ROLL_RATE_NYBAR + 1];
     double ybar_meas[ROLL_RATE_NYBAR + 1];
     double line[ROLL_RATE_MAX_DELAY + ROLL_RATE_SUBSTEPS];
+    double before = 0.0;
     double y = 0.0;
     double delta_c = 0.0;
     double position = 0.0;
@@ -130,7 +213,7 @@ static roll_rate_driver_status one_run(long long n_steps, const double* plant_x0
       ybar[j] = 0.0;
     }
     /* the first measurement: the outputs at the initial plant state */
-    if (call_output(x, &y, ybar) != 0) {
+    if (call_output(x, plant_p, &y, ybar) != 0) {
       status = ROLL_RATE_ERR_PLANT;
     }
     for (k = 0; (k < n_steps) && (status == ROLL_RATE_OK); ++k) {
@@ -157,12 +240,12 @@ static roll_rate_driver_status one_run(long long n_steps, const double* plant_x0
             &out_norms[(k * ROLL_RATE_NNORMS) + ROLL_RATE_V_NORM]);
         /* delay line: this sample's inputs are the first SUBSTEPS entries */
         for (j = delay; j < len; ++j) {
-          line[j] = applied + settings->input_disturbance;
+          line[j] = settings->input_gain * (applied + settings->input_disturbance);
         }
-        if (call_plant(x, line, x_next, &y, ybar) != 0) {
+        if (plant_sample(x, a, line, before, plant_p, settings, &y, ybar) != 0) {
           status = ROLL_RATE_ERR_PLANT;
         } else {
-          (void) memcpy(x, x_next, sizeof x);
+          before = line[ROLL_RATE_SUBSTEPS - 1];
           for (j = 0; (j + ROLL_RATE_SUBSTEPS) < len; ++j) {
             line[j] = line[j + ROLL_RATE_SUBSTEPS];
           }
@@ -177,16 +260,17 @@ static roll_rate_driver_status one_run(long long n_steps, const double* plant_x0
 }
 
 roll_rate_driver_status roll_rate_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* state0, const double* params, const double* y_c,
-    const double* noise, const roll_rate_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state) {
+    const double* plant_x0, const double* plant_p, const double* state0, const double* params,
+    const double* y_c, const double* noise, const roll_rate_run_settings* settings,
+    double* out_y, double* out_delta_c, double* out_delta_applied, double* out_diag,
+    double* out_norms, double* out_state) {
   long long r;
   roll_rate_driver_status status = ROLL_RATE_OK;
   for (r = 0; (r < n_runs) && (status == ROLL_RATE_OK); ++r) {
     const long long rows = r * n_steps;
     const double* run_noise = (noise != NULL) ? &noise[rows * (ROLL_RATE_NYBAR + 1)] : NULL;
-    status = one_run(n_steps, &plant_x0[r * ROLL_RATE_NX_PLANT], &state0[r * ROLL_RATE_NX],
+    status = one_run(n_steps, &plant_x0[r * ROLL_RATE_NX_PLANT], &plant_p[r * ROLL_RATE_NP_PLANT],
+        &state0[r * ROLL_RATE_NX],
         &params[r * ROLL_RATE_NP], &y_c[rows], run_noise, &settings[r], &out_y[rows],
         &out_delta_c[rows], &out_delta_applied[rows], &out_diag[rows * ROLL_RATE_NDIAG],
         &out_norms[rows * ROLL_RATE_NNORMS], &out_state[r * ROLL_RATE_NX]);

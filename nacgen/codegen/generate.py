@@ -128,6 +128,7 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
     name, fn, ts = spec.name, step.function, spec.sample_time
     sizes = interface.Sizes(nx=fn.numel_in(0), np=fn.numel_in(4), nybar=fn.numel_in(2),
                             ndiag=fn.numel_out(2), nx_plant=plant.n,
+                            np_plant=plant.n_parameters,
                             substeps=spec.plant_substeps, max_delay=MAX_DELAY_SUBSTEPS,
                             sample_time=ts, safe_command=step.safe_command)
     values = {
@@ -142,6 +143,7 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "step_start": int(round(MAIN_STEP_START / ts)), "step": repr(inputs.main_command),
         "output": inputs.output.name,
         "state0": _numbers(step.initial_state()), "params": _numbers(step.default_params),
+        "plant_params": _numbers([*plant.nominal_parameters, 0.0]),
         "magnitude": repr(spec.actuator.magnitude_limit), "rate": repr(spec.actuator.rate_limit),
         "delay": delay_substeps(plant.input_delay, ts, spec.plant_substeps),
     }
@@ -162,7 +164,9 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
     name, fn = spec.name, inputs.step.function
     plant_fns = [discrete.rk4_sample(plant, spec.sample_time, spec.plant_substeps,
                                      f"{name}_plant"),
-                 discrete.output(plant, f"{name}_plant_output")]
+                 discrete.output(plant, f"{name}_plant_output"),
+                 discrete.rk4_step(plant, f"{name}_plant_step"),
+                 discrete.rk4_actuated_step(plant, f"{name}_plant_actuated_step")]
     with tempfile.TemporaryDirectory(prefix="nacgen-gen-") as tmp:
         _casadi_c([fn, inputs.step.initial], fn.name(), tmp)
         _casadi_c(plant_fns, f"{name}_plant", tmp)

@@ -23,6 +23,10 @@ RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = (
     ("rate_limit", "double", "true actuator: |rate of the achieved command| bound, per s"),
     ("sample_time", "double", "controller sample time, s (the rate limit's step)"),
     ("input_disturbance", "double", "added to the achieved command before the delay"),
+    ("input_gain", "double", "factor on the plant's input (control effectiveness), 1"),
+    ("delay_fraction", "double", "input delay beyond delay_substeps, in substeps, [0, 1)"),
+    ("actuator_bandwidth", "double", "unmodelled 2nd-order actuator, rad/s; 0: none"),
+    ("actuator_damping", "double", "its damping ratio"),
     ("delay_substeps", "long long", "input delay in RK4 substeps, 0..MAX_DELAY"),
 )
 
@@ -46,7 +50,8 @@ class DriverError:
 DRIVER_ERRORS: tuple[DriverError, ...] = (
     DriverError(0, "OK", "success"),
     DriverError(1, "ERR_SETTINGS", "a run setting is out of range (delay_substeps outside "
-                "0..MAX_DELAY, or a limit, sample time or disturbance not finite or not > 0)"),
+                "0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not "
+                "> 0, a value not finite, a negative actuator bandwidth or damping)"),
     DriverError(2, "ERR_STEP", "the controller step returned an error"),
     DriverError(3, "ERR_PLANT", "the plant function returned an error"),
 )
@@ -74,6 +79,7 @@ class Sizes:
     nybar: int  # measured outputs besides y
     ndiag: int  # diagnostics
     nx_plant: int  # plant state
+    np_plant: int  # plant parameters
     substeps: int  # RK4 substeps per controller sample
     max_delay: int  # largest input delay, RK4 substeps
     sample_time: float  # the design's controller sample time, s
@@ -117,6 +123,7 @@ def sim_macros(design_name: str, sizes: Sizes) -> str:
     p = prefix(design_name)
     lines = ["/* sizes of the closed-loop drivers */",
              _define(f"{p}_NX_PLANT", sizes.nx_plant, "plant state entries"),
+             _define(f"{p}_NP_PLANT", sizes.np_plant, "plant parameters (runtime inputs)"),
              _define(f"{p}_SUBSTEPS", sizes.substeps, "RK4 substeps per controller sample"),
              _define(f"{p}_MAX_DELAY", sizes.max_delay, "largest input delay, RK4 substeps"),
              _define(f"{p}_NNORMS", len(NORMS), "columns of out_norms"),

@@ -59,6 +59,8 @@ def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: Contr
         "spec": _spec_dict(spec),
         "plant": {"name": plant.name, "n": plant.n, "input_delay": plant.input_delay,
                   "state_names": list(plant.state_names), "output": _signal(output),
+                  "parameter_names": list(plant.parameter_names),
+                  "parameter_nominal": _matrix(plant.nominal_parameters),
                   "input": _signal(plant.input_signal)},
         "g_d": {"num": _matrix(np.ravel(lin.g_d.num[0][0])),
                 "den": _matrix(np.ravel(lin.g_d.den[0][0]))},

@@ -28,9 +28,23 @@ MAX_COUNT = 2 ** 40
 
 
 class RunSettings(ctypes.Structure):
-    """``NAME_run_settings`` of the generated header: one closed-loop run's settings."""
+    """``NAME_run_settings`` of the generated header: one closed-loop run's settings.
+
+    Keyword arguments only; ``input_gain`` defaults to 1, the delay fraction and the
+    unmodelled actuator to 0 (none).
+    """
 
     _fields_ = [(name, _CTYPES[ctype]) for name, ctype, _ in RUN_SETTINGS_FIELDS]
+    _DEFAULTS = {"input_gain": 1.0, "delay_fraction": 0.0, "actuator_bandwidth": 0.0,
+                 "actuator_damping": 0.0, "input_disturbance": 0.0}
+
+    def __init__(self, **values):
+        known = [name for name, _ in self._fields_]
+        unknown = sorted(set(values) - set(known))
+        missing = [n for n in known if n not in values and n not in self._DEFAULTS]
+        if unknown or missing:
+            raise NacgenError(f"RunSettings: unknown {unknown}, missing {missing}")
+        super().__init__(**{**self._DEFAULTS, **values})
 
 
 _NORM_COLUMN = {name: i for i, (name, _) in enumerate(NORMS)}
@@ -68,21 +82,25 @@ class CompiledDrivers:
         Prefix of the driver symbols.
     n_plant : int
         Plant order (the plant state of every run).
+    n_plant_params : int
+        Number of the plant's physical parameters.
     """
 
-    def __init__(self, step: CompiledFunction, design_name: str, n_plant: int):
+    def __init__(self, step: CompiledFunction, design_name: str, n_plant: int,
+                 n_plant_params: int):
         lib = step.lib
         self.library: Path = step.library
         self.nx, _, self.n_ybar, _, self.np_ = step.sizes_in
         self.n_diag = step.outputs[2].size
         self.n_plant = n_plant
+        self.n_plant_params = n_plant_params
         try:
             self._sim = getattr(lib, f"{design_name}_sim")
             self._loop = getattr(lib, f"{design_name}_step_loop")
             self._batch = getattr(lib, f"{design_name}_step_batch")
         except AttributeError as exc:
             raise BuildError(f"{self.library.name} lacks the drivers ({exc})") from None
-        self._sim.argtypes = ([_ll, _ll] + [_real_p] * 5 + [ctypes.POINTER(RunSettings)]
+        self._sim.argtypes = ([_ll, _ll] + [_real_p] * 6 + [ctypes.POINTER(RunSettings)]
                               + [_real_p] * 6)
         self._loop.argtypes = [_ll, _real_p, ctypes.c_double, _real_p, ctypes.c_double, _real_p,
                                _real_p]
@@ -95,13 +113,14 @@ class CompiledDrivers:
         if code != 0:
             raise BuildError(f"{what} returned error code {code} ({driver_error_message(code)})")
 
-    def sim(self, plant_x0, state0, params, y_c, settings: list[RunSettings], noise=None
-            ) -> SimResult:
+    def sim(self, plant_x0, plant_params, state0, params, y_c, settings: list[RunSettings],
+            noise=None) -> SimResult:
         """n independent closed-loop runs of ``y_c.shape[1]`` steps; arrays per run in rows.
 
         Parameters
         ----------
-        plant_x0, state0, params : array (n, NX_PLANT), (n, NX), (n, NP)
+        plant_x0, plant_params, state0, params : array (n, NX_PLANT), (n, NP_PLANT), (n, NX),
+            (n, NP)
         y_c : array (n, m)
             The command of every run at every sample.
         settings : list of RunSettings
@@ -121,6 +140,9 @@ class CompiledDrivers:
         n_runs, n_steps = (as_count("runs", y_c.shape[0], MAX_COUNT),
                            as_count("steps", y_c.shape[1], MAX_COUNT))
         plant_x0 = as_input("plant_x0", plant_x0, (n_runs, self.n_plant))
+        plant_params = as_input("plant_params", plant_params, (n_runs, self.n_plant_params))
+        if self.n_plant_params == 0:
+            plant_params = np.zeros((n_runs, 1))  # a valid pointer for the C
         state0 = as_input("state0", state0, (n_runs, self.nx))
         params = as_input("params", params, (n_runs, self.np_))
         if noise is not None:
@@ -132,7 +154,8 @@ class CompiledDrivers:
         out = SimResult(np.zeros((n_runs, n_steps)), np.zeros((n_runs, n_steps)),
                         np.zeros((n_runs, n_steps)), np.zeros((n_runs, n_steps, self.n_diag)),
                         np.zeros((n_runs, n_steps, len(NORMS))), np.zeros((n_runs, self.nx)))
-        code = self._sim(n_runs, n_steps, _ptr(plant_x0), _ptr(state0), _ptr(params), _ptr(y_c),
+        code = self._sim(n_runs, n_steps, _ptr(plant_x0), _ptr(plant_params), _ptr(state0),
+                         _ptr(params), _ptr(y_c),
                          _ptr(noise), table, _ptr(out.y), _ptr(out.delta_c),
                          _ptr(out.delta_applied), _ptr(out.diag), _ptr(out.norms),
                          _ptr(out.state))

@@ -97,6 +97,19 @@ class Plant:
         radians, shown in degrees) with a deprecation warning.
     input : Signal, optional
         Name and unit shown of u (default: ``u``, no unit).
+    parameters : casadi.SX, optional
+        Symbols of the true plant's physical parameters (p x 1) that ``xdot``,
+        ``y`` and ``ybar`` may depend on: the entries a Monte Carlo campaign
+        varies (``[uncertainty]`` of the design file). They are runtime inputs of
+        the generated plant C. Distinct from the designer's estimates
+        (:class:`ApproximateModel` ``parameters``, e.g. ``M_q_hat``).
+    parameter_names : tuple of str
+        One name per parameter (``M_q``, ``tau``).
+    parameter_nominal : tuple of float
+        Their nominal (true) values, used when a run does not vary them.
+
+    A linear plant can be given as a ``control.StateSpace``:
+    :meth:`from_state_space`.
     """
 
     name: str
@@ -109,6 +122,51 @@ class Plant:
     input_delay: float
     output: Signal | None = None
     input: Signal | None = None
+    parameters: ca.SX | None = None
+    parameter_names: tuple[str, ...] = ()
+    parameter_nominal: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        n_p = 0 if self.parameters is None else int(self.parameters.numel())
+        if not (n_p == len(self.parameter_names) == len(self.parameter_nominal)):
+            raise DesignCheckError(f"plant {self.name!r}: {n_p} parameters, "
+                                   f"{len(self.parameter_names)} names and "
+                                   f"{len(self.parameter_nominal)} nominal values")
+        if len(set(self.parameter_names)) != n_p:
+            raise DesignCheckError(f"plant {self.name!r}: parameter names repeat")
+        if not all(math.isfinite(v) for v in self.parameter_nominal):
+            raise DesignCheckError(f"plant {self.name!r}: a nominal parameter is not finite")
+
+    @classmethod
+    def from_state_space(cls, name: str, system, input_delay: float = 0.0,
+                         output: Signal | None = None, input: Signal | None = None,
+                         state_names: tuple[str, ...] | None = None) -> Plant:
+        """A linear plant ``x' = A x + B u``, ``[y; ybar] = C x`` from a ``control.StateSpace``.
+
+        The first output is the controlled output y, the others are ybar; D must be
+        zero (relative degree >= 1) and the system continuous and single-input.
+
+        Raises
+        ------
+        DesignCheckError
+            A discrete system, several inputs, or a direct feedthrough.
+        """
+        if getattr(system, "dt", 0) not in (0, None):
+            raise DesignCheckError(f"plant {name!r}: the state space is discrete (dt = "
+                                   f"{system.dt}); give the continuous one")
+        a, b, c, d = (np.asarray(m, dtype=float) for m in (system.A, system.B, system.C,
+                                                            system.D))
+        if b.shape[1] != 1:
+            raise DesignCheckError(f"plant {name!r}: {b.shape[1]} inputs; nacgen's plants "
+                                   "are single-input")
+        if np.any(d != 0):
+            raise DesignCheckError(f"plant {name!r}: D is not zero (relative degree 0)")
+        x, u = ca.SX.sym("x", a.shape[0]), ca.SX.sym("u")
+        xdot = ca.mtimes(ca.DM(a), x) + ca.DM(b) * u
+        outputs = ca.mtimes(ca.DM(c), x)
+        names = state_names or tuple(f"x{i}" for i in range(a.shape[0]))
+        return cls(name, x, u, xdot, outputs[0], outputs[1:], names, input_delay,
+                   output=output, input=input)
 
     @property
     def output_signal(self) -> Signal:
@@ -136,29 +194,58 @@ class Plant:
         """Number of measured outputs besides y."""
         return int(self.ybar.numel())
 
+    @property
+    def p(self) -> ca.SX:
+        """The parameter symbols (p x 1; 0 x 1 when the plant declares none)."""
+        return ca.SX(0, 1) if self.parameters is None else self.parameters
+
+    @property
+    def n_parameters(self) -> int:
+        """Number of physical parameters."""
+        return int(self.p.numel())
+
+    @property
+    def nominal_parameters(self) -> np.ndarray:
+        """The parameters' nominal values."""
+        return np.array(self.parameter_nominal, dtype=float)
+
     def dynamics_function(self) -> ca.Function:
-        """``f(x, u) -> xdot`` as a CasADi Function."""
-        return ca.Function("f", [self.x, self.u], [self.xdot], ["x", "u"], ["xdot"])
+        """``f(x, u, p) -> xdot`` as a CasADi Function."""
+        return ca.Function("f", [self.x, self.u, self.p], [self.xdot], ["x", "u", "p"],
+                           ["xdot"])
 
     def output_function(self) -> ca.Function:
-        """``(x) -> (y, ybar)`` as a CasADi Function."""
-        return ca.Function("g", [self.x], [self.y, self.ybar], ["x"], ["y", "ybar"])
+        """``(x, p) -> (y, ybar)`` as a CasADi Function."""
+        return ca.Function("g", [self.x, self.p], [self.y, self.ybar], ["x", "p"],
+                           ["y", "ybar"])
+
+    def outputs_at(self, x, p=None) -> tuple[float, np.ndarray]:
+        """``(y, ybar)`` at state x (nominal parameters by default), as floats."""
+        p = self.nominal_parameters if p is None else p
+        y, ybar = self.output_function()(x, p)
+        return float(y), np.array(ybar, dtype=float).ravel()
+
+    def nominal(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """``(xdot, y, ybar)`` with the parameters at their nominal values."""
+        values = ca.DM(self.nominal_parameters)
+        return tuple(ca.substitute(e, self.p, values) for e in (self.xdot, self.y, self.ybar))
 
     def lie_derivatives(self, order: int) -> list[ca.SX]:
-        """``[y, y', ..., y^(order)]`` along f, each as an SX expression (2), (5)."""
-        derivs = [self.y]
+        """``[y, y', ..., y^(order)]`` along f at the nominal parameters (2), (5)."""
+        xdot, y, _ = self.nominal()
+        derivs = [y]
         for _ in range(order):
-            derivs.append(ca.jtimes(derivs[-1], self.x, self.xdot))
+            derivs.append(ca.jtimes(derivs[-1], self.x, xdot))
         return derivs
 
     def linearization(self, x0: np.ndarray | None = None, u0: float = 0.0):
-        """Jacobians ``(A, B, C)`` of f and g at (x0, u0), as numpy arrays."""
+        """Jacobians ``(A, B, C)`` of f and g at (x0, u0) and the nominal parameters."""
         x0 = np.zeros(self.n) if x0 is None else np.asarray(x0, dtype=float)
+        xdot, y, _ = self.nominal()
         jac = ca.Function(
             "lin",
             [self.x, self.u],
-            [ca.jacobian(self.xdot, self.x), ca.jacobian(self.xdot, self.u),
-             ca.jacobian(self.y, self.x)],
+            [ca.jacobian(xdot, self.x), ca.jacobian(xdot, self.u), ca.jacobian(y, self.x)],
         )
         a, b, c = jac(x0, u0)
         return np.array(a), np.array(b), np.array(c)

@@ -52,6 +52,7 @@ class CRunner:
             start = time.perf_counter()
             out = self.drivers.sim(
                 plant_x0=np.stack([r.plant_x0 for r in group]),
+                plant_params=np.stack([r.plant_params for r in group]),
                 state0=np.stack([r.state0 for r in group]),
                 params=np.stack([r.params for r in group]),
                 y_c=np.stack([r.y_c for r in group]),
@@ -70,6 +71,8 @@ class CRunner:
     def settings(self, run: RunSetup) -> RunSettings:
         """The driver's run settings (actuator, delay, sample time, disturbance) of a run."""
         return RunSettings(magnitude_limit=run.magnitude_limit, rate_limit=run.rate_limit,
-                           delay_substeps=run.delay_substeps,
+                           delay_substeps=run.delay_substeps, delay_fraction=run.delay_fraction,
                            sample_time=self.spec.sample_time,
-                           input_disturbance=run.input_disturbance)
+                           input_disturbance=run.input_disturbance, input_gain=run.input_gain,
+                           actuator_bandwidth=run.actuator_bandwidth,
+                           actuator_damping=run.actuator_damping)

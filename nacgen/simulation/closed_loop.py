@@ -8,10 +8,9 @@ import numpy as np
 
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
 from nacgen.design.spec import DesignSpec
-from nacgen.plant.discrete import rk4_sample
 from nacgen.plant.model import Plant
 from nacgen.simulation.history import History
-from nacgen.simulation.plant_sim import Actuator, DelayLine
+from nacgen.simulation.plant_sim import Actuator, DelayLine, SampledPlant
 from nacgen.simulation.scenarios import Scenario
 from nacgen.simulation.setup import RunSetup, run_setup
 
@@ -30,7 +29,7 @@ class PythonRunner:
     def __init__(self, spec: DesignSpec, plant: Plant, step: ControllerStep, backend):
         self.spec, self.plant, self.step, self.backend = spec, plant, step, backend
         self.name = backend.name
-        self._plant_fn = rk4_sample(plant, spec.sample_time, spec.plant_substeps)
+        self._plant = SampledPlant(plant, spec.sample_time, spec.plant_substeps)
 
     def run(self, scenarios: list[Scenario]) -> list[History]:
         """One History per scenario, in order."""
@@ -45,8 +44,8 @@ class PythonRunner:
         actuator = Actuator(run.magnitude_limit, run.rate_limit, ts)
         sl = self.step.state_layout.slices()
         x, state, params, noise = run.plant_x0, run.state0, run.params, run.noise
-        y, ybar = plant.output_function()(x)
-        y, ybar = float(y), np.array(ybar).ravel()
+        a = np.zeros(2)  # the unmodelled actuator's position and rate
+        y, ybar = plant.outputs_at(x, run.plant_params)
         rows = {k: np.zeros(n) for k in ("y", "delta_c", "delta_applied", "w", "v", "w_max",
                                          "v_max")}
         diags = np.zeros((n, len(DIAGNOSTICS)))
@@ -60,10 +59,8 @@ class PythonRunner:
             w, v = state[sl["W"]], state[sl["V"]]
             rows["w"][k], rows["v"][k] = np.linalg.norm(w), np.linalg.norm(v)
             rows["w_max"][k], rows["v_max"][k] = np.max(np.abs(w)), np.max(np.abs(v))
-            x_next, y_next, ybar_next = self._plant_fn(
-                x, line.push(applied + run.input_disturbance))
-            x = np.array(x_next).ravel()
-            y, ybar = float(y_next), np.array(ybar_next).ravel()
+            inputs, before = line.push(run.input_gain * (applied + run.input_disturbance))
+            x, a, y, ybar = self._plant.advance(x, a, inputs, before, run)
         wall = time.perf_counter() - start
         return History(run.t, rows["y"], run.y_c, rows["delta_c"], rows["delta_applied"],
                        diags, rows["w"], rows["v"], float(np.max(rows["w_max"])),

@@ -127,6 +127,14 @@ class Scenario:
         False for a scenario that demonstrates a failure (the hedge switched off
         under tight limits): ``nacgen validate`` then does not fail when it is
         unhealthy.
+    plant_params : dict
+        Overrides of the true plant's physical parameters by name (a number or a
+        :class:`Scale` of the nominal value).
+    input_gain : float
+        A factor on the plant's input (its control effectiveness), 1 by default.
+    actuator_bandwidth, actuator_damping : float
+        An unmodelled second-order actuator in series with the plant's input
+        (bandwidth in rad/s; 0 for none).
     """
 
     name: str
@@ -141,6 +149,10 @@ class Scenario:
     noise: Noise | None = None
     input_disturbance: float = 0.0
     expect_healthy: bool = True
+    plant_params: dict[str, float | Scale] = field(default_factory=dict)
+    input_gain: float = 1.0
+    actuator_bandwidth: float = 0.0
+    actuator_damping: float = 0.7
 
 
 def repeat(command: StepCommand, period: float, count: int) -> StepCommand:

@@ -15,7 +15,7 @@ from nacgen.compat import scale_string
 from nacgen.controller.step import ControllerStep
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import NacgenError
-from nacgen.plant.discrete import delay_substeps
+from nacgen.plant.discrete import split_delay
 from nacgen.plant.model import LEGACY_OUTPUT, Plant
 from nacgen.simulation.scenarios import Scale, Scenario
 
@@ -38,7 +38,9 @@ class RunSetup:
     y_c : ndarray
         The command at every sample (model units).
     delay_substeps : int
-        The true plant's input delay in RK4 substeps.
+        The true plant's input delay in whole RK4 substeps.
+    delay_fraction : float
+        The rest of the delay, a fraction of one substep in [0, 1).
     magnitude_limit, rate_limit : float
         The true actuator's limits (and the hedge's estimate of them).
     params : ndarray
@@ -49,8 +51,14 @@ class RunSetup:
         The controller's initial state.
     plant_x0 : ndarray
         The plant's initial state.
+    plant_params : ndarray
+        The true plant's physical parameters.
     input_disturbance : float
         Added to the achieved actuator command before the delay.
+    input_gain : float
+        Factor on the plant's input.
+    actuator_bandwidth, actuator_damping : float
+        The unmodelled actuator in series (bandwidth 0: none).
     w_bound, v_bound : float
         The norm bounds of W and V among ``params``.
     """
@@ -60,13 +68,18 @@ class RunSetup:
     t: np.ndarray
     y_c: np.ndarray
     delay_substeps: int
+    delay_fraction: float
     magnitude_limit: float
     rate_limit: float
     params: np.ndarray
     noise: np.ndarray
     state0: np.ndarray
     plant_x0: np.ndarray
+    plant_params: np.ndarray
     input_disturbance: float
+    input_gain: float
+    actuator_bandwidth: float
+    actuator_damping: float
     w_bound: float
     v_bound: float
 
@@ -110,6 +123,24 @@ def runtime_params(step: ControllerStep, scenario: Scenario) -> np.ndarray:
     return step.params(**overrides)
 
 
+def plant_parameters(plant: Plant, scenario: Scenario) -> np.ndarray:
+    """The true plant's parameters for ``scenario``: nominal, with its overrides.
+
+    Raises
+    ------
+    NacgenError
+        An override names no parameter of the plant, or has a bad value.
+    """
+    where = f"scenario {scenario.name!r}"
+    values = dict(zip(plant.parameter_names, plant.nominal_parameters, strict=True))
+    for name, value in scenario.plant_params.items():
+        if name not in values:
+            raise NacgenError(f"{where}: plant_params names {name!r}, which is not a parameter "
+                              f"of plant {plant.name!r} ({', '.join(values) or 'none'})")
+        values[name] = override_value(name, value, values[name], where)
+    return np.array(list(values.values()), dtype=float)
+
+
 def measurement_noise(scenario: Scenario, steps: int, n_ybar: int) -> np.ndarray:
     """Measurement noise, one row ``[y, ybar...]`` per sample (zeros without noise)."""
     if scenario.noise is None:
@@ -128,20 +159,24 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
         raise NacgenError(f"scenario {scenario.name!r}: {scenario.duration:g} s is {n} samples "
                           f"of {ts:g} s; a run holds 1..{MAX_RUN_STEPS}: shorten it")
     delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
+    whole, fraction = split_delay(delay, ts, subs, f"scenario {scenario.name!r}: input delay")
     limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
-    y0, _ = plant.output_function()(np.zeros(plant.n))
+    p_plant = plant_parameters(plant, scenario)
+    y0, _ = plant.outputs_at(np.zeros(plant.n), p_plant)
     t = np.arange(n) * ts
     output = plant.output if plant.output is not None else LEGACY_OUTPUT
     params = runtime_params(step, scenario)
     slices = step.param_layout.slices()
     return RunSetup(
         scenario=scenario, steps=n, t=t, y_c=scenario.command.sample(t, output),
-        delay_substeps=delay_substeps(delay, ts, subs, f"scenario {scenario.name!r}: input "
-                                      "delay"), magnitude_limit=float(limits[0]),
+        delay_substeps=whole, delay_fraction=fraction, magnitude_limit=float(limits[0]),
         rate_limit=float(limits[1]), params=params,
         noise=measurement_noise(scenario, n, plant.n_ybar),
-        state0=step.initial_state(float(y0)), plant_x0=np.zeros(plant.n),
+        state0=step.initial_state(y0), plant_x0=np.zeros(plant.n), plant_params=p_plant,
         input_disturbance=float(scenario.input_disturbance),
+        input_gain=float(scenario.input_gain),
+        actuator_bandwidth=float(scenario.actuator_bandwidth),
+        actuator_damping=float(scenario.actuator_damping),
         w_bound=float(params[slices["w_norm_bound"]][0]),
         v_bound=float(params[slices["v_norm_bound"]][0]),
     )

@@ -19,6 +19,7 @@ ${banner}
 int main(void) {
   const double state0[${P}_NX] = {${state0}};
   const double params[${P}_NP] = {${params}};
+  const double plant_p[${P}_NP_PLANT + 1] = {${plant_params}};
   double plant_x0[${P}_NX_PLANT];
   double y_c[N_STEPS];
   double out_y[N_STEPS];
@@ -35,6 +36,10 @@ int main(void) {
   settings.rate_limit = ${rate};
   settings.sample_time = ${P}_SAMPLE_TIME;
   settings.input_disturbance = 0.0;
+  settings.input_gain = 1.0;
+  settings.delay_fraction = 0.0;
+  settings.actuator_bandwidth = 0.0;
+  settings.actuator_damping = 0.0;
   settings.delay_substeps = ${delay};
   for (k = 0; k < ${P}_NX_PLANT; ++k) {
     plant_x0[k] = 0.0;
@@ -42,7 +47,8 @@ int main(void) {
   for (k = 0; k < N_STEPS; ++k) {
     y_c[k] = (k >= STEP_START) ? ${step} : 0.0;
   }
-  status = ${name}_sim(1, N_STEPS, plant_x0, state0, params, y_c, NULL, &settings, out_y,
+  status = ${name}_sim(1, N_STEPS, plant_x0, plant_p, state0, params, y_c, NULL, &settings,
+      out_y,
       out_delta_c, out_applied, out_diag, out_norms, out_state);
   if (status != ${P}_OK) {
     (void) printf("error %d\n", status);

@@ -6,17 +6,27 @@ ${banner}
 
 #include "${name}_sim.h"
 
-/* Work arrays of the CasADi functions, sized from their generated *_SZ_* numbers
- * (C99 has no zero-length arrays: at least one entry). */
-#define ${P}_PLANT_IW ((${name}_plant_SZ_IW > 0) ? ${name}_plant_SZ_IW : 1)
-#define ${P}_PLANT_W ((${name}_plant_SZ_W > 0) ? ${name}_plant_SZ_W : 1)
-#define ${P}_OUTPUT_IW ((${name}_plant_output_SZ_IW > 0) ? ${name}_plant_output_SZ_IW : 1)
-#define ${P}_OUTPUT_W ((${name}_plant_output_SZ_W > 0) ? ${name}_plant_output_SZ_W : 1)
+/* The CasADi functions of the plant, called through one routine with work arrays sized
+ * for the largest of them (from their generated *_SZ_* numbers; C99 has no zero-length
+ * arrays, so at least one entry). */
+#define ${P}_MAX2(a, b) (((a) > (b)) ? (a) : (b))
+#define ${P}_PLANT_IW ${P}_MAX2(1, ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_IW, ${name}_plant_output_SZ_IW), ${P}_MAX2(${name}_plant_step_SZ_IW, ${name}_plant_actuated_step_SZ_IW)))
+#define ${P}_PLANT_W ${P}_MAX2(1, ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_W, ${name}_plant_output_SZ_W), ${P}_MAX2(${name}_plant_step_SZ_W, ${name}_plant_actuated_step_SZ_W)))
+#define ${P}_PLANT_ARG ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_ARG, ${name}_plant_output_SZ_ARG), ${P}_MAX2(${name}_plant_step_SZ_ARG, ${name}_plant_actuated_step_SZ_ARG))
+#define ${P}_PLANT_RES ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_RES, ${name}_plant_output_SZ_RES), ${P}_MAX2(${name}_plant_step_SZ_RES, ${name}_plant_actuated_step_SZ_RES))
 
 /* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char ${name}_assert_plant_tables[((${name}_plant_SZ_ARG >= 2) && (${name}_plant_SZ_RES >= 3)) ? 1 : -1];
-typedef char ${name}_assert_output_tables[((${name}_plant_output_SZ_ARG >= 1) && (${name}_plant_output_SZ_RES >= 2)) ? 1 : -1];
+typedef char ${name}_assert_plant_tables[((${P}_PLANT_ARG >= 6) && (${P}_PLANT_RES >= 3)) ? 1 : -1];
 typedef char ${name}_assert_norm_columns[((${P}_W_MAX_ABS == (${P}_W_NORM + 1)) && (${P}_V_MAX_ABS == (${P}_V_NORM + 1))) ? 1 : -1];
+
+typedef int (*${name}_casadi_function)(const casadi_real** arg, casadi_real** res,
+    casadi_int* iw, casadi_real* w, int mem);
+
+static int call_casadi(${name}_casadi_function fn, const casadi_real** arg, casadi_real** res) {
+  casadi_int iw[${P}_PLANT_IW];
+  casadi_real w[${P}_PLANT_W];
+  return fn(arg, res, iw, w, 0);
+}
 
 /* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
 static double actuator_apply(double command, double position, double magnitude, double rate,
@@ -41,29 +51,92 @@ static double actuator_apply(double command, double position, double magnitude, 
   return achieved;
 }
 
-static int call_output(const double* x, double* y, double* ybar) {
-  const casadi_real* arg[${name}_plant_output_SZ_ARG];
-  casadi_real* res[${name}_plant_output_SZ_RES];
-  casadi_int iw[${P}_OUTPUT_IW];
-  casadi_real w[${P}_OUTPUT_W];
+/* (y, ybar) at plant state x */
+static int call_output(const double* x, const double* p, double* y, double* ybar) {
+  const casadi_real* arg[${P}_PLANT_ARG];
+  casadi_real* res[${P}_PLANT_RES];
   arg[0] = x;
+  arg[1] = p;
   res[0] = y;
   res[1] = ybar;
-  return ${name}_plant_output(arg, res, iw, w, 0);
+  return call_casadi(${name}_plant_output, arg, res);
 }
 
-static int call_plant(const double* x, const double* inputs, double* x_next, double* y,
-    double* ybar) {
-  const casadi_real* arg[${name}_plant_SZ_ARG];
-  casadi_real* res[${name}_plant_SZ_RES];
-  casadi_int iw[${P}_PLANT_IW];
-  casadi_real w[${P}_PLANT_W];
-  arg[0] = x;
-  arg[1] = inputs;
-  res[0] = x_next;
-  res[1] = y;
-  res[2] = ybar;
-  return ${name}_plant(arg, res, iw, w, 0);
+/* One plant step of length h with input u; an unmodelled actuator (a: position, rate) in
+ * series when its bandwidth is > 0. x (and a) are updated in place. */
+static int plant_piece(double* x, double* a, double u, double h, const double* p,
+    const ${name}_run_settings* s) {
+  const casadi_real* arg[${P}_PLANT_ARG];
+  casadi_real* res[${P}_PLANT_RES];
+  double x_next[${P}_NX_PLANT];
+  double a_next[2];
+  double act[2];
+  int flag;
+  act[0] = s->actuator_bandwidth;
+  act[1] = s->actuator_damping;
+  if (s->actuator_bandwidth > 0.0) {
+    arg[0] = x;
+    arg[1] = a;
+    arg[2] = &u;
+    arg[3] = &h;
+    arg[4] = p;
+    arg[5] = act;
+    res[0] = x_next;
+    res[1] = a_next;
+    flag = call_casadi(${name}_plant_actuated_step, arg, res);
+    (void) memcpy(a, a_next, sizeof a_next);
+  } else {
+    arg[0] = x;
+    arg[1] = &u;
+    arg[2] = &h;
+    arg[3] = p;
+    res[0] = x_next;
+    flag = call_casadi(${name}_plant_step, arg, res);
+  }
+  (void) memcpy(x, x_next, sizeof x_next);
+  return flag;
+}
+
+/* The plant over one sample. line[0..SUBSTEPS-1] are the inputs of its substeps, before the
+ * input of the substep before. The fast path (a whole-substep delay, no actuator model) is
+ * one call of NAME_plant; otherwise substep by substep, a fractional delay splitting each
+ * substep at the instant the delayed input changes: the same operations, so the same
+ * numbers when the fraction is 0. */
+static int plant_sample(double* x, double* a, const double* line, double before,
+    const double* p, const ${name}_run_settings* s, double* y, double* ybar) {
+  int flag = 0;
+  if ((s->delay_fraction == 0.0) && (s->actuator_bandwidth == 0.0)) {
+    const casadi_real* arg[${P}_PLANT_ARG];
+    casadi_real* res[${P}_PLANT_RES];
+    double x_next[${P}_NX_PLANT];
+    arg[0] = x;
+    arg[1] = line;
+    arg[2] = p;
+    res[0] = x_next;
+    res[1] = y;
+    res[2] = ybar;
+    flag = call_casadi(${name}_plant, arg, res);
+    (void) memcpy(x, x_next, sizeof x_next);
+  } else {
+    const double h = s->sample_time / (double) ${P}_SUBSTEPS;
+    const double first = s->delay_fraction * h;
+    const double second = h - first;
+    long long j;
+    for (j = 0; (j < ${P}_SUBSTEPS) && (flag == 0); ++j) {
+      if (s->delay_fraction > 0.0) {
+        flag = plant_piece(x, a, (j == 0) ? before : line[j - 1], first, p, s);
+        if (flag == 0) {
+          flag = plant_piece(x, a, line[j], second, p, s);
+        }
+      } else {
+        flag = plant_piece(x, a, line[j], h, p, s);
+      }
+    }
+    if (flag == 0) {
+      flag = call_output(x, p, y, ybar);
+    }
+  }
+  return flag;
 }
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
@@ -93,6 +166,14 @@ static int settings_ok(const ${name}_run_settings* s) {
   if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
     ok = 0;
   }
+  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
+      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0)
+      || (s->actuator_damping < 0.0)) {
+    ok = 0;
+  }
+  if (!((s->delay_fraction >= 0.0) && (s->delay_fraction < 1.0))) {
+    ok = 0;
+  }
   if ((s->delay_substeps < 0) || (s->delay_substeps > ${P}_MAX_DELAY)) {
     ok = 0;
   }
@@ -100,20 +181,22 @@ static int settings_ok(const ${name}_run_settings* s) {
 }
 
 static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
-    const double* state0, const double* params, const double* y_c, const double* noise,
-    const ${name}_run_settings* settings, double* out_y, double* out_delta_c,
-    double* out_delta_applied, double* out_diag, double* out_norms, double* out_state) {
+    const double* plant_p, const double* state0, const double* params, const double* y_c,
+    const double* noise, const ${name}_run_settings* settings, double* out_y,
+    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
+    double* out_state) {
   ${name}_driver_status status = ${P}_OK;
   if (settings_ok(settings) == 0) {
     status = ${P}_ERR_SETTINGS;
   } else {
     double x[${P}_NX_PLANT];
-    double x_next[${P}_NX_PLANT];
+    double a[2] = {0.0, 0.0};
     double state[${P}_NX];
     double state_next[${P}_NX];
     double ybar[${P}_NYBAR + 1];
     double ybar_meas[${P}_NYBAR + 1];
     double line[${P}_MAX_DELAY + ${P}_SUBSTEPS];
+    double before = 0.0;
     double y = 0.0;
     double delta_c = 0.0;
     double position = 0.0;
@@ -130,7 +213,7 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
       ybar[j] = 0.0;
     }
     /* the first measurement: the outputs at the initial plant state */
-    if (call_output(x, &y, ybar) != 0) {
+    if (call_output(x, plant_p, &y, ybar) != 0) {
       status = ${P}_ERR_PLANT;
     }
     for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
@@ -157,12 +240,12 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
             &out_norms[(k * ${P}_NNORMS) + ${P}_V_NORM]);
         /* delay line: this sample's inputs are the first SUBSTEPS entries */
         for (j = delay; j < len; ++j) {
-          line[j] = applied + settings->input_disturbance;
+          line[j] = settings->input_gain * (applied + settings->input_disturbance);
         }
-        if (call_plant(x, line, x_next, &y, ybar) != 0) {
+        if (plant_sample(x, a, line, before, plant_p, settings, &y, ybar) != 0) {
           status = ${P}_ERR_PLANT;
         } else {
-          (void) memcpy(x, x_next, sizeof x);
+          before = line[${P}_SUBSTEPS - 1];
           for (j = 0; (j + ${P}_SUBSTEPS) < len; ++j) {
             line[j] = line[j + ${P}_SUBSTEPS];
           }
@@ -177,16 +260,17 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
 }
 
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* state0, const double* params, const double* y_c,
-    const double* noise, const ${name}_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state) {
+    const double* plant_x0, const double* plant_p, const double* state0, const double* params,
+    const double* y_c, const double* noise, const ${name}_run_settings* settings,
+    double* out_y, double* out_delta_c, double* out_delta_applied, double* out_diag,
+    double* out_norms, double* out_state) {
   long long r;
   ${name}_driver_status status = ${P}_OK;
   for (r = 0; (r < n_runs) && (status == ${P}_OK); ++r) {
     const long long rows = r * n_steps;
     const double* run_noise = (noise != NULL) ? &noise[rows * (${P}_NYBAR + 1)] : NULL;
-    status = one_run(n_steps, &plant_x0[r * ${P}_NX_PLANT], &state0[r * ${P}_NX],
+    status = one_run(n_steps, &plant_x0[r * ${P}_NX_PLANT], &plant_p[r * ${P}_NP_PLANT],
+        &state0[r * ${P}_NX],
         &params[r * ${P}_NP], &y_c[rows], run_noise, &settings[r], &out_y[rows],
         &out_delta_c[rows], &out_delta_applied[rows], &out_diag[rows * ${P}_NDIAG],
         &out_norms[rows * ${P}_NNORMS], &out_state[r * ${P}_NX]);

@@ -7,6 +7,8 @@ ${banner}
  * ${name}_step_batch  one step of n independent controllers.
  *
  * Arrays are row-major: run (or controller) index first. Per run and step:
+ * plant_p holds the true plant's parameters of each run (${P}_NP_PLANT, names in
+ * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
  * out_y, out_delta_c, out_delta_applied (1), out_diag (${P}_NDIAG, indices
  * ${P}_DIAG_*), out_norms (${P}_NNORMS, indices ${P}_W_NORM...); out_state is
  * the final state. settings holds one ${name}_run_settings per run. noise may
@@ -27,10 +29,10 @@ ${settings_struct}
 ${error_enum}
 
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* state0, const double* params, const double* y_c,
-    const double* noise, const ${name}_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state);
+    const double* plant_x0, const double* plant_p, const double* state0, const double* params,
+    const double* y_c, const double* noise, const ${name}_run_settings* settings,
+    double* out_y, double* out_delta_c, double* out_delta_applied, double* out_diag,
+    double* out_norms, double* out_state);
 
 ${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double y,
     const double* ybar, double y_c, const double* params, double* delta_c);
