@@ -12,21 +12,45 @@ import warnings
 from pathlib import Path
 
 from nacgen import pipeline
+from nacgen.codegen.generate import RECORD_FILE
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
     NacgenError,
     NacgenWarning,
 )
-from nacgen.fileio import json_text
-from nacgen.simulation.plot import plot_runs
+from nacgen.fileio import json_text, write_folder
+from nacgen.simulation.plot import plot_runs, render_runs
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
 
 
-def _out(args) -> Path | None:
-    return Path(args.out) if getattr(args, "out", None) else None
+def _design(args) -> pipeline.PreparedDesign:
+    """The design of the command, with ``--set`` overrides applied."""
+    design = pipeline.prepare(args.design)
+    overrides = dict(getattr(args, "set", None) or [])
+    return pipeline.with_overrides(design, overrides) if overrides else design
+
+
+def _generated(args, design) -> Path:
+    """The generated folder: ``--generated``, else (generate/check) ``--out``, else the default."""
+    folder = getattr(args, "generated", None)
+    return Path(folder) if folder else pipeline.generated_dir(design)
+
+
+def assignment(text: str) -> tuple[str, float]:
+    """An argparse type: ``NAME=VALUE`` with a number."""
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    try:
+        number = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{name}: {value!r} is not a number") from None
+    if not math.isfinite(number):
+        raise argparse.ArgumentTypeError(f"{name}: {value!r} is not finite")
+    return name.strip(), number
 
 
 def default_design(folder: Path | None = None) -> Path:
@@ -49,35 +73,57 @@ def default_design(folder: Path | None = None) -> Path:
 
 def cmd_generate(args) -> int:
     design = pipeline.prepare(args.design)
-    out = pipeline.generate(design, _out(args))
+    out = pipeline.generate(design, _generated(args, design))
     print(f"wrote {out}")
     return 0
 
 
 def cmd_check(args) -> int:
     design = pipeline.prepare(args.design)
-    differing = pipeline.check(design, _out(args))
+    folder = _generated(args, design)
+    if not (folder / RECORD_FILE).is_file():
+        print(f"nacgen: {folder} holds no generated design (never generated?): run "
+              f"'nacgen generate {args.design}'", file=sys.stderr)
+        return 1
+    differing = pipeline.check(design, folder)
     if differing:
         print("nacgen: generated files differ from a fresh generation: "
-              + ", ".join(differing), file=sys.stderr)
+              + ", ".join(differing) + f" (run 'nacgen generate {args.design}')",
+              file=sys.stderr)
         return 1
-    print(f"{pipeline.generated_dir(design) if args.out is None else args.out}: up to date")
+    print(f"{folder}: up to date")
     return 0
 
 
+def _simulate_out(args) -> Path | None:
+    """simulate's results folder; 0.1's ``--out GENERATED`` moves to ``--generated``."""
+    if args.out and (Path(args.out) / RECORD_FILE).is_file() and not args.generated:
+        warnings.warn("simulate --out GENERATED_DIR is deprecated (removed in nacgen 0.3): "
+                      "use --generated; --out now names the results folder",
+                      NacgenDeprecationWarning, stacklevel=2)
+        args.generated, args.out = args.out, None
+    return Path(args.out) if args.out else None
+
+
 def cmd_simulate(args) -> int:
-    design = pipeline.prepare(args.design)
+    out = _simulate_out(args)
+    design = _design(args)
     scenario = design.scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
-    controller = pipeline.backend(design, args.backend, _out(args))
+    controller = pipeline.backend(design, args.backend, _generated(args, design))
     history, summary = pipeline.simulate(design, scenario, controller)
+    title = f"{design.spec.name}: {scenario.name}"
     if args.plot:
         plot_runs({args.backend: history}, args.plot, design.output, design.plant.input_signal,
-                  title=f"{design.spec.name}: {scenario.name}")
+                  title=title)
+    if out is not None:
+        write_folder(out, {f"{scenario.name}.png": render_runs(
+            {args.backend: history}, design.output, design.plant.input_signal, title),
+            "summary.json": json_text(summary, indent=1) + "\n"})
     if args.json:
         print(json_text(summary))
     else:
         for key, value in summary.items():
-            print(f"{key:>22}: {value}")
+            print(f"{key:>24}: {value}")
     if not summary["healthy"] and not args.allow_unhealthy:
         print(f"nacgen: unhealthy run ({scenario.name}): {'; '.join(summary['reasons'])} "
               "(--allow-unhealthy to exit 0)", file=sys.stderr)
@@ -115,8 +161,9 @@ def cmd_demo(args) -> int:
 def cmd_validate(args) -> int:
     from nacgen.validation import markdown, unexpected_failures, validate
 
-    design = pipeline.prepare(args.design)
-    rows = validate(design, args.out, duration=args.duration)
+    design = _design(args)
+    rows = validate(design, args.out, duration=args.duration,
+                    generated=_generated(args, design))
     print(markdown(rows, design.output.unit), end="")
     figures = len({r["scenario"] for r in rows}) + 1
     print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
@@ -191,12 +238,22 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("design", help="design file (TOML)")
         return p
 
+    generated_help = ("generated folder (default: <project>/generated/NAME when the design "
+                      "file is in <project>/design/ and <project>/generated exists, else "
+                      "generated/NAME next to the design file)")
+    set_help = ("override a runtime parameter's default, e.g. --set gamma_w=0.2 (the step's "
+                "gains, limits, model estimates, or the true plant's parameters); repeatable")
+
+    def with_generated(p, out_alias: bool = False):
+        flags = ("--generated", "--out") if out_alias else ("--generated",)
+        p.add_argument(*flags, dest="generated", help=generated_help)
+
     p = with_design("generate", "regenerate the C code, Function and design record")
-    p.add_argument("--out", help="output folder (default: generated/NAME beside design/)")
+    with_generated(p, out_alias=True)
     p.set_defaults(func=cmd_generate)
 
     p = with_design("check", "fail when the generated files differ from a fresh generation")
-    p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    with_generated(p, out_alias=True)
     p.set_defaults(func=cmd_check)
 
     p = with_design("simulate", "run one closed-loop scenario")
@@ -206,14 +263,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", help="write a figure to this PNG file")
-    p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    p.add_argument("--out", help="results folder: the run's figure and summary.json (a "
+                                 "generated folder here means --generated, as in nacgen 0.1)")
+    with_generated(p)
+    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
+                   help=set_help)
     p.add_argument("--allow-unhealthy", action="store_true",
                    help="exit 0 even when the run is not healthy (exploratory runs)")
     p.set_defaults(func=cmd_simulate)
 
     p = with_design("validate", "run the scenario library (NN on/off) and write figures")
-    p.add_argument("--out", default="validate-out", help="output folder")
+    p.add_argument("--out", default="validate-out", help="results folder (default: "
+                                                         "validate-out)")
     p.add_argument("--duration", type=seconds, help="cap every scenario at this many seconds")
+    with_generated(p)
+    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
+                   help=set_help)
     p.add_argument("--allow-unhealthy", action="store_true",
                    help="exit 0 even when a run expected healthy is not")
     p.set_defaults(func=cmd_validate)

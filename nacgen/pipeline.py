@@ -16,6 +16,7 @@ only holds the stages' results together for the functions below.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import importlib.util
@@ -30,7 +31,7 @@ from nacgen.codegen.generate import GenerationInputs
 from nacgen.controller import checks
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
-from nacgen.design.spec import DesignSpec, load_design
+from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
 from nacgen.native.backends import make_backend
 from nacgen.native.drivers import CompiledDrivers
@@ -200,9 +201,23 @@ def project_root(prepared: PreparedDesign) -> Path:
     return prepared.source.resolve().parent.parent
 
 
+def default_generated_dir(source: Path, name: str) -> Path:
+    """Where the generated files of a design go by default.
+
+    ``<project>/generated/<name>`` when the design file sits in a folder named
+    ``design`` whose parent holds a ``generated`` folder (the layout of this
+    repository), otherwise ``generated/<name>`` next to the design file.
+    """
+    folder = Path(source).resolve().parent
+    project = folder.parent / "generated"
+    if folder.name == "design" and project.is_dir():
+        return project / name
+    return folder / "generated" / name
+
+
 def generated_dir(prepared: PreparedDesign) -> Path:
-    """Default folder of the generated files: ``<project>/generated/<name>``."""
-    return project_root(prepared) / "generated" / prepared.spec.name
+    """Default folder of the generated files (:func:`default_generated_dir`)."""
+    return default_generated_dir(prepared.source, prepared.spec.name)
 
 
 def generate(prepared: PreparedDesign, out_dir: str | Path | None = None) -> Path:
@@ -242,6 +257,40 @@ def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None) -> Comp
     step = backend(prepared, "compiled", out_dir)
     return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n,
                            prepared.plant.n_parameters)
+
+
+def with_overrides(prepared: PreparedDesign, overrides: dict[str, float]) -> PreparedDesign:
+    """The design with other defaults of runtime parameters (no regeneration needed).
+
+    A name is a runtime parameter of the step (``gamma_w``, ``M_q_hat``...) or a
+    physical parameter of the true plant (``M_q``...); every scenario then starts
+    from these defaults (a ``Scale`` in a scenario scales the new value).
+
+    Raises
+    ------
+    NacgenError
+        An unknown name (with the closest known one), a name of both, or a value
+        the guard would reject.
+    """
+    step, plant = prepared.step, prepared.plant
+    step_names, plant_names = step.param_layout.names, plant.parameter_names
+    params, nominal = step.default_params.copy(), list(plant.parameter_nominal)
+    for name, value in overrides.items():
+        if name in step_names and name in plant_names:
+            raise NacgenError(f"--set {name}: both a runtime parameter of the step and a "
+                              "parameter of the plant")
+        if name in step_names:
+            params[step.param_layout.slices()[name]] = value
+        elif name in plant_names:
+            nominal[plant_names.index(name)] = value
+        else:
+            known = (*step_names, *plant_names)
+            raise NacgenError(f"--set {name}: no runtime parameter of that name"
+                              f"{closest(name, known)}; known: {', '.join(known)}")
+    new_step = dataclasses.replace(step, default_params=params)
+    checks.check_defaults(new_step)
+    new_plant = dataclasses.replace(plant, parameter_nominal=tuple(nominal))
+    return dataclasses.replace(prepared, step=new_step, plant=new_plant)
 
 
 def python_runner(prepared: PreparedDesign, controller) -> PythonRunner:

@@ -62,13 +62,13 @@ def markdown(rows: list[dict], unit: str = "") -> str:
 
 
 def validate(design, out_dir: str | Path, duration: float | None = None,
-             progress: bool = True) -> list[dict]:
+             progress: bool = True, generated: str | Path | None = None) -> list[dict]:
     """Run the campaign on ``design`` (a PreparedDesign) and write its files to ``out_dir``.
 
     The folder is replaced as a whole (:func:`nacgen.fileio.write_folder`), so a
     failed or interrupted campaign leaves the previous results, never partial ones.
     """
-    runner = pipeline.c_runner(design)
+    runner = pipeline.c_runner(design, pipeline.drivers(design, generated))
     plan = runs(design.scenarios, duration)
     rows, histories = [], {}
     # one C call per scenario pair (NN on and off), so the bar moves as the work does

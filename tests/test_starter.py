@@ -14,7 +14,7 @@ def test_new_design_runs_through_every_command(tmp_path):
     design = folder / "my_plant.toml"
     assert design.is_file() and (folder / "my_plant_plant.py").is_file()
     assert run("generate", design).returncode == 0
-    assert (tmp_path / "generated" / "my_plant" / "my_plant_step.c").is_file()
+    assert (folder / "generated" / "my_plant" / "my_plant_step.c").is_file()  # beside it
     assert run("check", design).returncode == 0
     proc = run("simulate", design, "--json")
     assert proc.returncode == 0, proc.stderr

@@ -52,7 +52,7 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
 }
 
 const char* pendulum_nacgen_identity(void) {
-  return "design=pendulum;record=6acd5137b8c21d0d6b4b5c11a104acdae867361d660740dca684c302ae38f695";
+  return "design=pendulum;record=4a6fee5e240d423a2aebadd81004633b66f0c14eb3757719a5f696d9154744e5";
 }
 
 int pendulum_controller_init(double y, double* state) {

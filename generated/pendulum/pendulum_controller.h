@@ -12,8 +12,8 @@
  * command; a corrupt state is re-initialised from y and the safe command
  * (PENDULUM_SAFE_COMMAND) is output. diag[PENDULUM_DIAG_STATUS] says which (PENDULUM_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
- * The runtime parameters' layout is below (PENDULUM_PARAM_*); their design defaults are in
- * design_record.json ("step.default_params").
+ * The runtime parameters' layout is below (PENDULUM_PARAM_*); the design's defaults as of
+ * this generation are in pendulum_defaults.h (PENDULUM_DEFAULT_PARAMS).
  */
 #ifndef PENDULUM_CONTROLLER_H
 #define PENDULUM_CONTROLLER_H

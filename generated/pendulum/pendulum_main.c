@@ -11,6 +11,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "pendulum_defaults.h"
 #include "pendulum_sim.h"
 
 #define N_STEPS 500
@@ -18,8 +19,8 @@
 
 int main(void) {
   const double state0[PENDULUM_NX] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0189053381794, 0.0281210669798, 0.0545288713965, -0.101075750015, 0.107834244074, -0.0522748441481, -0.0553822836424, -0.0607185699871, 0.0783180996144, 0.0722430872307, -0.0413063543392, 0.0977567451126, 0.0126827847112, 0.205670281834, 0.0210571812375, -0.244146738264, -0.0310556546659, -0.089227404343, -0.163844250324, 0.028403814525, 0.179970738272, -0.0328823904058, 0.084146497237, -0.172941146715, -0.0169760497723, 0.114416587204, -0.0792146755359, 0.0188035086981, -0.150483141386, 0.0868460211212, -0.0325422836868, 0.0454958071241, 0.0330571008135, 0.0841458893454, -0.112971596178, 0.0773806586728, -0.00991980517174, 0.041050391297, 0.0128715657474, -0.0421858826178, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-  const double params[PENDULUM_NP] = {1.0, 1.0, 1.0, 2.0, 0.1, 10.0, 20.0, 2.0, 100.0, 6.0, 3.0};
-  const double plant_p[PENDULUM_NP_PLANT + 1] = {6.0, 1.0, 3.0, 0.0};
+  const double params[PENDULUM_NP] = PENDULUM_DEFAULT_PARAMS;
+  const double plant_p[PENDULUM_NP_PLANT + 1] = PENDULUM_DEFAULT_PLANT_PARAMS;
   double plant_x0[PENDULUM_NX_PLANT];
   double y_c[N_STEPS];
   double out_y[N_STEPS];
@@ -32,8 +33,8 @@ int main(void) {
   long long k;
   pendulum_driver_status status;
   int exit_code = 0;
-  settings.magnitude_limit = 2.0;
-  settings.rate_limit = 100.0;
+  settings.magnitude_limit = PENDULUM_DEFAULT_MAGNITUDE_LIMIT;
+  settings.rate_limit = PENDULUM_DEFAULT_RATE_LIMIT;
   settings.sample_time = PENDULUM_SAMPLE_TIME;
   settings.input_disturbance = 0.0;
   settings.input_gain = 1.0;

@@ -52,7 +52,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=1bc00594f0be43648ef69af6e50f31969e1f51124cddced2adc979d6903b0d41";
+  return "design=r50_pitch;record=d80d18d7486f6e6244c6a0755fa9a865160627f2fe3343c598b983502d1088ef";
 }
 
 int r50_pitch_controller_init(double y, double* state) {

@@ -12,8 +12,8 @@
  * command; a corrupt state is re-initialised from y and the safe command
  * (R50_PITCH_SAFE_COMMAND) is output. diag[R50_PITCH_DIAG_STATUS] says which (R50_PITCH_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
- * The runtime parameters' layout is below (R50_PITCH_PARAM_*); their design defaults are in
- * design_record.json ("step.default_params").
+ * The runtime parameters' layout is below (R50_PITCH_PARAM_*); the design's defaults as of
+ * this generation are in r50_pitch_defaults.h (R50_PITCH_DEFAULT_PARAMS).
  */
 #ifndef R50_PITCH_CONTROLLER_H
 #define R50_PITCH_CONTROLLER_H

@@ -52,7 +52,7 @@ int roll_rate_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* roll_rate_nacgen_identity(void) {
-  return "design=roll_rate;record=a322a65382963d14a3bf09378de8639fe2d442397dd9e53487baced68f643691";
+  return "design=roll_rate;record=3c01deb2e97ec4b9d9c90daf5f08100eb9e4d15af34a240726cdbad056d03c42";
 }
 
 int roll_rate_controller_init(double y, double* state) {

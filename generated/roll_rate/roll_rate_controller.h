@@ -12,8 +12,8 @@
  * command; a corrupt state is re-initialised from y and the safe command
  * (ROLL_RATE_SAFE_COMMAND) is output. diag[ROLL_RATE_DIAG_STATUS] says which (ROLL_RATE_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
- * The runtime parameters' layout is below (ROLL_RATE_PARAM_*); their design defaults are in
- * design_record.json ("step.default_params").
+ * The runtime parameters' layout is below (ROLL_RATE_PARAM_*); the design's defaults as of
+ * this generation are in roll_rate_defaults.h (ROLL_RATE_DEFAULT_PARAMS).
  */
 #ifndef ROLL_RATE_CONTROLLER_H
 #define ROLL_RATE_CONTROLLER_H

@@ -11,6 +11,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "roll_rate_defaults.h"
 #include "roll_rate_sim.h"
 
 #define N_STEPS 500
@@ -18,8 +19,8 @@
 
 int main(void) {
   const double state0[ROLL_RATE_NX] = {0.0, 0.0, 0.204091912139, -0.0865213076275, 0.0481945388507, -0.0182838974598, 0.0882538967456, 0.0276445759521, -0.255566503131, 0.332299951664, -0.0238553606573, 0.0540525131755, 0.0580350016191, 0.0700544885349, 0.0418098846726, 0.0225786613228, 0.095775870296, 0.19350880341, 0.00915167032824, -0.0444767455683, -0.0567769606128, -0.0352630794342, -0.0199802129067, -0.0269620327342, 0.0670104354828, -0.10764058401, -0.045264929211, -0.0281287418151, 0.00242595650767, -0.0243558679079, -0.282816230684, 0.0026124833534, -0.021559716309, -0.0668046346109, 0.154582085121, 0.100231360128, 0.10213068175, -0.00527473082429, -0.201998612915, -0.105515055121, 0.0545105522688, -0.0886459943161, -0.0959644759808, 0.140559816602, -0.0231932377644, -0.0390800977235, -0.0505228735614, -0.029172023244, -0.166861984266, 0.0747407987479, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-  const double params[ROLL_RATE_NP] = {1.0, 1.0, 1.0, 3.0, 0.001, 10.0, 20.0, 2.0, 100.0, -2.0, 4.0};
-  const double plant_p[ROLL_RATE_NP_PLANT + 1] = {-2.0, 0.8, 4.0, 0.0};
+  const double params[ROLL_RATE_NP] = ROLL_RATE_DEFAULT_PARAMS;
+  const double plant_p[ROLL_RATE_NP_PLANT + 1] = ROLL_RATE_DEFAULT_PLANT_PARAMS;
   double plant_x0[ROLL_RATE_NX_PLANT];
   double y_c[N_STEPS];
   double out_y[N_STEPS];
@@ -32,8 +33,8 @@ int main(void) {
   long long k;
   roll_rate_driver_status status;
   int exit_code = 0;
-  settings.magnitude_limit = 2.0;
-  settings.rate_limit = 100.0;
+  settings.magnitude_limit = ROLL_RATE_DEFAULT_MAGNITUDE_LIMIT;
+  settings.rate_limit = ROLL_RATE_DEFAULT_RATE_LIMIT;
   settings.sample_time = ROLL_RATE_SAMPLE_TIME;
   settings.input_disturbance = 0.0;
   settings.input_gain = 1.0;

@@ -16,7 +16,9 @@ Files of a design ``NAME``:
   a loop of steps, a batch of controllers), the run-settings struct and the error
   codes, from ``templates/sim.in.c`` and ``sim.in.h``;
 * ``NAME_main.c`` - a stand-alone closed-loop run (for valgrind and sanitizers);
-* ``design_record.json`` - every matrix, eigenvalue and parameter.
+* ``NAME_defaults.h`` - the runtime parameters' defaults as of this generation, for
+  ``NAME_main.c`` only: data, not checked for staleness (:data:`RUNTIME_FILES`);
+* ``design_record.json`` - every matrix, eigenvalue and structural parameter.
 
 Every C file opens with a line naming the nacgen version and the template (or
 CasADi) that wrote it. Generation is deterministic: regenerating gives
@@ -83,7 +85,12 @@ def file_names(name: str) -> tuple[str, ...]:
     """Names of the generated files of design ``name``."""
     return (f"{name}_step.c", f"{name}_step.h", f"{name}_step.casadi", f"{name}_controller.c",
             f"{name}_controller.h", f"{name}_plant.c", f"{name}_plant.h", f"{name}_sim.c",
-            f"{name}_sim.h", f"{name}_main.c", RECORD_FILE)
+            f"{name}_sim.h", f"{name}_main.c", *runtime_files(name), RECORD_FILE)
+
+
+def runtime_files(name: str) -> tuple[str, ...]:
+    """Generated files of runtime data (defaults), which :func:`check` does not compare."""
+    return (f"{name}_defaults.h",)
 
 
 def c_sources(name: str) -> tuple[str, ...]:
@@ -152,7 +159,8 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
     for template, file in (("controller.in.c", f"{name}_controller.c"),
                            ("controller.in.h", f"{name}_controller.h"),
                            ("sim.in.c", f"{name}_sim.c"), ("sim.in.h", f"{name}_sim.h"),
-                           ("main.in.c", f"{name}_main.c")):
+                           ("main.in.c", f"{name}_main.c"),
+                           ("defaults.in.h", f"{name}_defaults.h")):
         text = (templates / template).read_text(encoding="utf-8")
         out[file] = string.Template(text).substitute(values, banner=banner(f"template {template}"))
     return out
@@ -189,11 +197,15 @@ def write(inputs: GenerationInputs, out_dir: str | Path) -> Path:
 
 
 def check(inputs: GenerationInputs, out_dir: str | Path) -> list[str]:
-    """Names of the files in ``out_dir`` that differ from a fresh generation (or are missing)."""
+    """Names of the files in ``out_dir`` that differ from a fresh generation (or are missing).
+
+    The runtime defaults (:func:`runtime_files`) are data and are not compared.
+    """
     out_dir = Path(out_dir)
+    skip = set(runtime_files(inputs.spec.name))
     differing = []
     for name, content in render(inputs).items():
         path = out_dir / name
-        if not path.is_file() or path.read_bytes() != content:
+        if name not in skip and (not path.is_file() or path.read_bytes() != content):
             differing.append(str(path))
     return differing

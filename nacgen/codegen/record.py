@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 
@@ -14,7 +13,7 @@ from nacgen import __version__
 from nacgen.controller.status import Status
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
 from nacgen.design.linear import LinearDesign
-from nacgen.design.spec import DesignSpec
+from nacgen.design.spec import DesignSpec, structural_dict
 from nacgen.errors import GenerationError
 from nacgen.plant.model import Plant, Signal
 
@@ -31,36 +30,35 @@ def _eig(m) -> list:
     return [[float(f"{z.real:.9g}"), float(f"{z.imag:.9g}") + 0.0] for z in eig]
 
 
-def _spec_dict(spec) -> dict:
-    def plain(obj):
-        if isinstance(obj, complex):
-            return [obj.real, obj.imag]
-        if isinstance(obj, (list, tuple)):
-            return [plain(o) for o in obj]
-        if isinstance(obj, dict):
-            return {k: plain(v) for k, v in obj.items()}
-        return obj
-    return plain(dataclasses.asdict(spec))
-
-
 def _signal(signal: Signal) -> dict:
     return {"name": signal.name, "unit": signal.unit, "scale": signal.scale}
 
 
 def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: ControllerStep,
                   output: Signal) -> dict:
-    """A JSON-ready dict of a design: spec, plant facts, every matrix, the step's layouts."""
+    """A JSON-ready dict of a design: spec, plant facts, every matrix, the step's layouts.
+
+    Only what the generated code depends on: the defaults of runtime parameters
+    (gains, limits, the model's and the plant's nominal values) are named under
+    ``runtime`` but their values are not recorded (they live in the design file and
+    the plant module, read at load time), so changing one does not make the
+    generated files stale.
+    """
     rm, comp = lin.reference_model, lin.compensator
     obs = lin.abar - lin.k @ lin.cbar
     return {
         "generated_by": f"nacgen {__version__}: do not edit; regenerate with 'nacgen generate'",
         "name": spec.name,
         "versions": {"casadi": ca.__version__, "control": ct.__version__},
-        "spec": _spec_dict(spec),
+        "spec": structural_dict(spec),
+        "runtime": {"step_parameters": list(step.param_layout.names),
+                    "plant_parameters": list(plant.parameter_names),
+                    "defaults": "read from the design file and the plant module at load "
+                                "time; NAME_defaults.h holds them as of this generation, for "
+                                "NAME_main.c only"},
         "plant": {"name": plant.name, "n": plant.n, "input_delay": plant.input_delay,
                   "state_names": list(plant.state_names), "output": _signal(output),
                   "parameter_names": list(plant.parameter_names),
-                  "parameter_nominal": _matrix(plant.nominal_parameters),
                   "input": _signal(plant.input_signal)},
         "g_d": {"num": _matrix(np.ravel(lin.g_d.num[0][0])),
                 "den": _matrix(np.ravel(lin.g_d.den[0][0]))},
@@ -78,7 +76,6 @@ def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: Contr
         "step": {"function": step.name, "n_instructions": int(step.function.n_instructions()),
                  "state_layout": step.state_layout.to_record(),
                  "param_layout": step.param_layout.to_record(),
-                 "default_params": _matrix(step.default_params),
                  "initial_state": _matrix(step.initial_state()),
                  "diagnostics": list(DIAGNOSTICS),
                  "status_bits": {bit.name: int(bit) for bit in Status}},

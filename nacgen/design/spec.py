@@ -284,6 +284,36 @@ def _validate(spec: DesignSpec) -> None:
     need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
 
 
+#: Keys of the design file that only set defaults of runtime parameters: the generated
+#: code does not depend on them (section -> keys; None for the whole section).
+RUNTIME_KEYS: dict[str, tuple[str, ...] | None] = {
+    "adaptation": None, "actuator": ("magnitude_limit", "rate_limit")}
+
+
+def structural_dict(spec: DesignSpec) -> dict:
+    """The design file's values that the generated code depends on (runtime defaults left out).
+
+    Poles as ``[re, im]``; the runtime keys (:data:`RUNTIME_KEYS`) are not in it, so
+    changing a gain in the design file does not make the generated files stale.
+    """
+    def plain(obj):
+        if isinstance(obj, complex):
+            return [obj.real, obj.imag]
+        if isinstance(obj, (list, tuple)):
+            return [plain(o) for o in obj]
+        if isinstance(obj, dict):
+            return {k: plain(v) for k, v in obj.items()}
+        return obj
+    table = plain(dataclasses.asdict(spec))
+    for section, keys in RUNTIME_KEYS.items():
+        if keys is None:
+            table.pop(section, None)
+        else:
+            for key in keys:
+                table[section].pop(key, None)
+    return table
+
+
 def load_design(path: str | Path) -> DesignSpec:
     """Read, check and return the design file at ``path``.
 

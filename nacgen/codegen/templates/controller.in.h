@@ -12,8 +12,8 @@ ${banner}
  * command; a corrupt state is re-initialised from y and the safe command
  * (${P}_SAFE_COMMAND) is output. diag[${P}_DIAG_STATUS] says which (${P}_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
- * The runtime parameters' layout is below (${P}_PARAM_*); their design defaults are in
- * design_record.json ("step.default_params").
+ * The runtime parameters' layout is below (${P}_PARAM_*); the design's defaults as of
+ * this generation are in ${name}_defaults.h (${P}_DEFAULT_PARAMS).
  */
 #ifndef ${P}_CONTROLLER_H
 #define ${P}_CONTROLLER_H

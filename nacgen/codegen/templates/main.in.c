@@ -11,6 +11,7 @@ ${banner}
 #include <stddef.h>
 #include <stdio.h>
 
+#include "${name}_defaults.h"
 #include "${name}_sim.h"
 
 #define N_STEPS ${n_steps}
@@ -18,8 +19,8 @@ ${banner}
 
 int main(void) {
   const double state0[${P}_NX] = {${state0}};
-  const double params[${P}_NP] = {${params}};
-  const double plant_p[${P}_NP_PLANT + 1] = {${plant_params}};
+  const double params[${P}_NP] = ${P}_DEFAULT_PARAMS;
+  const double plant_p[${P}_NP_PLANT + 1] = ${P}_DEFAULT_PLANT_PARAMS;
   double plant_x0[${P}_NX_PLANT];
   double y_c[N_STEPS];
   double out_y[N_STEPS];
@@ -32,8 +33,8 @@ int main(void) {
   long long k;
   ${name}_driver_status status;
   int exit_code = 0;
-  settings.magnitude_limit = ${magnitude};
-  settings.rate_limit = ${rate};
+  settings.magnitude_limit = ${P}_DEFAULT_MAGNITUDE_LIMIT;
+  settings.rate_limit = ${P}_DEFAULT_RATE_LIMIT;
   settings.sample_time = ${P}_SAMPLE_TIME;
   settings.input_disturbance = 0.0;
   settings.input_gain = 1.0;
