@@ -67,7 +67,8 @@ def test_reference_model_unit_dc_gain(r50):
 
 @pytest.mark.parametrize("replace,error,match", [
     ({"feedback_poles": "[-6.0, 8.0, -10.0]"}, DesignCheckError, "not in the open left half"),
-    ({"relative_degree": "2"}, DesignFileError, "target.a has 3 entries, but relative_degree = 2 needs 2"),
+    ({"relative_degree": "2"}, DesignFileError,
+     "target.a has 3 entries, but relative_degree = 2 needs 2"),
     ({"sample_time": "0.0"}, DesignFileError, "sample_time must be > 0"),
     ({"sample_time": "'fast'"}, DesignFileError, "expected a number"),
     ({"n1": "5"}, DesignCheckError, "below the plant order"),
