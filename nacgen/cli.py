@@ -12,6 +12,7 @@ import warnings
 from pathlib import Path
 
 from nacgen import pipeline
+from nacgen.design.spec import PRECISIONS
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
@@ -49,14 +50,14 @@ def default_design(folder: Path | None = None) -> Path:
 
 def cmd_generate(args) -> int:
     design = pipeline.prepare(args.design)
-    out = pipeline.generate(design, _out(args))
+    out = pipeline.generate(design, _out(args), args.precision)
     print(f"wrote {out}")
     return 0
 
 
 def cmd_check(args) -> int:
     design = pipeline.prepare(args.design)
-    differing = pipeline.check(design, _out(args))
+    differing = pipeline.check(design, _out(args), args.precision)
     if differing:
         print("nacgen: generated files differ from a fresh generation: "
               + ", ".join(differing), file=sys.stderr)
@@ -68,7 +69,7 @@ def cmd_check(args) -> int:
 def cmd_simulate(args) -> int:
     design = pipeline.prepare(args.design)
     scenario = design.scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
-    controller = pipeline.backend(design, args.backend, _out(args))
+    controller = pipeline.backend(design, args.backend, _out(args), args.precision)
     history, summary = pipeline.simulate(design, scenario, controller)
     if args.plot:
         plot_runs({args.backend: history}, args.plot, design.output, design.plant.input_signal,
@@ -191,12 +192,19 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("design", help="design file (TOML)")
         return p
 
+    def with_precision(p, what: str) -> None:
+        p.add_argument("--precision", choices=PRECISIONS,
+                       help=f"{what} (default: the design file's [codegen] precision, "
+                            f"else double)")
+
     p = with_design("generate", "regenerate the C code, Function and design record")
     p.add_argument("--out", help="output folder (default: generated/NAME beside design/)")
+    with_precision(p, "scalar type of the generated C")
     p.set_defaults(func=cmd_generate)
 
     p = with_design("check", "fail when the generated files differ from a fresh generation")
     p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    with_precision(p, "precision the files were generated in")
     p.set_defaults(func=cmd_check)
 
     p = with_design("simulate", "run one closed-loop scenario")
@@ -207,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", help="write a figure to this PNG file")
     p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
+    with_precision(p, "precision of the generated C the compiled backend runs")
     p.add_argument("--allow-unhealthy", action="store_true",
                    help="exit 0 even when the run is not healthy (exploratory runs)")
     p.set_defaults(func=cmd_simulate)

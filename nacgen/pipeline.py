@@ -12,6 +12,10 @@ design file -> plant and model -> linear design -> symbolic step -> generated C
 
 Each stage takes what it needs (a spec, a plant, a step); :class:`PreparedDesign`
 only holds the stages' results together for the functions below.
+
+The precision of the generated C is the design file's (``[codegen] precision``,
+double by default); ``generate``, ``check``, ``backend`` and ``drivers`` take a
+``precision`` that overrides it. The symbolic step is always double.
 """
 
 from __future__ import annotations
@@ -19,7 +23,8 @@ from __future__ import annotations
 import functools
 import importlib
 import importlib.util
-from dataclasses import dataclass
+import tempfile
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
@@ -32,7 +37,7 @@ from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
-from nacgen.native.backends import make_backend
+from nacgen.native.backends import CompiledStep, make_backend
 from nacgen.native.drivers import CompiledDrivers
 from nacgen.plant.discrete import delay_substeps
 from nacgen.plant.model import ApproximateModel, Plant, Signal, relative_degree
@@ -64,14 +69,19 @@ class PreparedDesign:
         return get_scenario(self.scenarios, name, nn=nn, duration=duration)
 
     @property
+    def precision(self) -> str:
+        """The precision of the design's generated C (``[codegen] precision``)."""
+        return self.spec.codegen.precision
+
+    @property
     def generation_inputs(self) -> GenerationInputs:
-        """What code generation needs of this design."""
+        """What code generation needs of this design (in the design's precision)."""
         nominal = self.scenarios["nominal"]
         t = np.arange(int(round(nominal.duration / self.spec.sample_time))) \
             * self.spec.sample_time
         command = float(np.max(np.abs(nominal.command.sample(t, self.output)), initial=0.0))
         return GenerationInputs(self.spec, self.plant, self.linear, self.step, self.output,
-                                command)
+                                command, self.precision)
 
 
 @functools.lru_cache(maxsize=32)
@@ -205,19 +215,39 @@ def generated_dir(prepared: PreparedDesign) -> Path:
     return project_root(prepared) / "generated" / prepared.spec.name
 
 
-def generate(prepared: PreparedDesign, out_dir: str | Path | None = None) -> Path:
+def generation_inputs(prepared: PreparedDesign, precision: str | None = None
+                      ) -> GenerationInputs:
+    """What generation needs, in ``precision`` (default: the design's).
+
+    Raises
+    ------
+    DesignCheckError
+        The design cannot be generated in that precision (:func:`checks.check_precision`).
+    """
+    inputs = prepared.generation_inputs
+    inputs = inputs if precision is None else replace(inputs, precision=precision)
+    checks.check_precision(prepared.spec, prepared.model, inputs.precision)
+    return inputs
+
+
+def generate(prepared: PreparedDesign, out_dir: str | Path | None = None,
+             precision: str | None = None) -> Path:
     """Write the generated files (atomically) and return their folder."""
-    return codegen.write(prepared.generation_inputs, out_dir or generated_dir(prepared))
+    return codegen.write(generation_inputs(prepared, precision),
+                         out_dir or generated_dir(prepared))
 
 
-def check(prepared: PreparedDesign, out_dir: str | Path | None = None) -> list[str]:
+def check(prepared: PreparedDesign, out_dir: str | Path | None = None,
+          precision: str | None = None) -> list[str]:
     """Generated files that differ from what :func:`generate` would write."""
-    return codegen.check(prepared.generation_inputs, out_dir or generated_dir(prepared))
+    return codegen.check(generation_inputs(prepared, precision),
+                         out_dir or generated_dir(prepared))
 
 
 def backend(prepared: PreparedDesign, kind: BackendKind = "compiled",
-            out_dir: str | Path | None = None):
-    """A controller backend; ``compiled`` requires the generated files to be current.
+            out_dir: str | Path | None = None, precision: str | None = None):
+    """A controller backend; ``compiled`` requires the generated files (of ``precision``,
+    default the design's) to be current.
 
     Raises
     ------
@@ -229,17 +259,39 @@ def backend(prepared: PreparedDesign, kind: BackendKind = "compiled",
     if kind not in ("compiled", "symbolic"):
         raise NacgenError(f"unknown backend {kind!r} (compiled or symbolic)")
     out = Path(out_dir or generated_dir(prepared))
+    precision = precision or prepared.precision
     if kind == "compiled":
-        stale = check(prepared, out)
+        stale = check(prepared, out, precision)
         if stale:
+            option = "" if precision == prepared.precision else f" --precision {precision}"
             raise GenerationError(f"generated files are missing or stale ({stale[0]}): "
-                                  f"run 'nacgen generate {prepared.source}'")
-    return make_backend(kind, prepared.step.function, out)
+                                  f"run 'nacgen generate {prepared.source}{option}'")
+    return make_backend(kind, prepared.step.function, out, precision)
 
 
-def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None) -> CompiledDrivers:
+def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None,
+            precision: str | None = None) -> CompiledDrivers:
     """The compiled C drivers (whole closed-loop runs, step loops, batches) of the design."""
-    step = backend(prepared, "compiled", out_dir)
+    step = backend(prepared, "compiled", out_dir, precision)
+    return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n)
+
+
+def fresh_backend(prepared: PreparedDesign, precision: str | None = None) -> CompiledStep:
+    """The compiled step of a fresh generation in ``precision``, without a generated folder.
+
+    The files are rendered into a temporary folder and compiled into the library
+    cache; for comparing precisions (a float design against its double C, or the
+    other way round) whatever ``generated/`` holds.
+    """
+    precision = precision or prepared.precision
+    with tempfile.TemporaryDirectory(prefix="nacgen-fresh-") as tmp:
+        folder = codegen.write(generation_inputs(prepared, precision), Path(tmp, "generated"))
+        return make_backend("compiled", prepared.step.function, folder, precision)
+
+
+def fresh_drivers(prepared: PreparedDesign, precision: str | None = None) -> CompiledDrivers:
+    """The C drivers of a fresh generation in ``precision`` (see :func:`fresh_backend`)."""
+    step = fresh_backend(prepared, precision)
     return CompiledDrivers(step.compiled, prepared.spec.name, prepared.plant.n)
 
 

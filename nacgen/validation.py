@@ -9,6 +9,10 @@ runs of equal length), and writes into ``out_dir``:
 * ``summary.png`` - rms tracking error of every run, NN on/off, hedging on/off;
 * ``summary.json`` - a list of ``simulate --json`` objects (with ``nn``, ``hedging``);
 * ``summary.md`` - the same as a table.
+
+A design generated in float (``[codegen] precision = "float"``) runs the campaign
+in its float C, and again in double C (a fresh generation): each row then has
+``float_vs_double_rms_error_diff``, the float run's ``rms_error`` minus the double's.
 """
 
 from __future__ import annotations
@@ -28,7 +32,10 @@ COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_ideal_err
            "count_input_rejected", "count_update_rejected", "count_actuator_limited",
            "count_inversion_fallback", "count_state_reset")
 #: Columns in the output's unit shown.
-ERROR_COLUMNS = ("rms_error", "max_error", "rms_ideal_error", "rms_command_error")
+ERROR_COLUMNS = ("rms_error", "max_error", "rms_ideal_error", "rms_command_error",
+                 "float_vs_double_rms_error_diff")
+#: The extra column of a float design.
+FLOAT_COLUMN = "float_vs_double_rms_error_diff"
 
 
 def runs(scenarios: dict[str, Scenario], duration: float | None = None) -> list[Scenario]:
@@ -55,9 +62,10 @@ def markdown(rows: list[dict], unit: str = "") -> str:
     """The summary rows as a Markdown table (errors in ``unit``, the output's unit shown)."""
     def cell(v):
         return f"{v:.3g}" if isinstance(v, float) else str(v)
-    heads = [f"{c} ({unit})" if unit and c in ERROR_COLUMNS else c for c in COLUMNS]
-    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(cell(r[c]) for c in COLUMNS) + " |" for r in rows]
+    columns = COLUMNS + ((FLOAT_COLUMN,) if rows and FLOAT_COLUMN in rows[0] else ())
+    heads = [f"{c} ({unit})" if unit and c in ERROR_COLUMNS else c for c in columns]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(cell(r[c]) for c in columns) + " |" for r in rows]
     return "\n".join(lines) + "\n"
 
 
@@ -80,6 +88,11 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
             rows.append(summary)
             label = "NN on" if scenario.nn else "NN off"
             histories.setdefault(scenario.name, {})[label] = history
+    if design.precision != "double":
+        double = pipeline.run(design, pipeline.c_runner(design, pipeline.fresh_drivers(
+            design, "double")), plan)
+        for row, (_, reference) in zip(rows, double, strict=True):
+            row[FLOAT_COLUMN] = row["rms_error"] - reference["rms_error"]
     if progress:
         _progress(len(plan), len(plan), "plots")
     files = {f"{name}.png": render_runs(by_nn, design.output, design.plant.input_signal,

@@ -4,7 +4,8 @@ Function and the design record, written atomically into ``generated/<name>/``.
 Files of a design ``NAME``:
 
 * ``NAME_step.c``, ``NAME_step.h`` - C99 source and header (``casadi_int`` is
-  ``long long int``, outputs dense);
+  ``long long int``, outputs dense, ``casadi_real`` of the precision: double, or float
+  with single-precision constants and maths, :mod:`nacgen.codegen.precision`);
 * ``NAME_step.casadi`` - the step serialised with ``Function.save``;
 * ``NAME_plant.c``, ``NAME_plant.h`` - the simulated plant over one sample (RK4),
   for closed-loop simulation in C;
@@ -21,6 +22,11 @@ Files of a design ``NAME``:
 Every C file opens with a line naming the nacgen version and the template (or
 CasADi) that wrote it. Generation is deterministic: regenerating gives
 byte-identical files, and :func:`check` compares a folder with a fresh generation.
+
+Every C file is in one precision (``GenerationInputs.precision``): a float
+generation holds no double constant, call or type (the main's explicit
+``(double)`` conversions of ``printf`` arguments aside), which is checked before
+anything is written.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ import casadi as ca
 
 from nacgen import __version__
 from nacgen.codegen import interface
+from nacgen.codegen import precision as real_type
 from nacgen.codegen.record import design_record, dumps
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
 from nacgen.design.linear import LinearDesign
@@ -45,7 +52,7 @@ from nacgen.plant import discrete
 from nacgen.plant.discrete import MAX_DELAY_SUBSTEPS, delay_substeps
 from nacgen.plant.model import Plant, Signal
 
-#: Options of CasADi's CodeGenerator.
+#: Options of CasADi's CodeGenerator (``casadi_real`` is the precision's type).
 CODEGEN_OPTIONS = {"with_header": True, "casadi_int": "long long int", "casadi_real": "double"}
 RECORD_FILE = "design_record.json"
 #: Length of the stand-alone run of ``NAME_main.c``, s.
@@ -66,6 +73,8 @@ class GenerationInputs:
         The plant's output signal (names and units in the C and the record).
     main_command : float
         The step command of ``NAME_main.c``, model units.
+    precision : str
+        The scalar type of the C: ``"double"`` or ``"float"``.
     """
 
     spec: DesignSpec
@@ -74,6 +83,7 @@ class GenerationInputs:
     step: ControllerStep
     output: Signal
     main_command: float
+    precision: str = "double"
 
 
 def file_names(name: str) -> tuple[str, ...]:
@@ -99,42 +109,50 @@ def banner(origin: str) -> str:
             f"regenerate with 'nacgen generate'. */")
 
 
-def _casadi_c(functions: list[ca.Function], stem: str, folder: str) -> None:
-    cg = ca.CodeGenerator(f"{stem}.c", CODEGEN_OPTIONS)
+def _casadi_c(functions: list[ca.Function], stem: str, folder: str, precision: str) -> None:
+    cg = ca.CodeGenerator(f"{stem}.c", {**CODEGEN_OPTIONS, "casadi_real": precision})
     for fn in functions:
         cg.add(fn)
     cg.generate(folder + os.sep)
     origin = f"CasADi {ca.__version__}'s CodeGenerator"
     for suffix in (".c", ".h"):
         path = Path(folder, stem + suffix)
-        path.write_text(banner(origin) + "\n" + path.read_text(encoding="utf-8"),
-                        encoding="utf-8")
+        text = path.read_text(encoding="utf-8")
+        if precision == "float":
+            text = real_type.to_single_precision(text)
+        path.write_text(banner(origin) + "\n" + text, encoding="utf-8")
 
 
-def _numbers(values) -> str:
-    return ", ".join(repr(float(v)) for v in values)
+def _numbers(values, precision: str) -> str:
+    return ", ".join(real_type.c_literal(v, precision) for v in values)
 
 
 def driver_sources(inputs: GenerationInputs) -> dict[str, str]:
     """``NAME_sim.c``, ``NAME_sim.h`` and ``NAME_main.c`` from the templates, for this design."""
-    spec, step, plant = inputs.spec, inputs.step, inputs.plant
+    spec, step, plant, precision = inputs.spec, inputs.step, inputs.plant, inputs.precision
     name, fn, ts = spec.name, step.function, spec.sample_time
     sizes = interface.Sizes(nx=fn.numel_in(0), np=fn.numel_in(4), nybar=fn.numel_in(2),
                             ndiag=fn.numel_out(2), nx_plant=plant.n,
                             substeps=spec.plant_substeps, max_delay=MAX_DELAY_SUBSTEPS,
                             sample_time=ts, safe_command=step.safe_command)
+    def literal(value: float) -> str:
+        return real_type.c_literal(value, precision)
+
     values = {
-        "name": name, "P": interface.prefix(name),
+        "name": name, "P": interface.prefix(name), **real_type.template_values(precision),
         "controller_macros": interface.controller_macros(name, sizes, step.state_layout,
-                                                         step.param_layout, DIAGNOSTICS),
+                                                         step.param_layout, DIAGNOSTICS,
+                                                         precision),
         "sim_macros": interface.sim_macros(name, sizes),
-        "settings_struct": interface.settings_struct(name),
+        "settings_struct": interface.settings_struct(name, precision),
         "error_enum": interface.error_enum(name),
         "n_steps": int(round(MAIN_DURATION / ts)), "duration": f"{MAIN_DURATION:g}",
-        "step_start": int(round(MAIN_STEP_START / ts)), "step": repr(inputs.main_command),
+        "step_start": int(round(MAIN_STEP_START / ts)), "step": literal(inputs.main_command),
         "output": inputs.output.name,
-        "state0": _numbers(step.initial_state()), "params": _numbers(step.default_params),
-        "magnitude": repr(spec.actuator.magnitude_limit), "rate": repr(spec.actuator.rate_limit),
+        "state0": _numbers(step.initial_state(), precision),
+        "params": _numbers(step.default_params, precision),
+        "magnitude": literal(spec.actuator.magnitude_limit),
+        "rate": literal(spec.actuator.rate_limit),
         "delay": delay_substeps(plant.input_delay, ts, spec.plant_substeps),
     }
     templates = resources.files("nacgen.codegen") / "templates"
@@ -149,21 +167,33 @@ def driver_sources(inputs: GenerationInputs) -> dict[str, str]:
 
 
 def render(inputs: GenerationInputs) -> dict[str, bytes]:
-    """Generate every file in memory: file name -> content."""
-    spec, plant = inputs.spec, inputs.plant
+    """Generate every file in memory: file name -> content.
+
+    Raises
+    ------
+    GenerationError
+        An unknown precision, or (float) a constant that does not fit a float or a
+        double construct left in a file (:mod:`nacgen.codegen.precision`).
+    """
+    spec, plant, precision = inputs.spec, inputs.plant, inputs.precision
+    real_type.check_precision(precision)
     name, fn = spec.name, inputs.step.function
     plant_fns = [discrete.rk4_sample(plant, spec.sample_time, spec.plant_substeps,
                                      f"{name}_plant"),
                  discrete.output(plant, f"{name}_plant_output")]
     with tempfile.TemporaryDirectory(prefix="nacgen-gen-") as tmp:
-        _casadi_c([fn, inputs.step.initial], fn.name(), tmp)
-        _casadi_c(plant_fns, f"{name}_plant", tmp)
+        _casadi_c([fn, inputs.step.initial], fn.name(), tmp, precision)
+        _casadi_c(plant_fns, f"{name}_plant", tmp, precision)
         fn.save(os.path.join(tmp, f"{fn.name()}.casadi"))
         files = {n: Path(tmp, n).read_bytes() for n in file_names(name)
                  if Path(tmp, n).is_file()}
-    record = design_record(spec, plant, inputs.linear, inputs.step, inputs.output)
+    record = design_record(spec, plant, inputs.linear, inputs.step, inputs.output, precision)
     files[RECORD_FILE] = dumps(record).encode()
     files.update({f: text.encode() for f, text in driver_sources(inputs).items()})
+    if precision == "float":
+        for file, content in files.items():
+            if file.endswith((".c", ".h")):
+                real_type.require_single(file, content.decode(), casts=file.endswith("_main.c"))
     return {n: files[n] for n in file_names(name)}
 
 

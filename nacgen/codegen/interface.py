@@ -14,15 +14,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from nacgen.codegen.precision import c_literal
 from nacgen.controller.layout import Layout
 from nacgen.controller.status import HELD, Status
 
-#: Fields of ``NAME_run_settings``, one closed-loop run's settings: (name, C type, meaning).
+#: Fields of ``NAME_run_settings``, one closed-loop run's settings: (name, C type, meaning);
+#: ``real`` is the precision of the generated C (double or float).
 RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = (
-    ("magnitude_limit", "double", "true actuator: |achieved command| bound"),
-    ("rate_limit", "double", "true actuator: |rate of the achieved command| bound, per s"),
-    ("sample_time", "double", "controller sample time, s (the rate limit's step)"),
-    ("input_disturbance", "double", "added to the achieved command before the delay"),
+    ("magnitude_limit", "real", "true actuator: |achieved command| bound"),
+    ("rate_limit", "real", "true actuator: |rate of the achieved command| bound, per s"),
+    ("sample_time", "real", "controller sample time, s (the rate limit's step)"),
+    ("input_disturbance", "real", "added to the achieved command before the delay"),
     ("delay_substeps", "long long", "input delay in RK4 substeps, 0..MAX_DELAY"),
 )
 
@@ -86,16 +88,19 @@ def _define(name: str, value, comment: str = "") -> str:
 
 
 def controller_macros(design_name: str, sizes: Sizes, state: Layout, params: Layout,
-                      diagnostics: tuple[str, ...]) -> str:
-    """The ``#define`` block of ``NAME_controller.h``: sizes, layouts, indices, status bits."""
+                      diagnostics: tuple[str, ...], precision: str = "double") -> str:
+    """The ``#define`` block of ``NAME_controller.h``: sizes, layouts, indices, status bits
+    (the real numbers as constants of ``precision``)."""
     p = prefix(design_name)
     lines = ["/* sizes */",
              _define(f"{p}_NX", sizes.nx, "controller state entries"),
              _define(f"{p}_NP", sizes.np, "runtime parameters"),
              _define(f"{p}_NYBAR", sizes.nybar, "measured outputs besides y"),
              _define(f"{p}_NDIAG", sizes.ndiag, "diagnostics"),
-             _define(f"{p}_SAMPLE_TIME", repr(sizes.sample_time), "controller sample time, s"),
-             _define(f"{p}_SAFE_COMMAND", repr(sizes.safe_command), "command after a reset"),
+             _define(f"{p}_SAMPLE_TIME", c_literal(sizes.sample_time, precision),
+                     "controller sample time, s"),
+             _define(f"{p}_SAFE_COMMAND", c_literal(sizes.safe_command, precision),
+                     "command after a reset"),
              "", "/* controller state: offset and size of each segment */"]
     for entry in state.to_record():
         name = f"{p}_STATE_{entry['name'].upper()}"
@@ -125,10 +130,11 @@ def sim_macros(design_name: str, sizes: Sizes) -> str:
     return "\n".join(lines)
 
 
-def settings_struct(design_name: str) -> str:
+def settings_struct(design_name: str, precision: str = "double") -> str:
     """``typedef struct {...} NAME_run_settings;`` from :data:`RUN_SETTINGS_FIELDS`."""
     lines = ["typedef struct {"]
-    for name, ctype, meaning in RUN_SETTINGS_FIELDS:
+    for name, field_type, meaning in RUN_SETTINGS_FIELDS:
+        ctype = precision if field_type == "real" else field_type
         lines.append(f"  {f'{ctype} {name};':<28} /* {meaning} */")
     lines.append(f"}} {design_name}_run_settings;")
     return "\n".join(lines)

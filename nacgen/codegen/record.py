@@ -32,6 +32,8 @@ def _eig(m) -> list:
 
 
 def _spec_dict(spec) -> dict:
+    """The spec as JSON-ready data; without ``codegen`` (the record states the precision the
+    files were generated in, which ``--precision`` may override)."""
     def plain(obj):
         if isinstance(obj, complex):
             return [obj.real, obj.imag]
@@ -40,7 +42,9 @@ def _spec_dict(spec) -> dict:
         if isinstance(obj, dict):
             return {k: plain(v) for k, v in obj.items()}
         return obj
-    return plain(dataclasses.asdict(spec))
+    table = dataclasses.asdict(spec)
+    table.pop("codegen", None)
+    return plain(table)
 
 
 def _signal(signal: Signal) -> dict:
@@ -48,11 +52,16 @@ def _signal(signal: Signal) -> dict:
 
 
 def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: ControllerStep,
-                  output: Signal) -> dict:
-    """A JSON-ready dict of a design: spec, plant facts, every matrix, the step's layouts."""
+                  output: Signal, precision: str = "double") -> dict:
+    """A JSON-ready dict of a design: spec, plant facts, every matrix, the step's layouts.
+
+    ``precision`` is recorded when it is not double (a record without it is of double C,
+    as every record of nacgen 0.2).
+    """
     rm, comp = lin.reference_model, lin.compensator
     obs = lin.abar - lin.k @ lin.cbar
     return {
+        **({"precision": precision} if precision != "double" else {}),
         "generated_by": f"nacgen {__version__}: do not edit; regenerate with 'nacgen generate'",
         "name": spec.name,
         "versions": {"casadi": ca.__version__, "control": ct.__version__},

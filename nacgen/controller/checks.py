@@ -1,14 +1,18 @@
 """Checks of a built step before any code is generated: a design the guard would reject at
-every sample, or whose sizes exceed what the C drivers hold, is refused with one line."""
+every sample, or whose sizes exceed what the C drivers hold, or that its precision cannot
+carry, is refused with one line."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from nacgen.controller.guard import parameter_violation
+from nacgen.controller.inversion import is_affine
 from nacgen.controller.status import UNHEALTHY, Status
 from nacgen.controller.step import ControllerStep
+from nacgen.design.spec import DesignSpec
 from nacgen.errors import DesignCheckError
+from nacgen.plant.model import ApproximateModel
 
 #: Where each base runtime parameter's default comes from in the design file.
 DESIGN_KEYS = {"gamma_v": "adaptation.gamma_v", "gamma_w": "adaptation.gamma_w",
@@ -54,3 +58,26 @@ def check_first_sample(step: ControllerStep, y0: float, n_ybar: int) -> None:
         why = ", ".join(bad) if bad else "non-finite outputs"
         raise DesignCheckError(f"the step rejects its first sample from rest ({why}): a design "
                                "value is out of range (check target.b0, the gains and limits)")
+
+
+#: Smallest Newton tolerance of a float generation: 8 float epsilons. A float residual
+#: of the inversion is of the order of the float epsilon, so a tighter test fails at
+#: nearly every sample and the step holds its command (measured on the pendulum with the
+#: file's 1e-9: 119 of 300 random samples fell back; 1e-6: none).
+FLOAT_NEWTON_TOLERANCE = 8 * float(np.finfo(np.float32).eps)
+
+
+def check_precision(spec: DesignSpec, model: ApproximateModel, precision: str) -> None:
+    """The design can be generated in ``precision``.
+
+    Raises
+    ------
+    DesignCheckError
+        (float) The inversion is by Newton iterations and ``inversion.tolerance`` is below
+        :data:`FLOAT_NEWTON_TOLERANCE`.
+    """
+    tolerance = spec.inversion.tolerance
+    if precision == "float" and not is_affine(model) and tolerance < FLOAT_NEWTON_TOLERANCE:
+        raise DesignCheckError(f"inversion.tolerance = {tolerance:g} is below what a float "
+                               f"Newton residual reaches ({FLOAT_NEWTON_TOLERANCE:.2g}): raise "
+                               f"it for a float generation")

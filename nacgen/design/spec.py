@@ -19,6 +19,9 @@ from pathlib import Path
 
 from nacgen.errors import DesignFileError
 
+#: The precisions of the generated C (``[codegen] precision``); the first is the default.
+PRECISIONS = ("double", "float")
+
 Poles = tuple[complex, ...]
 
 #: Resource limits: sizes beyond them are refused before anything is built.
@@ -132,6 +135,13 @@ class InversionSpec:
 
 
 @dataclass(frozen=True)
+class CodegenSpec:
+    """Options of the generated C (the optional section ``[codegen]``)."""
+
+    precision: str = "double"  # the scalar type of the generated C: "double" or "float"
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     """One whole controller design, as read from a design file."""
 
@@ -151,6 +161,7 @@ class DesignSpec:
     adaptation: AdaptationSpec
     actuator: ActuatorSpec
     inversion: InversionSpec
+    codegen: CodegenSpec = CodegenSpec()  # optional section: the default is double
 
     @property
     def delay_samples(self) -> int:
@@ -282,6 +293,8 @@ def _validate(spec: DesignSpec) -> None:
     need(1 <= spec.inversion.newton_iterations <= LIMITS["newton_iterations"],
          f"inversion.newton_iterations must be 1..{LIMITS['newton_iterations']}")
     need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
+    need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
+         f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
 
 
 def load_design(path: str | Path) -> DesignSpec:

@@ -4,7 +4,10 @@
 
 * :class:`SymbolicStep` evaluates the CasADi Function;
 * :class:`CompiledStep` calls the generated C, compiled by
-  :func:`~nacgen.native.library.compile_library`, through ctypes.
+  :func:`~nacgen.native.library.compile_library`, through ctypes; a float
+  generation through float32 buffers (the float64 inputs are rounded to float at
+  the call, as a float target sees its measurements; the outputs come back as
+  float64 arrays of the float values).
 """
 
 from __future__ import annotations
@@ -46,9 +49,6 @@ class SymbolicStep:
         return state_next, float(out[1]), diag
 
 
-_real_p = ctypes.POINTER(ctypes.c_double)
-
-
 class CompiledStep:
     """The generated ``NAME_controller_step`` called through ctypes, with preallocated buffers.
 
@@ -60,12 +60,16 @@ class CompiledStep:
       :meth:`reset` (or :meth:`initialise`), set the parameters with
       :meth:`set_params`, then call ``advance(y, ybar, y_c)`` once per sample, as
       an embedded caller would.
-    """
 
-    name = "compiled"
+    A float library (``compiled.precision``) is called with float32 buffers; the
+    backend's name is then ``compiled-float``.
+    """
 
     def __init__(self, compiled: CompiledFunction, design_name: str):
         self.compiled = compiled
+        self.name = "compiled" if compiled.precision == "double" else \
+            f"compiled-{compiled.precision}"
+        real, real_p, dtype = compiled.real, compiled.real_p, compiled.dtype
         nx, _, n_ybar, _, n_params = compiled.sizes_in
         self._n_ybar = n_ybar
         try:
@@ -73,16 +77,16 @@ class CompiledStep:
             self._init = getattr(compiled.lib, f"{design_name}_controller_init")
         except AttributeError as exc:
             raise BuildError(f"{compiled.library.name} lacks the controller API ({exc})") from None
-        self._fn.argtypes = [_real_p, ctypes.c_double, _real_p, ctypes.c_double, _real_p,
-                             _real_p, _real_p, _real_p]
-        self._init.argtypes = [ctypes.c_double, _real_p]
+        self._fn.argtypes = [real_p, real, real_p, real, real_p, real_p, real_p, real_p]
+        self._init.argtypes = [real, real_p]
         for fn in (self._fn, self._init):
             fn.restype = ctypes.c_int
-        self._states = (np.zeros(nx), np.zeros(nx))
-        self._ybar, self._params = np.zeros(max(n_ybar, 1)), np.zeros(n_params)
-        self._delta, self._diag = np.zeros(1), np.zeros(compiled.outputs[2].size)
-        ptr = [a.ctypes.data_as(_real_p) for a in (*self._states, self._ybar, self._params,
-                                                   self._delta, self._diag)]
+        self._states = (np.zeros(nx, dtype), np.zeros(nx, dtype))
+        self._ybar, self._params = np.zeros(max(n_ybar, 1), dtype), np.zeros(n_params, dtype)
+        self._delta = np.zeros(1, dtype)
+        self._diag = np.zeros(compiled.outputs[2].size, dtype)
+        ptr = [a.ctypes.data_as(real_p) for a in (*self._states, self._ybar, self._params,
+                                                  self._delta, self._diag)]
         self._ptrs = ((ptr[0], ptr[1]), (ptr[1], ptr[0]))
         self._io = ptr[2:]
         self._parity = 0
@@ -100,7 +104,8 @@ class CompiledStep:
         self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
         self._params[:] = as_input("params", params, self._params.shape, contiguous=False)
         self._call(as_scalar("y", y), as_scalar("y_c", y_c))
-        return self._states[1].copy(), float(self._delta[0]), self._diag.copy()
+        return (self._states[1].astype(np.float64), float(self._delta[0]),
+                self._diag.astype(np.float64))
 
     def reset(self, state) -> None:
         """Load the controller state for :meth:`advance`."""
@@ -112,7 +117,7 @@ class CompiledStep:
         self._parity = 0
         if self._init(as_scalar("y", y), self._ptrs[0][0]) != 0:
             raise BuildError(f"{self.compiled.name}: the initialisation returned an error code")
-        return self._states[0].copy()
+        return self._states[0].astype(np.float64)
 
     def set_params(self, params) -> None:
         """Runtime parameters for :meth:`advance`."""
@@ -120,8 +125,8 @@ class CompiledStep:
 
     @property
     def state(self) -> np.ndarray:
-        """A copy of the controller state after the last :meth:`advance`."""
-        return self._states[self._parity].copy()
+        """A copy of the controller state after the last :meth:`advance` (float64)."""
+        return self._states[self._parity].astype(np.float64)
 
     def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
         """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
@@ -132,18 +137,19 @@ class CompiledStep:
         return float(self._delta[0]), self._diag
 
 
-def load_compiled(function: ca.Function, generated_dir: str | Path) -> CompiledStep:
-    """Compile the generated C beside ``function`` and load its step."""
+def load_compiled(function: ca.Function, generated_dir: str | Path,
+                  precision: str = "double") -> CompiledStep:
+    """Compile the generated C (of ``precision``) beside ``function`` and load its step."""
     name = function.name()
     library = build(name.removesuffix("_step"), generated_dir)
     sizes_in, sizes_out = _sizes(function)
-    return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out),
+    return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out, precision),
                         name.removesuffix("_step"))
 
 
 def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
-                 generated_dir: str | Path):
-    """``"compiled"`` or ``"symbolic"`` backend of ``function``.
+                 generated_dir: str | Path, precision: str = "double"):
+    """``"compiled"`` (of the generated C's ``precision``) or ``"symbolic"`` backend.
 
     Raises
     ------
@@ -153,5 +159,5 @@ def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
     if kind == "symbolic":
         return SymbolicStep(function)
     if kind == "compiled":
-        return load_compiled(function, generated_dir)
+        return load_compiled(function, generated_dir, precision)
     raise NacgenError(f"unknown backend {kind!r} (compiled or symbolic)")

@@ -5,6 +5,10 @@ Every array is checked against the layouts before its pointer reaches the C
 built from the same field list as the C struct
 (:data:`nacgen.codegen.interface.RUN_SETTINGS_FIELDS`), and a non-zero return
 code is reported with its meaning (:data:`~nacgen.codegen.interface.DRIVER_ERRORS`).
+
+The arrays handed in and out are float64 in both precisions: a float library's
+drivers get float32 copies of the inputs, and their float outputs come back as
+float64 arrays.
 """
 
 from __future__ import annotations
@@ -18,19 +22,32 @@ import numpy as np
 from nacgen.codegen.interface import NORMS, RUN_SETTINGS_FIELDS, driver_error_message
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.arrays import as_count, as_input, as_output, as_rows, as_scalar
-from nacgen.native.loader import CompiledFunction
+from nacgen.native.loader import REAL_CTYPES, CompiledFunction
 
-_real_p = ctypes.POINTER(ctypes.c_double)
 _ll = ctypes.c_longlong
-_CTYPES = {"double": ctypes.c_double, "long long": ctypes.c_longlong}
 #: Largest count of runs, steps or controllers in one call.
 MAX_COUNT = 2 ** 40
+
+
+def _settings_fields(precision: str) -> list[tuple[str, type]]:
+    types = {"real": REAL_CTYPES[precision], "long long": ctypes.c_longlong}
+    return [(name, types[ctype]) for name, ctype, _ in RUN_SETTINGS_FIELDS]
 
 
 class RunSettings(ctypes.Structure):
     """``NAME_run_settings`` of the generated header: one closed-loop run's settings."""
 
-    _fields_ = [(name, _CTYPES[ctype]) for name, ctype, _ in RUN_SETTINGS_FIELDS]
+    _fields_ = _settings_fields("double")
+
+
+class FloatRunSettings(ctypes.Structure):
+    """``NAME_run_settings`` of a float generation (its real fields are floats)."""
+
+    _fields_ = _settings_fields("float")
+
+
+#: The run-settings struct of each precision.
+SETTINGS_TYPES = {"double": RunSettings, "float": FloatRunSettings}
 
 
 _NORM_COLUMN = {name: i for i, (name, _) in enumerate(NORMS)}
@@ -53,10 +70,6 @@ class SimResult:
         return self.norms[:, :, _NORM_COLUMN[name]]
 
 
-def _ptr(a: np.ndarray | None):
-    return None if a is None else a.ctypes.data_as(_real_p)
-
-
 class CompiledDrivers:
     """The drivers of one design's library, after the step itself was checked by the loader.
 
@@ -73,6 +86,10 @@ class CompiledDrivers:
     def __init__(self, step: CompiledFunction, design_name: str, n_plant: int):
         lib = step.lib
         self.library: Path = step.library
+        self.dtype, self._real_p = step.dtype, step.real_p
+        #: The ``ctypes.Structure`` of this library's ``NAME_run_settings``.
+        self.settings_type = SETTINGS_TYPES[step.precision]
+        real_p, real = step.real_p, step.real
         self.nx, _, self.n_ybar, _, self.np_ = step.sizes_in
         self.n_diag = step.outputs[2].size
         self.n_plant = n_plant
@@ -82,13 +99,23 @@ class CompiledDrivers:
             self._batch = getattr(lib, f"{design_name}_step_batch")
         except AttributeError as exc:
             raise BuildError(f"{self.library.name} lacks the drivers ({exc})") from None
-        self._sim.argtypes = ([_ll, _ll] + [_real_p] * 5 + [ctypes.POINTER(RunSettings)]
-                              + [_real_p] * 6)
-        self._loop.argtypes = [_ll, _real_p, ctypes.c_double, _real_p, ctypes.c_double, _real_p,
-                               _real_p]
-        self._batch.argtypes = [_ll] + [_real_p] * 8
+        self._sim.argtypes = ([_ll, _ll] + [real_p] * 5 + [ctypes.POINTER(self.settings_type)]
+                              + [real_p] * 6)
+        self._loop.argtypes = [_ll, real_p, real, real_p, real, real_p, real_p]
+        self._batch.argtypes = [_ll] + [real_p] * 8
         for fn in (self._sim, self._loop, self._batch):
             fn.restype = ctypes.c_int
+
+    def _ptr(self, a: np.ndarray | None):
+        """A pointer to ``a``, an array of the library's reals (:meth:`_real`), or NULL."""
+        return None if a is None else a.ctypes.data_as(self._real_p)
+
+    def _real(self, a: np.ndarray | None) -> np.ndarray | None:
+        """``a`` (a checked float64 array) in the library's precision."""
+        return None if a is None else np.ascontiguousarray(a, dtype=self.dtype)
+
+    def _zeros(self, *shape: int) -> np.ndarray:
+        return np.zeros(shape, self.dtype)
 
     @staticmethod
     def _check(code: int, what: str) -> None:
@@ -105,7 +132,7 @@ class CompiledDrivers:
         y_c : array (n, m)
             The command of every run at every sample.
         settings : list of RunSettings
-            One per run.
+            One per run (:attr:`settings_type`: ``FloatRunSettings`` for a float library).
         noise : array (n, m, 1 + NYBAR), optional
             Measurement noise added to y and ybar.
 
@@ -125,31 +152,32 @@ class CompiledDrivers:
         params = as_input("params", params, (n_runs, self.np_))
         if noise is not None:
             noise = as_input("noise", noise, (n_runs, n_steps, 1 + self.n_ybar))
+        kind = self.settings_type
         if not isinstance(settings, (list, tuple)) or len(settings) != n_runs \
-                or not all(isinstance(s, RunSettings) for s in settings):
-            raise NacgenError(f"settings: expected a list of {n_runs} RunSettings")
-        table = (RunSettings * n_runs)(*settings)
-        out = SimResult(np.zeros((n_runs, n_steps)), np.zeros((n_runs, n_steps)),
-                        np.zeros((n_runs, n_steps)), np.zeros((n_runs, n_steps, self.n_diag)),
-                        np.zeros((n_runs, n_steps, len(NORMS))), np.zeros((n_runs, self.nx)))
-        code = self._sim(n_runs, n_steps, _ptr(plant_x0), _ptr(state0), _ptr(params), _ptr(y_c),
-                         _ptr(noise), table, _ptr(out.y), _ptr(out.delta_c),
-                         _ptr(out.delta_applied), _ptr(out.diag), _ptr(out.norms),
-                         _ptr(out.state))
+                or not all(isinstance(s, kind) for s in settings):
+            raise NacgenError(f"settings: expected a list of {n_runs} {kind.__name__}")
+        table = (kind * n_runs)(*settings)
+        inputs = [self._real(a) for a in (plant_x0, state0, params, y_c, noise)]
+        outputs = [self._zeros(n_runs, n_steps), self._zeros(n_runs, n_steps),
+                   self._zeros(n_runs, n_steps), self._zeros(n_runs, n_steps, self.n_diag),
+                   self._zeros(n_runs, n_steps, len(NORMS)), self._zeros(n_runs, self.nx)]
+        code = self._sim(n_runs, n_steps, *map(self._ptr, inputs), table,
+                         *map(self._ptr, outputs))
         self._check(code, "closed-loop driver")
-        return out
+        return SimResult(*(a.astype(np.float64, copy=False) for a in outputs))
 
     def step_loop(self, n_steps: int, state, y: float, ybar, y_c: float, params):
         """``n_steps`` controller steps in C with fixed inputs; the final state and delta_c."""
         n_steps = as_count("n_steps", n_steps, MAX_COUNT)
-        state = as_input("state", state, (self.nx,)).copy()
+        state = np.array(as_input("state", state, (self.nx,)), dtype=self.dtype)
         ybar = as_input("ybar", ybar, (self.n_ybar,))
-        ybar = ybar if self.n_ybar else np.zeros(1)
-        params = as_input("params", params, (self.np_,))
-        delta = np.zeros(1)
-        self._check(self._loop(n_steps, _ptr(state), as_scalar("y", y), _ptr(ybar),
-                               as_scalar("y_c", y_c), _ptr(params), _ptr(delta)), "step loop")
-        return state, float(delta[0])
+        ybar = self._real(ybar if self.n_ybar else np.zeros(1))
+        params = self._real(as_input("params", params, (self.np_,)))
+        delta = self._zeros(1)
+        self._check(self._loop(n_steps, self._ptr(state), as_scalar("y", y), self._ptr(ybar),
+                               as_scalar("y_c", y_c), self._ptr(params), self._ptr(delta)),
+                    "step loop")
+        return state.astype(np.float64, copy=False), float(delta[0])
 
     def step_batch(self, state, y, ybar, y_c, params, out=None):
         """One step of n controllers: arrays with one row per controller.
@@ -171,6 +199,11 @@ class CompiledDrivers:
         out = tuple(as_output(name, o, shape) for name, o, shape in zip(
             ("state_next", "delta_c", "diag"), out, ((n, self.nx), (n,), (n, self.n_diag)),
             strict=True))
-        self._check(self._batch(n, _ptr(state), _ptr(y), _ptr(ybar), _ptr(y_c), _ptr(params),
-                                *map(_ptr, out)), "step batch")
+        inputs = [self._real(a) for a in (state, y, ybar, y_c, params)]
+        work = out if self.dtype == np.float64 else tuple(self._zeros(*o.shape) for o in out)
+        self._check(self._batch(n, *map(self._ptr, inputs), *map(self._ptr, work)),
+                    "step batch")
+        for target, result in zip(out, work, strict=True):
+            if target is not result:
+                target[...] = result
         return out

@@ -14,7 +14,7 @@ import numpy as np
 
 from nacgen.controller.step import ControllerStep
 from nacgen.design.spec import DesignSpec
-from nacgen.native.drivers import CompiledDrivers, RunSettings
+from nacgen.native.drivers import CompiledDrivers, FloatRunSettings, RunSettings
 from nacgen.plant.model import Plant
 from nacgen.simulation.history import History
 from nacgen.simulation.scenarios import Scenario
@@ -67,9 +67,9 @@ class CRunner:
                     runs[i].v_bound)
         return histories
 
-    def settings(self, run: RunSetup) -> RunSettings:
+    def settings(self, run: RunSetup) -> RunSettings | FloatRunSettings:
         """The driver's run settings (actuator, delay, sample time, disturbance) of a run."""
-        return RunSettings(magnitude_limit=run.magnitude_limit, rate_limit=run.rate_limit,
-                           delay_substeps=run.delay_substeps,
-                           sample_time=self.spec.sample_time,
-                           input_disturbance=run.input_disturbance)
+        return self.drivers.settings_type(
+            magnitude_limit=run.magnitude_limit, rate_limit=run.rate_limit,
+            delay_substeps=run.delay_substeps, sample_time=self.spec.sample_time,
+            input_disturbance=run.input_disturbance)

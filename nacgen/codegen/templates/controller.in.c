@@ -17,9 +17,9 @@ typedef char ${name}_assert_step_tables[((${name}_step_SZ_ARG >= 5) && (${name}_
 typedef char ${name}_assert_init_tables[((${name}_initial_state_SZ_ARG >= 1) && (${name}_initial_state_SZ_RES >= 1)) ? 1 : -1];
 
 /* Whether a status value means the step held its input state (rejected, not reset). */
-static int held(double status) {
+static int held(${real} status) {
   int result = 0;
-  if ((status >= 0.0) && (status < 65536.0)) {
+  if ((status >= 0.0${f}) && (status < 65536.0${f})) {
     const long bits = (long) status;
     if (((bits & ${P}_STATUS_HELD) != 0L) && ((bits & ${P}_STATUS_STATE_RESET) == 0L)) {
       result = 1;
@@ -28,8 +28,8 @@ static int held(double status) {
   return result;
 }
 
-int ${name}_controller_step(const double* state, double y, const double* ybar, double y_c,
-    const double* params, double* state_next, double* delta_c, double* diag) {
+int ${name}_controller_step(const ${real}* state, ${real} y, const ${real}* ybar, ${real} y_c,
+    const ${real}* params, ${real}* state_next, ${real}* delta_c, ${real}* diag) {
   const casadi_real* arg[${name}_step_SZ_ARG];
   casadi_real* res[${name}_step_SZ_RES];
   casadi_int iw[${P}_STEP_IW];
@@ -46,12 +46,12 @@ int ${name}_controller_step(const double* state, double y, const double* ybar, d
   flag = ${name}_step(arg, res, iw, w, 0);
   if ((flag == 0) && (held(diag[${P}_DIAG_STATUS]) != 0)) {
     /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
-    (void) memcpy(state_next, state, sizeof(double) * (size_t) ${P}_NX);
+    (void) memcpy(state_next, state, sizeof(${real}) * (size_t) ${P}_NX);
   }
   return flag;
 }
 
-int ${name}_controller_init(double y, double* state) {
+int ${name}_controller_init(${real} y, ${real}* state) {
   const casadi_real* arg[${name}_initial_state_SZ_ARG];
   casadi_real* res[${name}_initial_state_SZ_RES];
   casadi_int iw[${P}_INIT_IW];

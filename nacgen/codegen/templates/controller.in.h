@@ -1,7 +1,7 @@
 ${banner}
 /* The ${name} controller for an embedded caller: one guarded step per sample.
  *
- *   double state[${P}_NX], next[${P}_NX], diag[${P}_NDIAG], params[${P}_NP], delta_c;
+ *   ${real} state[${P}_NX], next[${P}_NX], diag[${P}_NDIAG], params[${P}_NP], delta_c;
  *   ${name}_controller_init(y, state);              at start-up, and to reset by hand
  *   each sample:
  *     ${name}_controller_step(state, y, ybar, y_c, params, next, &delta_c, diag);
@@ -24,11 +24,11 @@ ${controller_macros}
 
 /* One sample of the controller. Returns 0, or the CasADi step's non-zero code (which
  * the generated step never returns). */
-int ${name}_controller_step(const double* state, double y, const double* ybar, double y_c,
-    const double* params, double* state_next, double* delta_c, double* diag);
+int ${name}_controller_step(const ${real}* state, ${real} y, const ${real}* ybar, ${real} y_c,
+    const ${real}* params, ${real}* state_next, ${real}* delta_c, ${real}* diag);
 
 /* The state at rest at output y (reference model at y, initial weights, the safe command
  * as actuator estimate): the start-up state, and what a reset writes. Returns 0. */
-int ${name}_controller_init(double y, double* state);
+int ${name}_controller_init(${real} y, ${real}* state);
 
 #endif

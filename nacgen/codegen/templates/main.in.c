@@ -17,16 +17,16 @@ ${banner}
 #define STEP_START ${step_start}
 
 int main(void) {
-  const double state0[${P}_NX] = {${state0}};
-  const double params[${P}_NP] = {${params}};
-  double plant_x0[${P}_NX_PLANT];
-  double y_c[N_STEPS];
-  double out_y[N_STEPS];
-  double out_delta_c[N_STEPS];
-  double out_applied[N_STEPS];
-  double out_diag[N_STEPS * ${P}_NDIAG];
-  double out_norms[N_STEPS * ${P}_NNORMS];
-  double out_state[${P}_NX];
+  const ${real} state0[${P}_NX] = {${state0}};
+  const ${real} params[${P}_NP] = {${params}};
+  ${real} plant_x0[${P}_NX_PLANT];
+  ${real} y_c[N_STEPS];
+  ${real} out_y[N_STEPS];
+  ${real} out_delta_c[N_STEPS];
+  ${real} out_applied[N_STEPS];
+  ${real} out_diag[N_STEPS * ${P}_NDIAG];
+  ${real} out_norms[N_STEPS * ${P}_NNORMS];
+  ${real} out_state[${P}_NX];
   ${name}_run_settings settings;
   long long k;
   ${name}_driver_status status;
@@ -34,13 +34,13 @@ int main(void) {
   settings.magnitude_limit = ${magnitude};
   settings.rate_limit = ${rate};
   settings.sample_time = ${P}_SAMPLE_TIME;
-  settings.input_disturbance = 0.0;
+  settings.input_disturbance = 0.0${f};
   settings.delay_substeps = ${delay};
   for (k = 0; k < ${P}_NX_PLANT; ++k) {
-    plant_x0[k] = 0.0;
+    plant_x0[k] = 0.0${f};
   }
   for (k = 0; k < N_STEPS; ++k) {
-    y_c[k] = (k >= STEP_START) ? ${step} : 0.0;
+    y_c[k] = (k >= STEP_START) ? ${step} : 0.0${f};
   }
   status = ${name}_sim(1, N_STEPS, plant_x0, state0, params, y_c, NULL, &settings, out_y,
       out_delta_c, out_applied, out_diag, out_norms, out_state);
@@ -48,12 +48,12 @@ int main(void) {
     (void) printf("error %d\n", status);
     exit_code = 1;
   } else {
-    double checksum = 0.0;
+    ${real} checksum = 0.0${f};
     for (k = 0; k < N_STEPS; ++k) {
-      checksum += fabs(out_y[k]) + fabs(out_delta_c[k]);
+      checksum += fabs${f}(out_y[k]) + fabs${f}(out_delta_c[k]);
     }
-    (void) printf("${output} %.17g delta_c %.17g checksum %.17g\n", out_y[N_STEPS - 1],
-        out_delta_c[N_STEPS - 1], checksum);
+    (void) printf("${output} %.17g delta_c %.17g checksum %.17g\n", ${to_double}out_y[N_STEPS - 1],
+        ${to_double}out_delta_c[N_STEPS - 1], ${to_double}checksum);
     if (isfinite(checksum) == 0) {
       exit_code = 2;
     }

@@ -19,10 +19,10 @@ typedef char ${name}_assert_output_tables[((${name}_plant_output_SZ_ARG >= 1) &&
 typedef char ${name}_assert_norm_columns[((${P}_W_MAX_ABS == (${P}_W_NORM + 1)) && (${P}_V_MAX_ABS == (${P}_V_NORM + 1))) ? 1 : -1];
 
 /* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
-static double actuator_apply(double command, double position, double magnitude, double rate,
-    double ts) {
-  double achieved = position;
-  const double step = rate * ts;
+static ${real} actuator_apply(${real} command, ${real} position, ${real} magnitude, ${real} rate,
+    ${real} ts) {
+  ${real} achieved = position;
+  const ${real} step = rate * ts;
   if (isfinite(command) != 0) {
     achieved = command;
     if (achieved < (position - step)) {
@@ -41,7 +41,7 @@ static double actuator_apply(double command, double position, double magnitude, 
   return achieved;
 }
 
-static int call_output(const double* x, double* y, double* ybar) {
+static int call_output(const ${real}* x, ${real}* y, ${real}* ybar) {
   const casadi_real* arg[${name}_plant_output_SZ_ARG];
   casadi_real* res[${name}_plant_output_SZ_RES];
   casadi_int iw[${P}_OUTPUT_IW];
@@ -52,8 +52,8 @@ static int call_output(const double* x, double* y, double* ybar) {
   return ${name}_plant_output(arg, res, iw, w, 0);
 }
 
-static int call_plant(const double* x, const double* inputs, double* x_next, double* y,
-    double* ybar) {
+static int call_plant(const ${real}* x, const ${real}* inputs, ${real}* x_next, ${real}* y,
+    ${real}* ybar) {
   const casadi_real* arg[${name}_plant_SZ_ARG];
   casadi_real* res[${name}_plant_SZ_RES];
   casadi_int iw[${P}_PLANT_IW];
@@ -67,22 +67,22 @@ static int call_plant(const double* x, const double* inputs, double* x_next, dou
 }
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
-static void norms_of(const double* x, long long n, double* out) {
-  double s = 0.0;
-  double m = 0.0;
+static void norms_of(const ${real}* x, long long n, ${real}* out) {
+  ${real} s = 0.0${f};
+  ${real} m = 0.0${f};
   long long i;
   for (i = 0; i < n; ++i) {
-    const double a = fabs(x[i]);
+    const ${real} a = fabs${f}(x[i]);
     s += x[i] * x[i];
     if ((a > m) || (x[i] != x[i])) {
       m = a;
     }
   }
-  out[0] = sqrt(s);
+  out[0] = sqrt${f}(s);
   out[1] = m;
 }
 
-/* 1 when the settings are usable: every double finite, limits and sample time > 0,
+/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0,
  * the delay within the line. */
 static int settings_ok(const ${name}_run_settings* s) {
   int ok = 1;
@@ -90,7 +90,7 @@ static int settings_ok(const ${name}_run_settings* s) {
       || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
     ok = 0;
   }
-  if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
+  if ((s->magnitude_limit <= 0.0${f}) || (s->rate_limit <= 0.0${f}) || (s->sample_time <= 0.0${f})) {
     ok = 0;
   }
   if ((s->delay_substeps < 0) || (s->delay_substeps > ${P}_MAX_DELAY)) {
@@ -99,24 +99,24 @@ static int settings_ok(const ${name}_run_settings* s) {
   return ok;
 }
 
-static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
-    const double* state0, const double* params, const double* y_c, const double* noise,
-    const ${name}_run_settings* settings, double* out_y, double* out_delta_c,
-    double* out_delta_applied, double* out_diag, double* out_norms, double* out_state) {
+static ${name}_driver_status one_run(long long n_steps, const ${real}* plant_x0,
+    const ${real}* state0, const ${real}* params, const ${real}* y_c, const ${real}* noise,
+    const ${name}_run_settings* settings, ${real}* out_y, ${real}* out_delta_c,
+    ${real}* out_delta_applied, ${real}* out_diag, ${real}* out_norms, ${real}* out_state) {
   ${name}_driver_status status = ${P}_OK;
   if (settings_ok(settings) == 0) {
     status = ${P}_ERR_SETTINGS;
   } else {
-    double x[${P}_NX_PLANT];
-    double x_next[${P}_NX_PLANT];
-    double state[${P}_NX];
-    double state_next[${P}_NX];
-    double ybar[${P}_NYBAR + 1];
-    double ybar_meas[${P}_NYBAR + 1];
-    double line[${P}_MAX_DELAY + ${P}_SUBSTEPS];
-    double y = 0.0;
-    double delta_c = 0.0;
-    double position = 0.0;
+    ${real} x[${P}_NX_PLANT];
+    ${real} x_next[${P}_NX_PLANT];
+    ${real} state[${P}_NX];
+    ${real} state_next[${P}_NX];
+    ${real} ybar[${P}_NYBAR + 1];
+    ${real} ybar_meas[${P}_NYBAR + 1];
+    ${real} line[${P}_MAX_DELAY + ${P}_SUBSTEPS];
+    ${real} y = 0.0${f};
+    ${real} delta_c = 0.0${f};
+    ${real} position = 0.0${f};
     long long k;
     long long j;
     const long long delay = settings->delay_substeps;
@@ -124,27 +124,27 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
     (void) memcpy(x, plant_x0, sizeof x);
     (void) memcpy(state, state0, sizeof state);
     for (j = 0; j < len; ++j) {
-      line[j] = 0.0;
+      line[j] = 0.0${f};
     }
     for (j = 0; j <= ${P}_NYBAR; ++j) {
-      ybar[j] = 0.0;
+      ybar[j] = 0.0${f};
     }
     /* the first measurement: the outputs at the initial plant state */
     if (call_output(x, &y, ybar) != 0) {
       status = ${P}_ERR_PLANT;
     }
     for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
-      double* diag = &out_diag[k * ${P}_NDIAG];
-      const double* nk = (noise != NULL) ? &noise[k * (${P}_NYBAR + 1)] : NULL;
-      const double y_meas = y + ((nk != NULL) ? nk[0] : 0.0);
+      ${real}* diag = &out_diag[k * ${P}_NDIAG];
+      const ${real}* nk = (noise != NULL) ? &noise[k * (${P}_NYBAR + 1)] : NULL;
+      const ${real} y_meas = y + ((nk != NULL) ? nk[0] : 0.0${f});
       for (j = 0; j < ${P}_NYBAR; ++j) {
-        ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
+        ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0${f});
       }
       if (${name}_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = ${P}_ERR_STEP;
       } else {
-        const double applied = actuator_apply(delta_c, position, settings->magnitude_limit,
+        const ${real} applied = actuator_apply(delta_c, position, settings->magnitude_limit,
             settings->rate_limit, settings->sample_time);
         (void) memcpy(state, state_next, sizeof state);
         position = applied;
@@ -177,15 +177,15 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
 }
 
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* state0, const double* params, const double* y_c,
-    const double* noise, const ${name}_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state) {
+    const ${real}* plant_x0, const ${real}* state0, const ${real}* params, const ${real}* y_c,
+    const ${real}* noise, const ${name}_run_settings* settings, ${real}* out_y,
+    ${real}* out_delta_c, ${real}* out_delta_applied, ${real}* out_diag, ${real}* out_norms,
+    ${real}* out_state) {
   long long r;
   ${name}_driver_status status = ${P}_OK;
   for (r = 0; (r < n_runs) && (status == ${P}_OK); ++r) {
     const long long rows = r * n_steps;
-    const double* run_noise = (noise != NULL) ? &noise[rows * (${P}_NYBAR + 1)] : NULL;
+    const ${real}* run_noise = (noise != NULL) ? &noise[rows * (${P}_NYBAR + 1)] : NULL;
     status = one_run(n_steps, &plant_x0[r * ${P}_NX_PLANT], &state0[r * ${P}_NX],
         &params[r * ${P}_NP], &y_c[rows], run_noise, &settings[r], &out_y[rows],
         &out_delta_c[rows], &out_delta_applied[rows], &out_diag[rows * ${P}_NDIAG],
@@ -194,10 +194,10 @@ ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
   return status;
 }
 
-${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double y,
-    const double* ybar, double y_c, const double* params, double* delta_c) {
-  double next[${P}_NX];
-  double diag[${P}_NDIAG];
+${name}_driver_status ${name}_step_loop(long long n_steps, ${real}* state, ${real} y,
+    const ${real}* ybar, ${real} y_c, const ${real}* params, ${real}* delta_c) {
+  ${real} next[${P}_NX];
+  ${real} diag[${P}_NDIAG];
   long long k;
   ${name}_driver_status status = ${P}_OK;
   for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
@@ -210,9 +210,9 @@ ${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double
   return status;
 }
 
-${name}_driver_status ${name}_step_batch(long long n, const double* state,
-    const double* y, const double* ybar, const double* y_c, const double* params,
-    double* state_next, double* delta_c, double* diag) {
+${name}_driver_status ${name}_step_batch(long long n, const ${real}* state,
+    const ${real}* y, const ${real}* ybar, const ${real}* y_c, const ${real}* params,
+    ${real}* state_next, ${real}* delta_c, ${real}* diag) {
   long long i;
   ${name}_driver_status status = ${P}_OK;
   for (i = 0; (i < n) && (status == ${P}_OK); ++i) {

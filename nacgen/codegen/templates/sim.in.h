@@ -27,16 +27,16 @@ ${settings_struct}
 ${error_enum}
 
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* state0, const double* params, const double* y_c,
-    const double* noise, const ${name}_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state);
+    const ${real}* plant_x0, const ${real}* state0, const ${real}* params, const ${real}* y_c,
+    const ${real}* noise, const ${name}_run_settings* settings, ${real}* out_y,
+    ${real}* out_delta_c, ${real}* out_delta_applied, ${real}* out_diag, ${real}* out_norms,
+    ${real}* out_state);
 
-${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double y,
-    const double* ybar, double y_c, const double* params, double* delta_c);
+${name}_driver_status ${name}_step_loop(long long n_steps, ${real}* state, ${real} y,
+    const ${real}* ybar, ${real} y_c, const ${real}* params, ${real}* delta_c);
 
-${name}_driver_status ${name}_step_batch(long long n, const double* state,
-    const double* y, const double* ybar, const double* y_c, const double* params,
-    double* state_next, double* delta_c, double* diag);
+${name}_driver_status ${name}_step_batch(long long n, const ${real}* state,
+    const ${real}* y, const ${real}* ybar, const ${real}* y_c, const ${real}* params,
+    ${real}* state_next, ${real}* delta_c, ${real}* diag);
 
 #endif
