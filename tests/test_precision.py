@@ -22,6 +22,7 @@ from nacgen.errors import BuildError, DesignCheckError, DesignFileError
 from nacgen.native.loader import CompiledFunction
 from nacgen.native.toolchain import run_checked
 from nacgen.validation import FLOAT_COLUMN, validate
+from nacgen.verify import hardening
 from tests.helpers import assert_one_line_error, random_inputs, run_cli, write_design
 
 EPS_FLOAT = float(np.finfo(np.float32).eps)
@@ -124,6 +125,21 @@ def test_float_generation_is_single_precision_everywhere(design):
 
 
 # ---------------------------------------------------------------------------- float builds
+
+
+@pytest.mark.slow
+def test_float_generation_builds_strictly_and_its_main_runs(r50, tmp_path):
+    """Every float file under -Wdouble-promotion -Wshadow -Werror (gcc, clang if installed);
+    the stand-alone run ends where the double one does."""
+    folder = pipeline.generate(r50, tmp_path / r50.spec.name, precision="float")
+    builds = hardening.build_strict_all(hardening.design_sources(folder))
+    finals = []
+    for build in (*builds.values(), hardening.build_strict(hardening.design_sources(
+            pipeline.generated_dir(r50)))):
+        output = run_checked([str(build.executable)], build.executable.name).stdout
+        finals.append(float(re.match(r"theta (\S+) ", output).group(1)))
+    *floats, double = finals
+    assert all(abs(f - double) < 1e-4 for f in floats) and floats[0] != double
 
 
 @pytest.fixture(scope="module")
