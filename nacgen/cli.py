@@ -21,6 +21,7 @@ from nacgen.errors import (
 )
 from nacgen.fileio import json_text
 from nacgen.simulation.plot import plot_runs
+from nacgen.target.mcu import MCUS
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
@@ -138,6 +139,21 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_target(args) -> int:
+    from nacgen.target import report as target
+
+    design = pipeline.prepare(args.design)
+    result, files = target.target_report(design, args.mcu, args.precision, args.scenario,
+                                         exact=args.exact)
+    out = target.write(args.out, files)
+    print(json_text(result, indent=1) if args.json else
+          target.summary(result) + f"\nwrote {out}/ (report.json, images, maps)")
+    failed = target.failures(result)
+    for failure in failed:
+        print(f"nacgen: target check failed: {failure}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
@@ -231,6 +247,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
     p.set_defaults(func=cmd_bench)
+
+    p = with_design("target", "cross-build for a Cortex-M core: size, stack, PIL under QEMU")
+    p.add_argument("--mcu", default="cortex-m4f", choices=tuple(MCUS))
+    with_precision(p, "scalar type of the target build")
+    p.add_argument("--scenario", default="nominal",
+                   help="the scenario whose step inputs the PIL replays (default: nominal)")
+    p.add_argument("--exact", action="store_true",
+                   help="PIL bit for bit: one portable exp linked on host and target")
+    p.add_argument("--out", default="target-out", help="folder of the report and the images")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=cmd_target)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
                        parents=[common])

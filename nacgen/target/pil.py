@@ -1,0 +1,296 @@
+"""Processor-in-the-loop: a host closed-loop run's step inputs replayed on the target.
+
+* :func:`record` runs a scenario in the Python loop over the host build of the
+  precision, logging every step's inputs (y, ybar, y_c; the initial state and the
+  runtime parameters) and outputs (state_next, delta_c, diag);
+* :func:`pil_source` writes the replay program (``templates/pil_main.in.c``): the
+  inputs as exact hexadecimal constants, ``NAME_controller_step`` once per sample with
+  the state fed back, every output printed as the hex of its IEEE bits;
+* :func:`parse_output` reads what the target printed under QEMU, :func:`compare`
+  sets it against the host's outputs.
+
+Why the target and the host need not agree to the bit: the step's only operation that
+is not correctly rounded IEEE arithmetic is the C library's ``exp`` (``sqrt`` is
+correctly rounded on both sides). newlib's Cortex-M4F ``expf``/``exp`` (fdlibm) and
+glibc's differ by one unit in the last place on some arguments (the first such call
+on R-50 nominal: ``expf(-0.15067841)``, newlib 0.86012423, glibc 0.86012429, glibc the
+nearest), and the adaptive weights carry that bit to every later sample. The bound
+(:data:`PIL_BOUND`) is in float or double epsilons of each output's range over the
+run. The bit-exact mode (``exact``) links the same portable exp
+(``templates/portable_exp.in.c``) on both sides with ``-Wl,--wrap``: then any
+difference at all fails.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import string
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from nacgen import pipeline
+from nacgen.codegen import interface
+from nacgen.codegen.generate import banner
+from nacgen.codegen.precision import c_literal, template_values
+from nacgen.errors import BuildError, NacgenError
+from nacgen.native.loader import REAL_DTYPES
+
+#: The target's outputs may differ from the host's by this many epsilons (of the
+#: precision) of each output's range over the run (eps * max |host value| of that
+#: entry). Measured on R-50 nominal on the Cortex-M4F: at most 1.7 (float) and 1.4
+#: (double); 0 on the Cortex-M7 and in the bit-exact mode. The module docstring says
+#: why it is not 0; ten times the measured leaves room for other scenarios.
+PIL_BOUND = 16.0
+#: The outputs compared.
+OUTPUTS = ("delta_c", "diag", "state")
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A closed-loop run's step inputs and the host's outputs, one row per sample."""
+
+    state0: np.ndarray  # (NX,)
+    params: np.ndarray  # (NP,)
+    y: np.ndarray  # (N,)
+    ybar: np.ndarray  # (N, NYBAR)
+    y_c: np.ndarray  # (N,)
+    delta_c: np.ndarray  # (N,)
+    diag: np.ndarray  # (N, NDIAG)
+    state: np.ndarray  # (N, NX): the state after each sample
+
+    @property
+    def samples(self) -> int:
+        """Number of samples."""
+        return int(self.y.size)
+
+    def output(self, name: str) -> np.ndarray:
+        """One of :data:`OUTPUTS`, samples in rows."""
+        return np.reshape(getattr(self, name), (self.samples, -1))
+
+
+class _Recorder:
+    """A backend that logs every ``step`` call of the backend it forwards to."""
+
+    def __init__(self, inner):
+        self.inner, self.name = inner, inner.name
+        self.calls: list[tuple] = []
+
+    def step(self, state, y, ybar, y_c, params):
+        out = self.inner.step(state, y, ybar, y_c, params)
+        self.calls.append((np.array(state, dtype=float), float(y), np.array(ybar, dtype=float),
+                           float(y_c), np.array(params, dtype=float), *out))
+        return out
+
+
+def record(prepared, backend, scenario) -> Recording:
+    """Record the step's inputs and outputs over ``scenario`` in the Python loop.
+
+    Raises
+    ------
+    NacgenError
+        The runtime parameters change during the run (the replay holds one set).
+    """
+    recorder = _Recorder(backend)
+    pipeline.simulate(prepared, scenario, recorder)
+    calls = recorder.calls
+    params = calls[0][4]
+    if any(not np.array_equal(c[4], params) for c in calls):
+        raise NacgenError(f"scenario {scenario.name!r} changes the runtime parameters during "
+                          f"the run: the PIL replay holds one set")
+    column = [np.array([c[i] for c in calls]) for i in range(len(calls[0]))]
+    nybar = prepared.step.function.numel_in(2)
+    return Recording(state0=calls[0][0], params=params, y=column[1],
+                     ybar=column[2].reshape(len(calls), nybar), y_c=column[3],
+                     state=column[5], delta_c=column[6], diag=column[7])
+
+
+def _template(name: str) -> str:
+    return (resources.files("nacgen.target") / "templates" / name).read_text(encoding="utf-8")
+
+
+def _hex_constants(values, precision: str, per_line: int = 4) -> str:
+    """Exact C constants of ``values`` (hexadecimal; rounded to float first for float)."""
+    flat = np.ravel(np.asarray(values, dtype=float))
+    if not np.all(np.isfinite(flat)):
+        raise NacgenError("the recording holds a non-finite value: the PIL replays finite runs")
+    if precision == "float":
+        items = [float(v).hex() + "f" for v in flat.astype(np.float32).astype(float)]
+    else:
+        items = [float(v).hex() for v in flat]
+    items = items or ["0"]
+    return ",\n  ".join(", ".join(items[i:i + per_line]) for i in range(0, len(items), per_line))
+
+
+def pil_source(design_name: str, rec: Recording, precision: str, scenario: str) -> str:
+    """The replay program of ``rec`` through ``NAME_controller_step``."""
+    nybar = rec.ybar.shape[1]
+    ybar = rec.ybar if nybar else np.zeros((rec.samples, 1))
+    values = {**template_values(precision), "name": design_name,
+              "P": interface.prefix(design_name), "n": rec.samples, "scenario": scenario,
+              "nybar_rows": max(nybar, 1), "hex_digits": 8 if precision == "float" else 16,
+              "bits": "uint32_t" if precision == "float" else "uint64_t",
+              "state0": _hex_constants(rec.state0, precision),
+              "params": _hex_constants(rec.params, precision),
+              "y": _hex_constants(rec.y, precision), "ybar": _hex_constants(ybar, precision),
+              "y_c": _hex_constants(rec.y_c, precision)}
+    return string.Template(_template("pil_main.in.c")).substitute(
+        values, banner=banner("nacgen.target's template pil_main.in.c"))
+
+
+def firmware_source(design_name: str, params: np.ndarray, precision: str) -> str:
+    """The firmware-like main of the size and stack figures (``firmware_main.in.c``)."""
+    values = {**template_values(precision), "name": design_name,
+              "P": interface.prefix(design_name),
+              "params": ", ".join(c_literal(v, precision) for v in params)}
+    return string.Template(_template("firmware_main.in.c")).substitute(
+        values, banner=banner("nacgen.target's template firmware_main.in.c"))
+
+
+def portable_exp_source(precision: str) -> str:
+    """The portable exp of the bit-exact mode, in ``precision`` (``portable_exp.in.c``)."""
+    single = precision == "float"
+
+    def literal(value: float) -> str:
+        return c_literal(value, precision)
+
+    terms = 8 if single else 14  # Taylor terms: remainder below 0.1 ulp on |r| <= ln2/2
+    values = {**template_values(precision), "F": "F" if single else "",
+              "bits": "uint32_t" if single else "uint64_t", "bias": 127 if single else 1023,
+              "mantissa": 23 if single else 52,
+              "coefficients": ", ".join(literal(1.0 / math.factorial(n)) for n in range(terms)),
+              "high": literal(88.72 if single else 709.78),
+              "low": literal(-103.97 if single else -745.13),
+              "log2e": literal(1.0 / math.log(2.0)),
+              "ln2_high": literal(0.693145751953125 if single else 6.93147180369123816490e-01),
+              "ln2_low": literal(1.428606765330187e-06 if single
+                                 else 1.90821492927058770002e-10)}
+    return string.Template(_template("portable_exp.in.c")).substitute(
+        values, banner=banner("nacgen.target's template portable_exp.in.c"))
+
+
+def exp_symbol(precision: str) -> str:
+    """The C library's exp of ``precision``: ``expf`` or ``exp``."""
+    return "expf" if precision == "float" else "exp"
+
+
+@dataclass(frozen=True)
+class PilRun:
+    """What the target printed, decoded: outputs in the precision's dtype, samples in rows."""
+
+    delta_c: np.ndarray  # (N, 1)
+    diag: np.ndarray  # (N, NDIAG)
+    state: np.ndarray  # (N, NX)
+    ticks: tuple[int, int, int]  # sum, min, max of SysTick ticks per step
+    calibration: tuple[int, int]  # instructions, ticks of the calibration loop
+    stack_bytes: int | None  # the most the step used (None: beyond the probe)
+
+    @property
+    def samples(self) -> int:
+        """Number of samples."""
+        return int(self.delta_c.shape[0])
+
+    def output(self, name: str) -> np.ndarray:
+        """One of :data:`OUTPUTS`."""
+        return getattr(self, name)
+
+
+_HEADER = re.compile(r"^pil (\d+) (\d+) (\d+) (\d+)$", re.MULTILINE)
+
+
+def parse_output(text: str) -> PilRun:
+    """Decode the replay program's output.
+
+    Raises
+    ------
+    BuildError
+        The output is incomplete (no header, a missing sample, no ``end``) or reports
+        an error of the step.
+    """
+    header = _HEADER.search(text)
+    lines = text.splitlines()
+    if header is None or not lines or lines[-1] != "end":
+        error = next((ln for ln in lines if ln.startswith("error")), "")
+        raise BuildError(f"PIL output incomplete ({error or 'no header or no end line'}): the "
+                         f"image did not run to its end")
+    n, nx, ndiag, real_bytes = (int(v) for v in header.groups())
+    utype, dtype = (np.uint32, np.float32) if real_bytes == 4 else (np.uint64, np.float64)
+    outputs = np.zeros((n, 1 + ndiag), dtype=utype)
+    state = np.zeros((n, nx), dtype=utype)
+    seen_o, seen_x, extra = set(), 0, {}
+    for ln in lines:
+        tag, *fields = ln.split()
+        if tag == "o":
+            k = int(fields[0])
+            outputs[k] = [int(v, 16) for v in fields[1:]]
+            seen_o.add(k)
+        elif tag == "x":
+            k, i = int(fields[0]), int(fields[1])
+            words = [int(v, 16) for v in fields[2:]]
+            state[k, i:i + len(words)] = words
+            seen_x += len(words)
+        elif tag in ("ticks", "calib", "stack"):
+            extra[tag] = tuple(int(v) for v in fields)
+    if len(seen_o) != n or seen_x != n * nx or set(extra) != {"ticks", "calib", "stack"}:
+        raise BuildError(f"PIL output incomplete: {len(seen_o)} of {n} samples, {seen_x} of "
+                         f"{n * nx} state entries")
+    values = outputs.view(dtype)
+    stack = extra["stack"][0]
+    return PilRun(values[:, :1], values[:, 1:], state.view(dtype), extra["ticks"],
+                  extra["calib"], None if stack == 0xFFFFFFFF else stack)
+
+
+def compare(run: PilRun, rec: Recording, precision: str) -> dict:
+    """The target's outputs against the host's: per output the largest absolute difference
+    and the largest in epsilons of the entry's range, bit identity, first differing sample.
+
+    Raises
+    ------
+    BuildError
+        The two are not of the same run (samples or sizes differ).
+    """
+    dtype = REAL_DTYPES[precision]
+    eps = float(np.finfo(dtype).eps)
+    result: dict = {"max_abs_diff": {}, "max_eps_of_range": {}}
+    differing = np.zeros(rec.samples, dtype=bool)
+    for name in OUTPUTS:
+        target, host = run.output(name), rec.output(name).astype(dtype)
+        if target.shape != host.shape:
+            raise BuildError(f"PIL: target {name} is {target.shape}, host {host.shape}")
+        same_bits = (target.view(f"u{dtype.itemsize}") == host.view(f"u{dtype.itemsize}"))
+        differing |= ~np.all(same_bits, axis=1)
+        diff = np.abs(target.astype(float) - host.astype(float))
+        diff[same_bits] = 0.0
+        scale = eps * np.max(np.abs(host.astype(float)), axis=0)
+        relative = np.divide(diff, scale, out=np.where(diff > 0, np.inf, 0.0),
+                             where=scale > 0)
+        result["max_abs_diff"][name] = float(np.max(diff))
+        result["max_eps_of_range"][name] = float(np.max(relative))
+    first = np.flatnonzero(differing)
+    result.update(bit_identical=not first.size, differing_samples=int(first.size),
+                  first_differing_sample=int(first[0]) if first.size else None)
+    return result
+
+
+def instructions_per_step(run: PilRun) -> tuple[dict | None, str]:
+    """Instructions per step from the SysTick ticks (QEMU ``-icount shift=0``), with the
+    calibration loop's instructions per tick; None and the reason when not measurable."""
+    instructions, ticks = run.calibration
+    if ticks == 0:
+        return None, "SysTick did not count during the calibration loop (QEMU without -icount?)"
+    per_tick = instructions / ticks
+    total, low, high = run.ticks
+    return ({"mean": round(total / run.samples * per_tick), "min": round(low * per_tick),
+             "max": round(high * per_tick), "instructions_per_tick": per_tick},
+            f"SysTick ticks per call under QEMU -icount shift=0, {per_tick:g} instructions per "
+            f"tick (the resolution); instructions, not cycles")
+
+
+def qemu_command(elf: Path, machine: str) -> list[str]:
+    """QEMU running ``elf`` on ``machine`` with semihosting, one instruction per ns."""
+    return ["qemu-system-arm", "-M", machine, "-icount", "shift=0", "-nographic",
+            "-monitor", "none", "-serial", "none", "-semihosting-config",
+            "enable=on,target=native", "-kernel", str(elf)]
