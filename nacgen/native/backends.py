@@ -137,14 +137,20 @@ class CompiledStep:
         return float(self._delta[0]), self._diag
 
 
-def load_compiled(function: ca.Function, generated_dir: str | Path,
-                  precision: str = "double") -> CompiledStep:
-    """Compile the generated C (of ``precision``) beside ``function`` and load its step."""
+def load_step(function: ca.Function, library: str | Path,
+              precision: str = "double") -> CompiledStep:
+    """The step of ``function`` in a compiled ``library`` of the generated C (``precision``)."""
     name = function.name()
-    library = build(name.removesuffix("_step"), generated_dir)
     sizes_in, sizes_out = _sizes(function)
     return CompiledStep(CompiledFunction(library, name, sizes_in, sizes_out, precision),
                         name.removesuffix("_step"))
+
+
+def load_compiled(function: ca.Function, generated_dir: str | Path,
+                  precision: str = "double") -> CompiledStep:
+    """Compile the generated C (of ``precision``) beside ``function`` and load its step."""
+    return load_step(function, build(function.name().removesuffix("_step"), generated_dir),
+                     precision)
 
 
 def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,

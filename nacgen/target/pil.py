@@ -12,9 +12,10 @@
 Why the target and the host need not agree to the bit: the step's only operation that
 is not correctly rounded IEEE arithmetic is the C library's ``exp`` (``sqrt`` is
 correctly rounded on both sides). newlib's Cortex-M4F ``expf``/``exp`` (fdlibm) and
-glibc's differ by one unit in the last place on some arguments (the first such call
-on R-50 nominal: ``expf(-0.15067841)``, newlib 0.86012423, glibc 0.86012429, glibc the
-nearest), and the adaptive weights carry that bit to every later sample. The bound
+glibc's differ by one unit in the last place on some arguments (a trace of every call
+during the prototyping of this module found the first on R-50 nominal at
+``expf(-0.15067841)``: newlib 0.86012423, glibc 0.86012429, the nearest float), and the
+adaptive weights carry that bit to every later sample. The bound
 (:data:`PIL_BOUND`) is in float or double epsilons of each output's range over the
 run. The bit-exact mode (``exact``) links the same portable exp
 (``templates/portable_exp.in.c``) on both sides with ``-Wl,--wrap``: then any

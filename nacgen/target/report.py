@@ -29,9 +29,8 @@ from nacgen import codegen, pipeline
 from nacgen.codegen.generate import c_sources, controller_sources
 from nacgen.errors import DesignCheckError
 from nacgen.fileio import json_text, write_folder
-from nacgen.native.backends import CompiledStep, make_backend
+from nacgen.native.backends import CompiledStep, load_step, make_backend
 from nacgen.native.library import compile_library
-from nacgen.native.loader import CompiledFunction
 from nacgen.native.toolchain import compiler_version, run_checked
 from nacgen.target import cross, pil, size, stack
 from nacgen.target.mcu import CROSS, Mcu, mcu, require_tools
@@ -47,13 +46,11 @@ def host_backend(prepared, folder: Path, precision: str, exact: bool) -> Compile
     of every design, or (``exact``) one with the portable exp wrapped over the C library's."""
     if not exact:
         return make_backend("compiled", prepared.step.function, folder, precision)
-    name, fn = prepared.spec.name, prepared.step.function
+    name = prepared.spec.name
     sources = [folder / f for f in c_sources(name)] + [folder / "portable_exp.c"]
     library = compile_library(sources, f"{name}_exact",
                               extra=(f"-Wl,--wrap={pil.exp_symbol(precision)}",))
-    sizes = ([fn.numel_in(i) for i in range(fn.n_in())],
-             [fn.numel_out(i) for i in range(fn.n_out())])
-    return CompiledStep(CompiledFunction(library, fn.name(), *sizes, precision), name)
+    return load_step(prepared.step.function, library, precision)
 
 
 def float_vs_double(prepared, scenario, backends: dict) -> dict:
@@ -73,10 +70,10 @@ def _explanation(precision: str, comparison: dict, exact: bool) -> str:
         return "the target computes the host's bits: every output bit for bit equal"
     if exact:
         return "exp is the same portable C on both sides, yet the bits differ: a real mismatch"
-    return (f"not bit for bit: the C libraries' {pil.exp_symbol(precision)} differ in the last "
-            f"place on some arguments (newlib's on the target, glibc's on the host), and the "
-            f"adaptive state carries the bit on; bounded by {pil.PIL_BOUND:g} epsilons of each "
-            f"output's range (--exact links one portable exp on both sides: bit for bit)")
+    return (f"not bit for bit: the target's {pil.exp_symbol(precision)} (newlib) and the "
+            f"host's differ in the last place on some arguments, and the adaptive state "
+            f"carries the bit on; bounded by {pil.PIL_BOUND:g} epsilons of each output's range "
+            f"(--exact links one portable exp on both sides: bit for bit)")
 
 
 @dataclass(frozen=True)
