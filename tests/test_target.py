@@ -265,3 +265,16 @@ def test_recursion_is_an_error():
           'edge: { sourcename: "f" targetname: "f" label: "r.c:2:3" }\n')
     with pytest.raises(BuildError, match="recursion f -> f"):
         stack.worst_case(stack.parse_ci([ci]), "f")
+
+
+def test_failures_name_each_failed_check():
+    report = {"pil_within_bound": False, "pil_explanation": "x", "precision": "float",
+              "double_symbols": ["__aeabi_dadd"], "stack_bytes": STACK_LIMIT,
+              "stack": {"controller_step": {"unbounded": ["memcpy (indirect call)"]}}}
+    messages = failures(report)
+    assert len(messages) == 4
+    assert [m.split(":")[0].split(" ")[0] for m in messages] == ["PIL", "double", "stack",
+                                                                 "stack"]
+    good = {**report, "pil_within_bound": True, "double_symbols": [], "stack_bytes": 1432,
+            "stack": {"controller_step": {"unbounded": []}}}
+    assert failures(good) == []
