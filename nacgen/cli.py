@@ -13,6 +13,7 @@ from pathlib import Path
 
 from nacgen import pipeline
 from nacgen.codegen.generate import RECORD_FILE
+from nacgen.design.spec import PRECISIONS
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
@@ -21,6 +22,7 @@ from nacgen.errors import (
 )
 from nacgen.fileio import json_text, write_folder
 from nacgen.simulation.plot import plot_runs, render_runs
+from nacgen.target.mcu import MCUS
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
@@ -73,7 +75,7 @@ def default_design(folder: Path | None = None) -> Path:
 
 def cmd_generate(args) -> int:
     design = pipeline.prepare(args.design)
-    out = pipeline.generate(design, _generated(args, design))
+    out = pipeline.generate(design, _generated(args, design), args.precision)
     print(f"wrote {out}")
     return 0
 
@@ -85,7 +87,7 @@ def cmd_check(args) -> int:
         print(f"nacgen: {folder} holds no generated design (never generated?): run "
               f"'nacgen generate {args.design}'", file=sys.stderr)
         return 1
-    differing = pipeline.check(design, folder)
+    differing = pipeline.check(design, folder, args.precision)
     if differing:
         print("nacgen: generated files differ from a fresh generation: "
               + ", ".join(differing) + f" (run 'nacgen generate {args.design}')",
@@ -109,7 +111,8 @@ def cmd_simulate(args) -> int:
     out = _simulate_out(args)
     design = _design(args)
     scenario = design.scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
-    controller = pipeline.backend(design, args.backend, _generated(args, design))
+    controller = pipeline.backend(design, args.backend, _generated(args, design),
+                                  args.precision)
     history, summary = pipeline.simulate(design, scenario, controller)
     title = f"{design.spec.name}: {scenario.name}"
     if args.plot:
@@ -184,6 +187,21 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_target(args) -> int:
+    from nacgen.target import report as target
+
+    design = _design(args)
+    result, files = target.target_report(design, args.mcu, args.precision, args.scenario,
+                                         exact=args.exact)
+    out = target.write(args.out, files)
+    print(json_text(result, indent=1) if args.json else
+          target.summary(result) + f"\nwrote {out}/ (report.json, images, maps)")
+    failed = target.failures(result)
+    for failure in failed:
+        print(f"nacgen: target check failed: {failure}", file=sys.stderr)
+    return 1 if failed else 0
+
+
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
@@ -248,12 +266,19 @@ def build_parser() -> argparse.ArgumentParser:
         flags = ("--generated", "--out") if out_alias else ("--generated",)
         p.add_argument(*flags, dest="generated", help=generated_help)
 
+    def with_precision(p, what: str) -> None:
+        p.add_argument("--precision", choices=PRECISIONS,
+                       help=f"{what} (default: the design file's [codegen] precision, "
+                            f"else double)")
+
     p = with_design("generate", "regenerate the C code, Function and design record")
     with_generated(p, out_alias=True)
+    with_precision(p, "scalar type of the generated C")
     p.set_defaults(func=cmd_generate)
 
     p = with_design("check", "fail when the generated files differ from a fresh generation")
     with_generated(p, out_alias=True)
+    with_precision(p, "precision the files were generated in")
     p.set_defaults(func=cmd_check)
 
     p = with_design("simulate", "run one closed-loop scenario")
@@ -266,6 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="results folder: the run's figure and summary.json (a "
                                  "generated folder here means --generated, as in nacgen 0.1)")
     with_generated(p)
+    with_precision(p, "precision of the generated C the compiled backend runs")
     p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
                    help=set_help)
     p.add_argument("--allow-unhealthy", action="store_true",
@@ -287,6 +313,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
     p.set_defaults(func=cmd_bench)
+
+    p = with_design("target", "cross-build for a Cortex-M core: size, stack, PIL under QEMU")
+    p.add_argument("--mcu", default="cortex-m4f", choices=tuple(MCUS))
+    with_precision(p, "scalar type of the target build")
+    p.add_argument("--scenario", default="nominal",
+                   help="the scenario whose step inputs the PIL replays (default: nominal)")
+    p.add_argument("--exact", action="store_true",
+                   help="PIL bit for bit: one portable exp linked on host and target")
+    p.add_argument("--out", default="target-out", help="folder of the report and the images")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
+                   help=set_help)
+    p.set_defaults(func=cmd_target)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
                        parents=[common])

@@ -35,18 +35,20 @@ def _signal(signal: Signal) -> dict:
 
 
 def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: ControllerStep,
-                  output: Signal) -> dict:
+                  output: Signal, precision: str = "double") -> dict:
     """A JSON-ready dict of a design: spec, plant facts, every matrix, the step's layouts.
 
     Only what the generated code depends on: the defaults of runtime parameters
     (gains, limits, the model's and the plant's nominal values) are named under
     ``runtime`` but their values are not recorded (they live in the design file and
     the plant module, read at load time), so changing one does not make the
-    generated files stale.
+    generated files stale. ``precision`` is recorded when it is not double (a
+    record without it is of double C).
     """
     rm, comp = lin.reference_model, lin.compensator
     obs = lin.abar - lin.k @ lin.cbar
     return {
+        **({"precision": precision} if precision != "double" else {}),
         "generated_by": f"nacgen {__version__}: do not edit; regenerate with 'nacgen generate'",
         "name": spec.name,
         "versions": {"casadi": ca.__version__, "control": ct.__version__},

@@ -29,10 +29,10 @@ static int call_casadi(${name}_casadi_function fn, const casadi_real** arg, casa
 }
 
 /* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
-static double actuator_apply(double command, double position, double magnitude, double rate,
-    double ts) {
-  double achieved = position;
-  const double step = rate * ts;
+static ${real} actuator_apply(${real} command, ${real} position, ${real} magnitude, ${real} rate,
+    ${real} ts) {
+  ${real} achieved = position;
+  const ${real} step = rate * ts;
   if (isfinite(command) != 0) {
     achieved = command;
     if (achieved < (position - step)) {
@@ -52,7 +52,7 @@ static double actuator_apply(double command, double position, double magnitude, 
 }
 
 /* (y, ybar) at plant state x */
-static int call_output(const double* x, const double* p, double* y, double* ybar) {
+static int call_output(const ${real}* x, const ${real}* p, ${real}* y, ${real}* ybar) {
   const casadi_real* arg[${P}_PLANT_ARG];
   casadi_real* res[${P}_PLANT_RES];
   arg[0] = x;
@@ -64,17 +64,17 @@ static int call_output(const double* x, const double* p, double* y, double* ybar
 
 /* One plant step of length h with input u; an unmodelled actuator (a: position, rate) in
  * series when its bandwidth is > 0. x (and a) are updated in place. */
-static int plant_piece(double* x, double* a, double u, double h, const double* p,
+static int plant_piece(${real}* x, ${real}* a, ${real} u, ${real} h, const ${real}* p,
     const ${name}_run_settings* s) {
   const casadi_real* arg[${P}_PLANT_ARG];
   casadi_real* res[${P}_PLANT_RES];
-  double x_next[${P}_NX_PLANT];
-  double a_next[2];
-  double act[2];
+  ${real} x_next[${P}_NX_PLANT];
+  ${real} a_next[2];
+  ${real} act[2];
   int flag;
   act[0] = s->actuator_bandwidth;
   act[1] = s->actuator_damping;
-  if (s->actuator_bandwidth > 0.0) {
+  if (s->actuator_bandwidth > 0.0${f}) {
     arg[0] = x;
     arg[1] = a;
     arg[2] = &u;
@@ -102,13 +102,13 @@ static int plant_piece(double* x, double* a, double u, double h, const double* p
  * one call of NAME_plant; otherwise substep by substep, a fractional delay splitting each
  * substep at the instant the delayed input changes: the same operations, so the same
  * numbers when the fraction is 0. */
-static int plant_sample(double* x, double* a, const double* line, double before,
-    const double* p, const ${name}_run_settings* s, double* y, double* ybar) {
+static int plant_sample(${real}* x, ${real}* a, const ${real}* line, ${real} before,
+    const ${real}* p, const ${name}_run_settings* s, ${real}* y, ${real}* ybar) {
   int flag = 0;
-  if ((s->delay_fraction == 0.0) && (s->actuator_bandwidth == 0.0)) {
+  if ((s->delay_fraction == 0.0${f}) && (s->actuator_bandwidth == 0.0${f})) {
     const casadi_real* arg[${P}_PLANT_ARG];
     casadi_real* res[${P}_PLANT_RES];
-    double x_next[${P}_NX_PLANT];
+    ${real} x_next[${P}_NX_PLANT];
     arg[0] = x;
     arg[1] = line;
     arg[2] = p;
@@ -118,12 +118,12 @@ static int plant_sample(double* x, double* a, const double* line, double before,
     flag = call_casadi(${name}_plant, arg, res);
     (void) memcpy(x, x_next, sizeof x_next);
   } else {
-    const double h = s->sample_time / (double) ${P}_SUBSTEPS;
-    const double first = s->delay_fraction * h;
-    const double second = h - first;
+    const ${real} h = s->sample_time / (${real}) ${P}_SUBSTEPS;
+    const ${real} first = s->delay_fraction * h;
+    const ${real} second = h - first;
     long long j;
     for (j = 0; (j < ${P}_SUBSTEPS) && (flag == 0); ++j) {
-      if (s->delay_fraction > 0.0) {
+      if (s->delay_fraction > 0.0${f}) {
         flag = plant_piece(x, a, (j == 0) ? before : line[j - 1], first, p, s);
         if (flag == 0) {
           flag = plant_piece(x, a, line[j], second, p, s);
@@ -140,22 +140,22 @@ static int plant_sample(double* x, double* a, const double* line, double before,
 }
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
-static void norms_of(const double* x, long long n, double* out) {
-  double s = 0.0;
-  double m = 0.0;
+static void norms_of(const ${real}* x, long long n, ${real}* out) {
+  ${real} s = 0.0${f};
+  ${real} m = 0.0${f};
   long long i;
   for (i = 0; i < n; ++i) {
-    const double a = fabs(x[i]);
+    const ${real} a = fabs${f}(x[i]);
     s += x[i] * x[i];
     if ((a > m) || (x[i] != x[i])) {
       m = a;
     }
   }
-  out[0] = sqrt(s);
+  out[0] = sqrt${f}(s);
   out[1] = m;
 }
 
-/* 1 when the settings are usable: every double finite, limits and sample time > 0,
+/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0,
  * the delay within the line. */
 static int settings_ok(const ${name}_run_settings* s) {
   int ok = 1;
@@ -163,15 +163,15 @@ static int settings_ok(const ${name}_run_settings* s) {
       || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
     ok = 0;
   }
-  if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
+  if ((s->magnitude_limit <= 0.0${f}) || (s->rate_limit <= 0.0${f}) || (s->sample_time <= 0.0${f})) {
     ok = 0;
   }
   if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
-      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0)
-      || (s->actuator_damping < 0.0)) {
+      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0${f})
+      || (s->actuator_damping < 0.0${f})) {
     ok = 0;
   }
-  if (!((s->delay_fraction >= 0.0) && (s->delay_fraction < 1.0))) {
+  if (!((s->delay_fraction >= 0.0${f}) && (s->delay_fraction < 1.0${f}))) {
     ok = 0;
   }
   if ((s->delay_substeps < 0) || (s->delay_substeps > ${P}_MAX_DELAY)) {
@@ -180,26 +180,26 @@ static int settings_ok(const ${name}_run_settings* s) {
   return ok;
 }
 
-static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
-    const double* plant_p, const double* state0, const double* params, const double* y_c,
-    const double* noise, const ${name}_run_settings* settings, double* out_y,
-    double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
-    double* out_state) {
+static ${name}_driver_status one_run(long long n_steps, const ${real}* plant_x0,
+    const ${real}* plant_p, const ${real}* state0, const ${real}* params, const ${real}* y_c,
+    const ${real}* noise, const ${name}_run_settings* settings, ${real}* out_y,
+    ${real}* out_delta_c, ${real}* out_delta_applied, ${real}* out_diag, ${real}* out_norms,
+    ${real}* out_state) {
   ${name}_driver_status status = ${P}_OK;
   if (settings_ok(settings) == 0) {
     status = ${P}_ERR_SETTINGS;
   } else {
-    double x[${P}_NX_PLANT];
-    double a[2] = {0.0, 0.0};
-    double state[${P}_NX];
-    double state_next[${P}_NX];
-    double ybar[${P}_NYBAR + 1];
-    double ybar_meas[${P}_NYBAR + 1];
-    double line[${P}_MAX_DELAY + ${P}_SUBSTEPS];
-    double before = 0.0;
-    double y = 0.0;
-    double delta_c = 0.0;
-    double position = 0.0;
+    ${real} x[${P}_NX_PLANT];
+    ${real} a[2] = {0.0${f}, 0.0${f}};
+    ${real} state[${P}_NX];
+    ${real} state_next[${P}_NX];
+    ${real} ybar[${P}_NYBAR + 1];
+    ${real} ybar_meas[${P}_NYBAR + 1];
+    ${real} line[${P}_MAX_DELAY + ${P}_SUBSTEPS];
+    ${real} before = 0.0${f};
+    ${real} y = 0.0${f};
+    ${real} delta_c = 0.0${f};
+    ${real} position = 0.0${f};
     long long k;
     long long j;
     const long long delay = settings->delay_substeps;
@@ -207,27 +207,27 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
     (void) memcpy(x, plant_x0, sizeof x);
     (void) memcpy(state, state0, sizeof state);
     for (j = 0; j < len; ++j) {
-      line[j] = 0.0;
+      line[j] = 0.0${f};
     }
     for (j = 0; j <= ${P}_NYBAR; ++j) {
-      ybar[j] = 0.0;
+      ybar[j] = 0.0${f};
     }
     /* the first measurement: the outputs at the initial plant state */
     if (call_output(x, plant_p, &y, ybar) != 0) {
       status = ${P}_ERR_PLANT;
     }
     for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
-      double* diag = &out_diag[k * ${P}_NDIAG];
-      const double* nk = (noise != NULL) ? &noise[k * (${P}_NYBAR + 1)] : NULL;
-      const double y_meas = y + ((nk != NULL) ? nk[0] : 0.0);
+      ${real}* diag = &out_diag[k * ${P}_NDIAG];
+      const ${real}* nk = (noise != NULL) ? &noise[k * (${P}_NYBAR + 1)] : NULL;
+      const ${real} y_meas = y + ((nk != NULL) ? nk[0] : 0.0${f});
       for (j = 0; j < ${P}_NYBAR; ++j) {
-        ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
+        ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0${f});
       }
       if (${name}_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = ${P}_ERR_STEP;
       } else {
-        const double applied = actuator_apply(delta_c, position, settings->magnitude_limit,
+        const ${real} applied = actuator_apply(delta_c, position, settings->magnitude_limit,
             settings->rate_limit, settings->sample_time);
         (void) memcpy(state, state_next, sizeof state);
         position = applied;
@@ -260,15 +260,15 @@ static ${name}_driver_status one_run(long long n_steps, const double* plant_x0,
 }
 
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
-    const double* plant_x0, const double* plant_p, const double* state0, const double* params,
-    const double* y_c, const double* noise, const ${name}_run_settings* settings,
-    double* out_y, double* out_delta_c, double* out_delta_applied, double* out_diag,
-    double* out_norms, double* out_state) {
+    const ${real}* plant_x0, const ${real}* plant_p, const ${real}* state0, const ${real}* params,
+    const ${real}* y_c, const ${real}* noise, const ${name}_run_settings* settings,
+    ${real}* out_y, ${real}* out_delta_c, ${real}* out_delta_applied, ${real}* out_diag,
+    ${real}* out_norms, ${real}* out_state) {
   long long r;
   ${name}_driver_status status = ${P}_OK;
   for (r = 0; (r < n_runs) && (status == ${P}_OK); ++r) {
     const long long rows = r * n_steps;
-    const double* run_noise = (noise != NULL) ? &noise[rows * (${P}_NYBAR + 1)] : NULL;
+    const ${real}* run_noise = (noise != NULL) ? &noise[rows * (${P}_NYBAR + 1)] : NULL;
     status = one_run(n_steps, &plant_x0[r * ${P}_NX_PLANT], &plant_p[r * ${P}_NP_PLANT],
         &state0[r * ${P}_NX],
         &params[r * ${P}_NP], &y_c[rows], run_noise, &settings[r], &out_y[rows],
@@ -278,10 +278,10 @@ ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
   return status;
 }
 
-${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double y,
-    const double* ybar, double y_c, const double* params, double* delta_c) {
-  double next[${P}_NX];
-  double diag[${P}_NDIAG];
+${name}_driver_status ${name}_step_loop(long long n_steps, ${real}* state, ${real} y,
+    const ${real}* ybar, ${real} y_c, const ${real}* params, ${real}* delta_c) {
+  ${real} next[${P}_NX];
+  ${real} diag[${P}_NDIAG];
   long long k;
   ${name}_driver_status status = ${P}_OK;
   for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
@@ -294,9 +294,9 @@ ${name}_driver_status ${name}_step_loop(long long n_steps, double* state, double
   return status;
 }
 
-${name}_driver_status ${name}_step_batch(long long n, const double* state,
-    const double* y, const double* ybar, const double* y_c, const double* params,
-    double* state_next, double* delta_c, double* diag) {
+${name}_driver_status ${name}_step_batch(long long n, const ${real}* state,
+    const ${real}* y, const ${real}* ybar, const ${real}* y_c, const ${real}* params,
+    ${real}* state_next, ${real}* delta_c, ${real}* diag) {
   long long i;
   ${name}_driver_status status = ${P}_OK;
   for (i = 0; (i < n) && (status == ${P}_OK); ++i) {
