@@ -77,6 +77,16 @@ def cmd_generate(args) -> int:
     design = pipeline.prepare(args.design)
     out = pipeline.generate(design, _generated(args, design), args.precision)
     print(f"wrote {out}")
+    mapping = design.input_map
+    if mapping is not None:
+        low, high = mapping.v_range
+        print(f"the model is not affine in u: Newton inversion; at rest the input range "
+              f"[{mapping.u_range[0]:g}, {mapping.u_range[1]:g}] delivers pseudo-control "
+              f"[{low:.4g}, {high:.4g}]; |dg/du| in [{mapping.slope_range[0]:.3g}, "
+              f"{mapping.slope_range[1]:.3g}]")
+        if mapping.ill_conditioned:
+            warnings.warn("the model's slope in u varies by more than 1000x over the input "
+                          "range: Newton may need more iterations", NacgenWarning, stacklevel=2)
     return 0
 
 

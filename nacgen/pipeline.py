@@ -33,13 +33,15 @@ import numpy as np
 
 from nacgen import codegen, compat
 from nacgen.codegen.generate import GenerationInputs
-from nacgen.controller import checks
+from nacgen.controller import checks, inversion
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
 from nacgen.native.backends import CompiledStep, make_backend
 from nacgen.native.drivers import CompiledDrivers
+from nacgen.plant import checks as plant_checks
+from nacgen.plant.checks import InputMap
 from nacgen.plant.discrete import delay_substeps
 from nacgen.plant.model import ApproximateModel, Plant, Signal, relative_degree
 from nacgen.simulation.batch import CRunner
@@ -64,6 +66,7 @@ class PreparedDesign:
     source: Path
     scenarios: dict[str, Scenario]
     output: Signal
+    input_map: InputMap | None = None  # the model's pseudo-control over u (non-affine models)
 
     def scenario(self, name: str, nn: bool = True, duration: float | None = None) -> Scenario:
         """The design's scenario ``name`` (network off if ``nn`` is False)."""
@@ -187,8 +190,16 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     base = source.parent
     plant = call_user(spec.plant, base, Plant)
     model = call_user(spec.model, base, ApproximateModel)
+    plant_checks.check_finite(plant, model)
     check_plant(spec, plant)
     lin = linear_design(spec)
+    model.check()
+    mapping = None
+    if not inversion.is_affine(model):
+        mapping = plant_checks.input_map(inversion.pseudo_control_map(model, lin.b0, lin.a),
+                                         int(model.ybar.numel()),
+                                         np.array(model.parameter_nominal, dtype=float),
+                                         spec.actuator.magnitude_limit)
     step = build_step(spec, lin, model)
     checks.check_defaults(step)
     y0, _ = plant.outputs_at(np.zeros(plant.n))
@@ -197,7 +208,7 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
                    f"plant {plant.name!r}: input_delay")
     scenarios = library(call_user(spec.scenarios, base, (list, tuple)))
     output = plant.output_signal
-    return PreparedDesign(spec, plant, model, lin, step, source, scenarios, output)
+    return PreparedDesign(spec, plant, model, lin, step, source, scenarios, output, mapping)
 
 
 def prepare(path: str | Path) -> PreparedDesign:

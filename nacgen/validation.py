@@ -19,10 +19,12 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
 from nacgen import pipeline
+from nacgen.errors import NacgenWarning
 from nacgen.fileio import json_text, write_folder
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
@@ -102,9 +104,33 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
     files["summary.png"] = render_summary(rows, design.output,
                                           title=f"{design.spec.name}: validation")
     files["summary.json"] = json_text(rows, indent=1) + "\n"
-    files["summary.md"] = markdown(rows, design.output.unit)
+    note = hedging_check(design, runner)
+    if note:
+        warnings.warn(note, NacgenWarning, stacklevel=2)
+    files["summary.md"] = markdown(rows, design.output.unit) + (f"\nNote: {note}.\n" if note
+                                                                 else "")
     write_folder(out_dir, files)
     return rows
+
+
+#: The network makes a hedging-off nominal run "diverge" when its ideal error is this many
+#: times that of the same run without the network (or the run is not healthy).
+HEDGING_FACTOR = 3.0
+
+
+def hedging_check(design, runner) -> str | None:
+    """A warning when the design is stable only with hedging: the nominal scenario with the
+    hedge off, the network on, is unhealthy or far worse than without the network."""
+    nominal = replace(design.scenario("nominal"), hedging=False)
+    (_, on), (_, off) = pipeline.run(design, runner, [nominal, replace(nominal, nn=False)])
+    worse = on["rms_ideal_error"] > HEDGING_FACTOR * off["rms_ideal_error"]
+    if on["healthy"] and not worse:
+        return None
+    unit = f" {design.output.unit}" if design.output.unit else ""
+    return (f"with hedging off, the network makes the nominal run diverge (rms ideal error "
+            f"{on['rms_ideal_error']:.3g}{unit} against {off['rms_ideal_error']:.3g}{unit} "
+            f"without it{'' if on['healthy'] else '; ' + '; '.join(on['reasons'])}): this "
+            "design relies on the hedge (35); keep hedging_enabled = 1")
 
 
 def all_finite(rows: list[dict]) -> bool:

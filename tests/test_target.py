@@ -103,7 +103,8 @@ def test_pil_float_equals_the_host_float_build_within_the_bound(m4f_float):
     assert report["pil_within_bound"]
     assert max(report["pil_max_eps_of_range"].values()) <= pil.PIL_BOUND
     eps = float(np.finfo(np.float32).eps)
-    assert report["pil_max_abs_diff"]["delta_c"] <= pil.PIL_BOUND * eps * 0.5  # |delta_c| < 0.5
+    assert report["pil_max_abs_diff_per_output"]["delta_c"] <= pil.PIL_BOUND * eps * 0.5
+    assert report["pil_max_abs_diff"] == max(report["pil_max_abs_diff_per_output"].values())
     instructions = report["instructions_per_step_detail"]
     assert instructions["instructions_per_tick"] == 40.0
     assert 1_000 < instructions["min"] <= report["instructions_per_step"] <= instructions["max"]
@@ -131,7 +132,7 @@ def test_bit_exact_mode_equals_the_host_to_the_bit(r50):
     _require_tools()
     report, _ = target_report(r50, "cortex-m4f", "float", exact=True)
     assert report["pil_exp"] == "portable" and report["pil_bound_eps"] == 0.0
-    assert report["pil_bit_identical"], report["pil_max_abs_diff"]
+    assert report["pil_bit_identical"], report["pil_max_abs_diff_per_output"]
     assert failures(report) == []
 
 

@@ -52,7 +52,7 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
 }
 
 const char* pendulum_nacgen_identity(void) {
-  return "design=pendulum;record=4a6fee5e240d423a2aebadd81004633b66f0c14eb3757719a5f696d9154744e5";
+  return "design=pendulum;record=5fab054d5058ca3e72a8004540d43aa58ab6becdc56846ed38e25fd2a62e3967";
 }
 
 int pendulum_controller_init(double y, double* state) {

@@ -52,7 +52,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=d80d18d7486f6e6244c6a0755fa9a865160627f2fe3343c598b983502d1088ef";
+  return "design=r50_pitch;record=384cc28a654edb9da098bb7f735b828c9ce82836f70b1d187563c356107ccdd3";
 }
 
 int r50_pitch_controller_init(double y, double* state) {

@@ -52,7 +52,7 @@ int roll_rate_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* roll_rate_nacgen_identity(void) {
-  return "design=roll_rate;record=3c01deb2e97ec4b9d9c90daf5f08100eb9e4d15af34a240726cdbad056d03c42";
+  return "design=roll_rate;record=32d54cd49e8187a403f416758fabdcb04cb2ccfc213c127b52c42e94440302bc";
 }
 
 int roll_rate_controller_init(double y, double* state) {

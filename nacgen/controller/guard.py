@@ -119,7 +119,7 @@ def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
 
     Ranges: the 1-norm of the reference model, compensator, observer, v history and
     actuator estimate within :data:`STATE_BOUND` (what an update may reach), of the
-    y history within :data:`INPUT_BOUND` per entry (what a measurement may be),
+    y (and ybar) history within :data:`INPUT_BOUND` per entry (what a measurement may be),
     ``||V||_F`` and ``||W||_F`` within :data:`STATE_BOUND`; and, when the runtime
     parameters are valid (``params_ok``), ``||V||_F``, ``||W||_F`` within
     :data:`INTEGRITY_SLACK` times their norm bounds and the actuator estimate
@@ -127,10 +127,11 @@ def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
     parameters the step is rejected and the state held; they do not reset it.)
     """
     linear = ca.vertcat(x["x_rm"], x["eta"], x["E_hat"], x["v_hist"], x["delta_c_hat"])
-    n_y = x["y_hist"].numel()
+    measured = ca.vertcat(x["y_hist"], x["ybar_hist"]) if "ybar_hist" in x else x["y_hist"]
+    n_y = measured.numel()
     ss_v, ss_w = ca.sumsqr(x["V"]), ca.sumsqr(x["W"])
     in_range = ca.logic_and(
-        ca.logic_and(one_norm(linear) <= STATE_BOUND, one_norm(x["y_hist"]) <= INPUT_BOUND * n_y),
+        ca.logic_and(one_norm(linear) <= STATE_BOUND, one_norm(measured) <= INPUT_BOUND * n_y),
         ca.logic_and(ss_v <= STATE_BOUND ** 2, ss_w <= STATE_BOUND ** 2))
     bounded = ca.logic_and(
         ca.logic_and(ss_v <= (INTEGRITY_SLACK * p["v_norm_bound"]) ** 2,

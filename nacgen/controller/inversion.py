@@ -79,19 +79,42 @@ def hedge(g_hat: ca.Function, y, ybar, delta_c, delta_c_hat, p_hat):
 
 
 def approximate_inversion(model: ApproximateModel, g_hat: ca.Function, y, ybar, v, p_hat,
-                          prev, iterations: int, tolerance: float):
+                          prev, iterations: int, tolerance: float, limit=None,
+                          fallback: str = "best"):
     """delta_c of (3)/(34): exact when the model is affine in u, else Newton from ``prev``.
 
-    When there is no inverse (zero control power) or Newton's residual test
-    fails, delta_c holds ``prev``, the last achievable command. Returns
+    When there is no inverse (zero control power) delta_c holds ``prev``, the last
+    achievable command. When Newton's residual test fails, ``fallback`` decides:
+    ``"hold"`` holds ``prev``; ``"best"`` (the default) takes, of ``prev``, the
+    input-range ends ``-limit``, ``+limit`` and Newton's last iterate (clamped into the
+    range), the one whose
+    pseudo-control is nearest to v (:func:`best_candidate`): the achievable extreme
+    in the right direction when v is beyond what the input can deliver. Returns
     ``(delta_c, inverted)``.
     """
     if is_affine(model):
         delta_c, inverted = invert(g_hat, y, ybar, v, p_hat, safe_divisor)
-    else:
-        delta_c, inverted = newton(g_hat, y, ybar, v, p_hat, prev, iterations, tolerance,
-                                   safe_divisor)
-    return ca.if_else(inverted, delta_c, prev), inverted
+        return ca.if_else(inverted, delta_c, prev), inverted
+    delta_c, inverted = newton(g_hat, y, ybar, v, p_hat, prev, iterations, tolerance,
+                               safe_divisor)
+    held = prev
+    if fallback == "best":
+        held = best_candidate(g_hat, y, ybar, v, p_hat,
+                              [prev, -limit, limit, clamp(delta_c, -limit, limit)])
+    return ca.if_else(inverted, delta_c, held), inverted
+
+
+def best_candidate(g_hat: ca.Function, y, ybar, v, p_hat, candidates: list):
+    """The candidate u whose ``g_r_hat(., u)`` is nearest to v (a NaN residual never wins;
+    ties keep the earlier candidate)."""
+    best = candidates[0]
+    best_error = ca.fabs(g_hat(y, ybar, best, p_hat) - v)
+    for candidate in candidates[1:]:
+        error = ca.fabs(g_hat(y, ybar, candidate, p_hat) - v)
+        better = error < best_error
+        best = ca.if_else(better, candidate, best)
+        best_error = ca.if_else(better, error, best_error)
+    return best
 
 
 def actuator_estimate(delta_c, prev, rate_limit, magnitude_limit, sample_time: float):

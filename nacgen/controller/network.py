@@ -66,12 +66,24 @@ def network_input(y, v_hist, y_hist, r: int, n1: int, spacing: int, y_scale: flo
     return ca.vertcat(1.0, *[s / v_scale for s in v_samples], *[s / y_scale for s in y_samples])
 
 
+def ybar_input(ybar, ybar_hist, samples: int, spacing: int, scale: float) -> ca.SX:
+    """Samples of the further measured outputs for mu (an extension of (25), optional):
+    ``[ybar(k), ybar(k-m), ...]`` (``samples`` of each entry), normalised by ``scale``.
+
+    ``ybar_hist`` holds past vectors of ybar, newest first, one block of len(ybar) each.
+    """
+    n = int(ybar.numel())
+    blocks = [ybar] + [ybar_hist[(i * spacing - 1) * n:(i * spacing) * n]
+                       for i in range(1, samples)]
+    return ca.vertcat(*blocks) / scale
+
+
 def shift_in(line: ca.SX, sample: ca.SX) -> ca.SX:
-    """A delay line of (25) advanced by one sample: ``[sample, line[0], ..., line[-2]]``."""
-    n = line.numel()
+    """A delay line of (25) advanced by one sample: ``[sample, line[:-len(sample)]]``."""
+    n, k = line.numel(), sample.numel()
     if n == 0:
         return line
-    return ca.vertcat(sample, *[line[i] for i in range(n - 1)])
+    return ca.vertcat(sample, *[line[i] for i in range(n - k)])
 
 
 def norm_bound(x, bound):

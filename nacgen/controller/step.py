@@ -51,7 +51,7 @@ import numpy as np
 from nacgen.controller import guard, inversion, linear_parts, network
 from nacgen.controller.layout import Layout
 from nacgen.design.linear import LinearDesign, canonical
-from nacgen.design.spec import DesignSpec
+from nacgen.design.spec import LIMITS, DesignSpec
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
@@ -123,25 +123,38 @@ class ControllerStep:
         return p
 
 
-def network_sizes(spec: DesignSpec) -> tuple[int, int, int, int]:
-    """``(n_v, n_mu, len(v_hist), len(y_hist))`` of the network input (25)."""
+def network_sizes(spec: DesignSpec, n_ybar: int = 0) -> tuple[int, int, int, int]:
+    """``(n_v, n_mu, len(v_hist), len(y_hist))`` of the network input (25).
+
+    ``n_mu`` counts the ``network.ybar_samples`` samples of each of the ``n_ybar``
+    further measured outputs too (0 by default: (25) has none).
+    """
     r, n1, m = spec.relative_degree, spec.network.n1, spec.delay_samples
     n_v = n1 - r
-    n_mu = 1 + n_v + n1
+    n_mu = 1 + n_v + n1 + spec.network.ybar_samples * n_ybar
     return n_v, n_mu, ((n_v - 1) * m + 1 if n_v > 0 else 0), (n1 - 1) * m
 
 
-def state_layout(spec: DesignSpec) -> Layout:
-    """Layout of the controller state."""
+def ybar_history(spec: DesignSpec, n_ybar: int) -> int:
+    """Length of the ybar delay line: ``(ybar_samples - 1) * d`` samples of ``n_ybar`` each."""
+    samples = spec.network.ybar_samples
+    return (samples - 1) * spec.delay_samples * n_ybar if samples > 1 and n_ybar else 0
+
+
+def state_layout(spec: DesignSpec, n_ybar: int = 0) -> Layout:
+    """Layout of the controller state (a ``ybar_hist`` segment only when it is needed)."""
     r, n2 = spec.relative_degree, spec.network.n2
-    _, n_mu, n_vh, n_yh = network_sizes(spec)
-    return Layout((("x_rm", r), ("eta", r - 1), ("E_hat", 2 * r - 1), ("V", n_mu * n2),
-                   ("W", n2 + 1), ("v_hist", n_vh), ("y_hist", n_yh), ("delta_c_hat", 1)))
+    _, n_mu, n_vh, n_yh = network_sizes(spec, n_ybar)
+    entries = [("x_rm", r), ("eta", r - 1), ("E_hat", 2 * r - 1), ("V", n_mu * n2),
+               ("W", n2 + 1), ("v_hist", n_vh), ("y_hist", n_yh)]
+    if ybar_history(spec, n_ybar):
+        entries.append(("ybar_hist", ybar_history(spec, n_ybar)))
+    return Layout((*entries, ("delta_c_hat", 1)))
 
 
-def initial_weights(spec: DesignSpec) -> tuple[np.ndarray, np.ndarray]:
+def initial_weights(spec: DesignSpec, n_ybar: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """``(V0, W0)``: V0 seeded random (breaks the symmetry of the hidden units), W0 = 0."""
-    _, n_mu, _, _ = network_sizes(spec)
+    _, n_mu, _, _ = network_sizes(spec, n_ybar)
     rng = np.random.default_rng(spec.network.seed)
     v0 = canonical(spec.network.init_scale * rng.standard_normal((n_mu, spec.network.n2)))
     return v0, np.zeros(spec.network.n2 + 1)
@@ -172,9 +185,12 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
                                f"the design declares {spec.relative_degree}")
     model.check()
     n_ybar = int(model.ybar.numel())
-    s_layout = state_layout(spec)
+    s_layout = state_layout(spec, n_ybar)
     p_layout = Layout(tuple((n, 1) for n in BASE_PARAMS + model.parameter_names))
-    v0, w0 = initial_weights(spec)
+    v0, w0 = initial_weights(spec, n_ybar)
+    if v0.size + w0.size > LIMITS["weights"]:
+        raise DesignCheckError(f"network: {v0.size + w0.size} weights (with the ybar samples) "
+                               f"exceed the limit {LIMITS['weights']}")
     n_mu, n2, ts = v0.shape[0], spec.network.n2, spec.sample_time
 
     state = ca.SX.sym("state", s_layout.size)
@@ -196,13 +212,17 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     v_dc = linear_parts.compensator_output(comp, eta, e)
     mu = network.network_input(y, x["v_hist"], x["y_hist"], spec.relative_degree, net.n1,
                                spec.delay_samples, net.y_scale, net.v_scale)
+    if net.ybar_samples and n_ybar:
+        mu = ca.vertcat(mu, network.ybar_input(ybar, x.get("ybar_hist", ca.SX(0, 1)),
+                                               net.ybar_samples, spec.delay_samples,
+                                               net.ybar_scale))
     v_ad = p["nn_enabled"] * network.output(v_w, w_w, mu, net.activation_potential)
     v = v_rm + v_dc - v_ad
     g_hat = inversion.pseudo_control_map(model, lin.b0, lin.a)
     prev = x["delta_c_hat"]
     delta_c, inverted = inversion.approximate_inversion(
         model, g_hat, y, ybar, v, p_hat, prev, spec.inversion.newton_iterations,
-        spec.inversion.tolerance)
+        spec.inversion.tolerance, p["magnitude_limit"], spec.inversion.fallback)
     delta_c_hat = inversion.actuator_estimate(delta_c, prev, p["rate_limit"],
                                               p["magnitude_limit"], ts)
     v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, delta_c_hat, p_hat)
@@ -219,6 +239,7 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         "V": v_next, "W": w_next,
         "v_hist": network.shift_in(x["v_hist"], v),
         "y_hist": network.shift_in(x["y_hist"], y),
+        **({"ybar_hist": network.shift_in(x["ybar_hist"], ybar)} if "ybar_hist" in x else {}),
         "delta_c_hat": delta_c_hat,
     })
 

@@ -104,6 +104,8 @@ class NetworkSpec:
     v_scale: float  # normalisation of the v samples in mu
     init_scale: float  # standard deviation of the random initial V0
     seed: int  # seed of V0
+    ybar_samples: int = 0  # samples of each further measured output (ybar) in mu; 0: none
+    ybar_scale: float = 1.0  # normalisation of the ybar samples in mu
 
 
 @dataclass(frozen=True)
@@ -132,6 +134,7 @@ class InversionSpec:
 
     newton_iterations: int  # fixed at generation time; unused for an affine model
     tolerance: float  # |g_r_hat(u) - v| <= tolerance (1 + |v|) counts as converged
+    fallback: str = "best"  # when Newton fails: "best" of prev, +-limit, last iterate; "hold"
 
 
 @dataclass(frozen=True)
@@ -273,6 +276,9 @@ def _validate(spec: DesignSpec) -> None:
     need(weights <= LIMITS["weights"], f"network: n1 = {net.n1}, n2 = {net.n2} give {weights} "
          f"weights, above the limit {LIMITS['weights']}")
     need(net.seed >= 0, f"network.seed must be >= 0, got {net.seed}")
+    need(0 <= net.ybar_samples <= LIMITS["n1"], f"network.ybar_samples must be 0.."
+         f"{LIMITS['n1']}, got {net.ybar_samples}")
+    need(net.ybar_scale > 0, "network.ybar_scale must be > 0")
     need(net.activation_potential > 0, "network.activation_potential must be > 0")
     need(net.y_scale > 0 and net.v_scale > 0, "network.y_scale and v_scale must be > 0")
     need(net.init_scale >= 0, "network.init_scale must be >= 0")
@@ -293,6 +299,8 @@ def _validate(spec: DesignSpec) -> None:
     need(1 <= spec.inversion.newton_iterations <= LIMITS["newton_iterations"],
          f"inversion.newton_iterations must be 1..{LIMITS['newton_iterations']}")
     need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
+    need(spec.inversion.fallback in ("best", "hold"),
+         f"inversion.fallback must be 'best' or 'hold', got {spec.inversion.fallback!r}")
     need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
          f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
 

@@ -18,6 +18,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.text  # noqa: E402
 import numpy as np  # noqa: E402
 
 from nacgen.controller.status import Status  # noqa: E402
@@ -70,6 +71,21 @@ def plot_summary(rows: list[dict], path: str | Path, output: Signal, title: str 
 def render_runs(runs: dict[str, History], output: Signal, input_: Signal,
                 title: str = "") -> bytes:
     """PNG of the output, error, input, v_ad and v_h, weight norms of one or more runs."""
+    return _png(runs_figure(runs, output, input_, title))
+
+
+def figure_texts(fig) -> list[str]:
+    """Every text of a figure (labels, titles, legend entries, annotations)."""
+    return [t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text()]
+
+
+def close(fig) -> None:
+    """Release a figure made by :func:`runs_figure`."""
+    plt.close(fig)
+
+
+def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title: str = ""):
+    """The matplotlib Figure of :func:`render_runs`."""
     fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
     for i, (label, h) in enumerate(runs.items()):
         color = f"C{i}"
@@ -110,7 +126,7 @@ def render_runs(runs: dict[str, History], output: Signal, input_: Signal,
     if title:
         axes[0].set_title(title)
     fig.tight_layout()
-    return _png(fig)
+    return fig
 
 
 def render_summary(rows: list[dict], output: Signal, title: str = "") -> bytes:

@@ -135,6 +135,9 @@ class Scenario:
     actuator_bandwidth, actuator_damping : float
         An unmodelled second-order actuator in series with the plant's input
         (bandwidth in rad/s; 0 for none).
+    initial_state : tuple of float or None
+        The true plant's state at t = 0 (model units, one entry per state; zeros by
+        default). The controller starts at rest at the output this state gives.
     """
 
     name: str
@@ -153,6 +156,7 @@ class Scenario:
     input_gain: float = 1.0
     actuator_bandwidth: float = 0.0
     actuator_damping: float = 0.7
+    initial_state: tuple[float, ...] | None = None
 
 
 def repeat(command: StepCommand, period: float, count: int) -> StepCommand:

@@ -141,6 +141,24 @@ def plant_parameters(plant: Plant, scenario: Scenario) -> np.ndarray:
     return np.array(list(values.values()), dtype=float)
 
 
+def initial_plant_state(plant: Plant, scenario: Scenario) -> np.ndarray:
+    """The true plant's state at t = 0 (zeros unless the scenario sets it).
+
+    Raises
+    ------
+    NacgenError
+        Not one finite number per state.
+    """
+    if scenario.initial_state is None:
+        return np.zeros(plant.n)
+    x0 = np.asarray(scenario.initial_state, dtype=float).ravel()
+    if x0.shape != (plant.n,) or not np.all(np.isfinite(x0)):
+        raise NacgenError(f"scenario {scenario.name!r}: initial_state needs {plant.n} finite "
+                          f"numbers ({', '.join(plant.state_names)}), got "
+                          f"{scenario.initial_state!r}")
+    return x0
+
+
 def measurement_noise(scenario: Scenario, steps: int, n_ybar: int) -> np.ndarray:
     """Measurement noise, one row ``[y, ybar...]`` per sample (zeros without noise)."""
     if scenario.noise is None:
@@ -162,7 +180,8 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
     whole, fraction = split_delay(delay, ts, subs, f"scenario {scenario.name!r}: input delay")
     limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
     p_plant = plant_parameters(plant, scenario)
-    y0, _ = plant.outputs_at(np.zeros(plant.n), p_plant)
+    x0 = initial_plant_state(plant, scenario)
+    y0, _ = plant.outputs_at(x0, p_plant)
     t = np.arange(n) * ts
     output = plant.output if plant.output is not None else LEGACY_OUTPUT
     params = runtime_params(step, scenario)
@@ -172,7 +191,7 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
         delay_substeps=whole, delay_fraction=fraction, magnitude_limit=float(limits[0]),
         rate_limit=float(limits[1]), params=params,
         noise=measurement_noise(scenario, n, plant.n_ybar),
-        state0=step.initial_state(y0), plant_x0=np.zeros(plant.n), plant_params=p_plant,
+        state0=step.initial_state(y0), plant_x0=x0, plant_params=p_plant,
         input_disturbance=float(scenario.input_disturbance),
         input_gain=float(scenario.input_gain),
         actuator_bandwidth=float(scenario.actuator_bandwidth),

@@ -185,7 +185,8 @@ def target_report(prepared, mcu_name: str = "cortex-m4f", precision: str | None 
             "stack_bytes": stacks["controller_step"]["bytes"], "stack_limit_bytes": STACK_LIMIT,
             "stack": {**stacks, "measured_bytes": run.stack_bytes},
             "pil_samples": run.samples, "pil_exp": "portable" if exact else "libm",
-            "pil_max_abs_diff": comparison["max_abs_diff"],
+            "pil_max_abs_diff": max(comparison["max_abs_diff"].values()),
+            "pil_max_abs_diff_per_output": comparison["max_abs_diff"],
             "pil_max_eps_of_range": comparison["max_eps_of_range"],
             "pil_bound_eps": 0.0 if exact else pil.PIL_BOUND,
             "pil_within_bound": within, "pil_bit_identical": comparison["bit_identical"],
@@ -236,7 +237,7 @@ def summary(report: dict) -> str:
         f"(measured {report['stack']['measured_bytes']} B)",
         f"PIL ({report['pil_samples']} samples of {report['scenario']}, exp: "
         f"{report['pil_exp']}): max |target - host| "
-        + ", ".join(f"{k} {v:.3g}" for k, v in report["pil_max_abs_diff"].items())
+        + ", ".join(f"{k} {v:.3g}" for k, v in report["pil_max_abs_diff_per_output"].items())
         + f"; {report['pil_explanation']}",
         f"instructions per step: {instructions if instructions is not None else 'n/a'} "
         f"({report['instructions_note']})",
