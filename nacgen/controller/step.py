@@ -20,6 +20,10 @@ the pseudo-control it is computing.
 The hedge (35) is computed after the actuator estimate and enters the
 reference model's update from k to k+1, so v_rm(k) does not depend on v_h(k).
 
+Extensions (docs/extensions.md, off by default): integral action and a measurement
+filter in the compensator, the smooth projection operator on the weight rates, a hedge of the
+magnitude limit only.
+
 Inversion (34): exact when the model is affine in u; otherwise a fixed
 number of Newton iterations from the last achievable command. When there is
 no inverse (zero control power) or the Newton residual test fails, delta_c
@@ -144,8 +148,9 @@ def ybar_history(spec: DesignSpec, n_ybar: int) -> int:
 def state_layout(spec: DesignSpec, n_ybar: int = 0) -> Layout:
     """Layout of the controller state (a ``ybar_hist`` segment only when it is needed)."""
     r, n2 = spec.relative_degree, spec.network.n2
+    n_eta = r - 1 + spec.compensator.extra_states
     _, n_mu, n_vh, n_yh = network_sizes(spec, n_ybar)
-    entries = [("x_rm", r), ("eta", r - 1), ("E_hat", 2 * r - 1), ("V", n_mu * n2),
+    entries = [("x_rm", r), ("eta", n_eta), ("E_hat", r + n_eta), ("V", n_mu * n2),
                ("W", n2 + 1), ("v_hist", n_vh), ("y_hist", n_yh)]
     if ybar_history(spec, n_ybar):
         entries.append(("ybar_hist", ybar_history(spec, n_ybar)))
@@ -225,11 +230,18 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         spec.inversion.tolerance, p["magnitude_limit"], spec.inversion.fallback)
     delta_c_hat = inversion.actuator_estimate(delta_c, prev, p["rate_limit"],
                                               p["magnitude_limit"], ts)
-    v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, delta_c_hat, p_hat)
+    hedged = delta_c_hat
+    if spec.actuator.hedge == "magnitude":
+        hedged = guard.clamp(delta_c, -p["magnitude_limit"], p["magnitude_limit"])
+    v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, hedged, p_hat)
     e_hat = x["E_hat"]
     xi = linear_parts.training_signal(lin, e_hat)
     v_dot, w_dot = network.weight_rates(v_w, w_w, mu, xi, ca.DM(v0), ca.DM(w0), p["gamma_v"],
                                         p["gamma_w"], p["k"], net.activation_potential)
+    if spec.adaptation.projection == "smooth":
+        eps = spec.adaptation.projection_tolerance
+        v_dot = network.smooth_projection(v_w, v_dot, p["v_norm_bound"], eps)
+        w_dot = network.smooth_projection(w_w, w_dot, p["w_norm_bound"], eps)
     v_next, w_next = network.weight_update(v_w, w_w, v_dot, w_dot, p["nn_enabled"] * ts,
                                            p["v_norm_bound"], p["w_norm_bound"])
     state_next = s_layout.join_sx({

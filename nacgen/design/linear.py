@@ -150,41 +150,85 @@ def reference_model(spec: DesignSpec) -> ReferenceModel:
 
 
 def compensator(spec: DesignSpec, a_g: np.ndarray) -> Compensator:
-    """Compensator (17) of order r-1 by pole placement.
+    """Compensator (17) by pole placement: order r-1, plus its extensions' states.
 
     State feedback ``v_dc = F [e, ..., e^(r-1)]`` placed on the error chain
     ``e^(r) = -a . e - b0 v_dc`` (16), with the r-1 unmeasured derivatives
     from a reduced-order observer driven by e; the observer state is eta.
     The closed loop Abar (18) then has the union of both pole sets.
+
+    With ``compensator.integral`` (an extension, ``docs/extensions.md``) the chain is
+    augmented by ``xi' = e`` and the feedback ``F_xi xi + F [e, ...]`` is placed with
+    r + 1 poles; eta is then ``[xi; w]`` (w the reduced observer's state), so a
+    constant error is driven to zero by the linear part alone.
+
+    With ``compensator.filter_time_constant = tau_f > 0`` the compensator so designed
+    is driven by the filtered error ``e_f' = (e - e_f) / tau_f`` instead of e
+    (:func:`with_filter`): the filter's lag is in Abar (18), and so in P and K.
     """
     r, b0 = spec.relative_degree, spec.target.b0
-    a_ch, b_ch, _ = chain(r)
+    integral = spec.compensator.integral
+    a_ch, b_ch, c = chain(r)
     a_e = a_ch - b_ch @ a_g[None, :]
-    f = place(a_e, b0 * b_ch, spec.compensator.feedback_poles, "compensator.feedback_poles")
-    if r == 1:
-        zero = np.zeros((0, 0))
-        return Compensator(zero, np.zeros((0, 1)), np.zeros((1, 0)), canonical(f),
-                           Discrete(zero, np.zeros((0, 1))))
     b_e = -b0 * b_ch
+    if integral:  # states [xi, e, e', ...]; the minus sign of b_e is in the feedback F
+        a_aug = np.block([[np.zeros((1, 1)), c], [np.zeros((r, 1)), a_e]])
+        b_aug = np.vstack([[[0.0]], b0 * b_ch])
+        f_all = place(a_aug, b_aug, spec.compensator.feedback_poles,
+                      "compensator.feedback_poles")
+        f_xi, f = f_all[:, :1], f_all[:, 1:]
+    else:
+        f = place(a_e, b0 * b_ch, spec.compensator.feedback_poles, "compensator.feedback_poles")
+        f_xi = np.zeros((1, 0))
+    if r == 1:
+        n_xi = f_xi.shape[1]
+        a_c, b_c = np.zeros((n_xi, n_xi)), np.ones((n_xi, 1))
+        return _finish(spec, a_c, b_c, f_xi, f)
     a11, a12, a21, a22 = a_e[:1, :1], a_e[:1, 1:], a_e[1:, :1], a_e[1:, 1:]
     b1, b2 = b_e[:1], b_e[1:]
     ell = place(a22.T, a12.T, spec.compensator.observer_poles, "compensator.observer_poles").T
     f1, f2 = f[:, :1], f[:, 1:]
-    c_c = f2
     d_c = f1 + f2 @ ell
-    a_c = a22 - ell @ a12 + (b2 - ell @ b1) @ c_c
-    b_c = (a22 - ell @ a12) @ ell + a21 - ell @ a11 + (b2 - ell @ b1) @ d_c
+    a_w = a22 - ell @ a12 + (b2 - ell @ b1) @ f2
+    b_w = (a22 - ell @ a12) @ ell + a21 - ell @ a11 + (b2 - ell @ b1) @ d_c
+    if integral:  # eta = [xi; w]: xi' = e, w' = a_w w + (b2 - L b1) F_xi xi + b_w e
+        a_c = np.block([[np.zeros((1, 1)), np.zeros((1, r - 1))],
+                        [(b2 - ell @ b1) @ f_xi, a_w]])
+        b_c = np.vstack([[[1.0]], b_w])
+        c_c = np.hstack([f_xi, f2])
+    else:
+        a_c, b_c, c_c = a_w, b_w, f2
+    return _finish(spec, a_c, b_c, c_c, d_c)
+
+
+def with_filter(a_c, b_c, c_c, d_c, tau_f: float):
+    """The compensator ``(a_c, b_c, c_c, d_c)`` in series after ``1 / (tau_f s + 1)``.
+
+    States ``[eta; e_f]``: ``e_f' = (e - e_f) / tau_f``, ``eta' = a_c eta + b_c e_f``,
+    ``v_dc = c_c eta + d_c e_f`` (no direct feedthrough of the measured error).
+    """
+    n = a_c.shape[0]
+    a = np.block([[a_c, b_c], [np.zeros((1, n)), np.full((1, 1), -1.0 / tau_f)]])
+    b = np.vstack([np.zeros((n, 1)), np.full((1, 1), 1.0 / tau_f)])
+    return a, b, np.hstack([c_c, d_c]), np.zeros((1, 1))
+
+
+def _finish(spec: DesignSpec, a_c, b_c, c_c, d_c) -> Compensator:
+    """The compensator with its measurement filter (if any), rounded and discretised."""
+    tau_f = spec.compensator.filter_time_constant
+    if tau_f > 0:
+        a_c, b_c, c_c, d_c = with_filter(a_c, b_c, c_c, d_c, tau_f)
     a_c, b_c, c_c, d_c = (canonical(m) for m in (a_c, b_c, c_c, d_c))
     return Compensator(a_c, b_c, c_c, d_c, discretise(a_c, b_c, spec.sample_time))
 
 
 def error_dynamics(r: int, b0: float, a_g: np.ndarray, comp: Compensator):
-    """``(Abar, bbar)`` of (18)."""
+    """``(Abar, bbar)`` of (18), for a compensator of any order."""
     a_ch, b_ch, c = chain(r)
     top = np.hstack([a_ch - b_ch @ (b0 * comp.d_c @ c + a_g[None, :]), -b0 * b_ch @ comp.c_c])
     bottom = np.hstack([comp.b_c @ c, comp.a_c])
     abar = np.vstack([top, bottom])
-    bbar = np.vstack([b_ch * b0, np.zeros((r - 1, 1))])
+    bbar = np.vstack([b_ch * b0, np.zeros((comp.a_c.shape[0], 1))])
     return canonical(abar), canonical(bbar)
 
 
@@ -244,9 +288,10 @@ def _linear_design(spec: DesignSpec) -> LinearDesign:
                     ("compensator (17) d_c", comp.d_c), ("Abar (18)", abar)):
         require_finite(name, m)
     _require_hurwitz(abar, "Abar (18)")
-    cbar = np.zeros((r, 2 * r - 1))
+    n_eta = comp.a_c.shape[0]
+    cbar = np.zeros((1 + n_eta, r + n_eta))
     cbar[0, 0] = 1.0
-    cbar[1:, r:] = np.eye(r - 1)
+    cbar[1:, r:] = np.eye(n_eta)
     k = canonical(place(abar.T, cbar.T, spec.observer.poles, "observer.poles").T)
     _require_hurwitz(abar - k @ cbar, "Abar - K Cbar (19)")
     q = np.diag(spec.lyapunov.q_diag)

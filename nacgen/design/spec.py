@@ -21,6 +21,10 @@ from nacgen.errors import DesignFileError
 
 #: The precisions of the generated C (``[codegen] precision``); the first is the default.
 PRECISIONS = ("double", "float")
+#: The weight bounds of (27) (``[adaptation] projection``); the first is the default.
+PROJECTIONS = ("norm", "smooth")
+#: What the hedge (35) reacts to (``[actuator] hedge``); the first is the default.
+HEDGES = ("full", "magnitude")
 
 Poles = tuple[complex, ...]
 
@@ -72,10 +76,23 @@ class ReferenceModelSpec:
 
 @dataclass(frozen=True)
 class CompensatorSpec:
-    """Compensator (17) of order r-1: state-feedback poles (r) and reduced-observer poles (r-1)."""
+    """Compensator (17) of order r-1: state-feedback poles (r) and reduced-observer poles (r-1).
+
+    Two extensions (docs/extensions.md), off by default: ``integral = true`` adds integral
+    action on the tracking error (one more state, r + 1 feedback poles);
+    ``filter_time_constant > 0`` puts a first-order filter on the measured error in the
+    compensator's path (one more state), included in Abar, P and the observer.
+    """
 
     feedback_poles: Poles
     observer_poles: Poles
+    integral: bool = False
+    filter_time_constant: float = 0.0  # s; 0: no measurement filter
+
+    @property
+    def extra_states(self) -> int:
+        """States beyond the paper's r - 1: one for the integrator, one for the filter."""
+        return int(self.integral) + int(self.filter_time_constant > 0)
 
 
 @dataclass(frozen=True)
@@ -117,6 +134,8 @@ class AdaptationSpec:
     k: float  # e-modification-like damping towards (V0, W0)
     v_norm_bound: float  # ||V||_F after each update is at most this (norm projection)
     w_norm_bound: float  # ||W||_F after each update is at most this
+    projection: str = "norm"  # "norm": the bound only; "smooth": also the projection operator
+    projection_tolerance: float = 0.2  # epsilon of the smooth projection's boundary layer
 
 
 @dataclass(frozen=True)
@@ -126,6 +145,7 @@ class ActuatorSpec:
     magnitude_limit: float  # |delta_c| bound, in the input's model unit
     rate_limit: float  # |d delta_c / dt| bound, per second
     safe_command: float = 0.0  # the command after a state reset (optional, default 0)
+    hedge: str = "full"  # (35) of both limits; "magnitude": of the magnitude limit only
 
 
 @dataclass(frozen=True)
@@ -190,6 +210,10 @@ def _convert(value, tp, where: str):
         if not isinstance(value, list):
             raise DesignFileError(f"{where}: expected a list of numbers")
         return tuple(_convert(v, float, f"{where}[{i}]") for i, v in enumerate(value))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise DesignFileError(f"{where}: expected true or false, got {value!r}")
+        return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DesignFileError(f"{where}: expected a number, got {value!r}")
@@ -261,11 +285,21 @@ def _validate(spec: DesignSpec) -> None:
          f"relative_degree = {r} needs {r} (a_0..a_{r - 1}): fix target.a, or relative_degree "
          f"if it is not the plant's")
     need(len(spec.reference_model.poles) == r, f"reference_model.poles: need {r} poles")
-    need(len(spec.compensator.feedback_poles) == r, f"compensator.feedback_poles: need {r} poles")
+    n_i = int(spec.compensator.integral)
+    need(len(spec.compensator.feedback_poles) == r + n_i,
+         f"compensator.feedback_poles: need {r + n_i} poles"
+         + (" (r + 1 with integral action)" if n_i else ""))
     need(len(spec.compensator.observer_poles) == r - 1,
          f"compensator.observer_poles: need {r - 1} poles")
-    need(len(spec.observer.poles) == 2 * r - 1, f"observer.poles: need {2 * r - 1} poles")
-    need(len(spec.lyapunov.q_diag) == 2 * r - 1, f"lyapunov.q_diag: need {2 * r - 1} entries")
+    tau_f = spec.compensator.filter_time_constant
+    need(tau_f == 0 or 2 * spec.sample_time <= tau_f <= 1.0,
+         f"compensator.filter_time_constant must be 0 (none) or {2 * spec.sample_time:g}..1 s "
+         f"(at least 2 samples), got {tau_f}")
+    n_e = 2 * r - 1 + spec.compensator.extra_states
+    extra = spec.compensator.extra_states
+    need(len(spec.observer.poles) == n_e, f"observer.poles: need {n_e} poles"
+         + (f" (2r - 1 + {extra} for the compensator's extensions)" if extra else ""))
+    need(len(spec.lyapunov.q_diag) == n_e, f"lyapunov.q_diag: need {n_e} entries")
     need(all(q > 0 for q in spec.lyapunov.q_diag), "lyapunov.q_diag: entries must be > 0 (Q > 0)")
     net = spec.network
     need(net.n1 >= r, f"network.n1 must be >= relative_degree={r}")
@@ -289,6 +323,12 @@ def _validate(spec: DesignSpec) -> None:
     need(line <= LIMITS["delay_line"], f"network: n1 = {net.n1} samples spaced "
          f"{net.sample_spacing} s hold {line} samples, above the limit {LIMITS['delay_line']}")
     ad = spec.adaptation
+    need(ad.projection in PROJECTIONS, f"adaptation.projection must be one of "
+         f"{', '.join(repr(p) for p in PROJECTIONS)}, got {ad.projection!r}")
+    need(0 < ad.projection_tolerance < 1, "adaptation.projection_tolerance must be in (0, 1), "
+         f"got {ad.projection_tolerance}")
+    need(spec.actuator.hedge in HEDGES, f"actuator.hedge must be one of "
+         f"{', '.join(repr(h) for h in HEDGES)}, got {spec.actuator.hedge!r}")
     need(ad.gamma_v >= 0 and ad.gamma_w >= 0 and ad.k >= 0, "adaptation gains must be >= 0")
     need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
     need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
@@ -308,7 +348,13 @@ def _validate(spec: DesignSpec) -> None:
 #: Keys of the design file that only set defaults of runtime parameters: the generated
 #: code does not depend on them (section -> keys; None for the whole section).
 RUNTIME_KEYS: dict[str, tuple[str, ...] | None] = {
-    "adaptation": None, "actuator": ("magnitude_limit", "rate_limit")}
+    "adaptation": ("gamma_v", "gamma_w", "k", "v_norm_bound", "w_norm_bound"),
+    "actuator": ("magnitude_limit", "rate_limit")}
+#: The extensions (docs/extensions.md): left out of the record at their defaults, so
+#: that a design without them keeps the identity and code it had before they existed.
+EXTENSION_DEFAULTS = {
+    ("compensator", "integral"): False, ("compensator", "filter_time_constant"): 0.0,
+    ("adaptation", "projection"): "norm", ("actuator", "hedge"): "full"}
 
 
 def structural_dict(spec: DesignSpec) -> dict:
@@ -328,11 +374,17 @@ def structural_dict(spec: DesignSpec) -> dict:
     table = plain(dataclasses.asdict(spec))
     table.pop("codegen", None)  # the record states the precision it was generated in
     for section, keys in RUNTIME_KEYS.items():
-        if keys is None:
+        for key in keys or ():
+            table[section].pop(key, None)
+        if keys is None or not table[section]:
             table.pop(section, None)
-        else:
-            for key in keys:
-                table[section].pop(key, None)
+    if spec.adaptation.projection == "norm":  # the tolerance has no effect then
+        table["adaptation"].pop("projection_tolerance", None)
+    for (section, key), default in EXTENSION_DEFAULTS.items():
+        if section in table and table[section].get(key) == default:
+            del table[section][key]
+            if not table[section]:
+                del table[section]
     return table
 
 
