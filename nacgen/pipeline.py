@@ -48,6 +48,7 @@ from nacgen.simulation.batch import CRunner
 from nacgen.simulation.closed_loop import PythonRunner
 from nacgen.simulation.history import History
 from nacgen.simulation.metrics import metrics
+from nacgen.simulation.operation import operating_scenarios
 from nacgen.simulation.scenarios import Scenario, get_scenario, library
 
 #: Backends of the controller step: the generated C through ctypes, or CasADi's VM.
@@ -185,6 +186,23 @@ def check_plant(spec: DesignSpec, plant: Plant) -> None:
                                f"n = {plant.n} (8)")
 
 
+def with_operation(spec: DesignSpec, plant: Plant, lin, scenarios: dict[str, Scenario]
+                   ) -> dict[str, Scenario]:
+    """The library with the scenario classes of operation (:mod:`nacgen.simulation.operation`).
+
+    Raises
+    ------
+    NacgenError
+        A scenario of the library has the name of one of the classes.
+    """
+    classes = operating_scenarios(spec, plant, lin.reference_model, scenarios["nominal"])
+    clash = [s.name for s in classes if s.name in scenarios]
+    if clash:
+        raise NacgenError(f"scenario {clash[0]!r} of the library has the name of a scenario "
+                          "class of [operation] (nacgen.simulation.operation): rename it")
+    return {**scenarios, **{s.name: s for s in classes}}
+
+
 def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     """Run the design stages on an already loaded spec."""
     base = source.parent
@@ -206,7 +224,8 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     checks.check_first_sample(step, y0, plant.n_ybar)
     delay_substeps(plant.input_delay, spec.sample_time, spec.plant_substeps,
                    f"plant {plant.name!r}: input_delay")
-    scenarios = library(call_user(spec.scenarios, base, (list, tuple)))
+    scenarios = with_operation(spec, plant, lin,
+                               library(call_user(spec.scenarios, base, (list, tuple))))
     output = plant.output_signal
     return PreparedDesign(spec, plant, model, lin, step, source, scenarios, output, mapping)
 
@@ -373,7 +392,8 @@ def summarise(prepared: PreparedDesign, scenario: Scenario, runner_name: str,
     """The ``simulate --json`` object of one run."""
     return {"scenario": scenario.name, "backend": runner_name, "nn": scenario.nn,
             "hedging": scenario.hedging,
-            **metrics(history, prepared.output, prepared.linear.reference_model)}
+            **metrics(history, prepared.output, prepared.linear.reference_model,
+                      scenario.window)}
 
 
 def run(prepared: PreparedDesign, runner, scenarios: list[Scenario]

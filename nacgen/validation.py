@@ -30,12 +30,13 @@ from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
 
 COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_ideal_error",
-           "rms_command_error", "max_abs_delta_c", "max_abs_W", "max_abs_V", "healthy",
+           "rms_ideal_error_window", "rms_command_error", "late_early_ratio", "wrong_side_s",
+           "max_abs_delta_c", "max_abs_W", "max_abs_V", "time_at_weight_bound_s", "healthy",
            "count_input_rejected", "count_update_rejected", "count_actuator_limited",
            "count_inversion_fallback", "count_state_reset")
 #: Columns in the output's unit shown.
-ERROR_COLUMNS = ("rms_error", "max_error", "rms_ideal_error", "rms_command_error",
-                 "float_vs_double_rms_error_diff")
+ERROR_COLUMNS = ("rms_error", "max_error", "rms_ideal_error", "rms_ideal_error_window",
+                 "rms_command_error", "float_vs_double_rms_error_diff")
 #: The extra column of a float design.
 FLOAT_COLUMN = "float_vs_double_rms_error_diff"
 
@@ -63,6 +64,8 @@ def _progress(i: int, total: int, label: str) -> None:
 def markdown(rows: list[dict], unit: str = "") -> str:
     """The summary rows as a Markdown table (errors in ``unit``, the output's unit shown)."""
     def cell(v):
+        if v is None:
+            return "-"
         return f"{v:.3g}" if isinstance(v, float) else str(v)
     columns = COLUMNS + ((FLOAT_COLUMN,) if rows and FLOAT_COLUMN in rows[0] else ())
     heads = [f"{c} ({unit})" if unit and c in ERROR_COLUMNS else c for c in columns]

@@ -165,6 +165,30 @@ class CodegenSpec:
 
 
 @dataclass(frozen=True)
+class OperationSpec:
+    """Scenario classes of realistic operation added to the design's library (the optional
+    section ``[operation]``, :mod:`nacgen.simulation.operation`); no part of the generated code.
+
+    Amplitudes and noise levels are in the unit shown of the plant's output (ybar's own
+    unit for ``noise_ybar``); an amplitude of 0 leaves its class out.
+    """
+
+    hold_duration: float = 120.0  # s, every hold
+    hold_window: float = 60.0  # s: holds are scored over their last window
+    hold_fractions: tuple[float, ...] = (0.5, 0.9)  # of the largest exactly-trackable hold
+    dc_hold_fraction: float = 0.6  # of the DC limit: a hold beyond the trackable one; 0 none
+    infeasible_hold: float = 0.0  # beyond the DC limit; 0: four times the DC limit
+    noise_y: tuple[float, ...] = ()  # white noise on y, one scenario per level
+    noise_ybar: tuple[float, ...] = ()  # on every ybar entry, per level (or empty: none)
+    noise_seed: int = 7
+    random_amplitude: float = 0.0  # random steps within +-amplitude; 0: none
+    random_duration: float = 300.0  # s
+    random_dwell: tuple[float, ...] = (2.0, 8.0)  # s, each level held between these
+    random_seed: int = 11
+    delay: float = 0.0  # s: a true input delay near the margin; 0: none
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     """One whole controller design, as read from a design file."""
 
@@ -185,6 +209,7 @@ class DesignSpec:
     actuator: ActuatorSpec
     inversion: InversionSpec
     codegen: CodegenSpec = CodegenSpec()  # optional section: the default is double
+    operation: OperationSpec = OperationSpec()  # optional: scenario classes of operation
 
     @property
     def delay_samples(self) -> int:
@@ -341,8 +366,27 @@ def _validate(spec: DesignSpec) -> None:
     need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
     need(spec.inversion.fallback in ("best", "hold"),
          f"inversion.fallback must be 'best' or 'hold', got {spec.inversion.fallback!r}")
+    _validate_operation(spec.operation, need)
     need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
          f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
+
+
+def _validate_operation(op: OperationSpec, need) -> None:
+    """Checks of the ``[operation]`` section."""
+    need(op.hold_duration > 0 and 0 < op.hold_window <= op.hold_duration,
+         "operation: hold_duration must be > 0 and 0 < hold_window <= hold_duration")
+    need(all(0 < f <= 1 for f in op.hold_fractions),
+         "operation.hold_fractions: each must be in (0, 1] (of the trackable hold)")
+    need(0 <= op.dc_hold_fraction <= 1, "operation.dc_hold_fraction must be in [0, 1]")
+    need(op.infeasible_hold >= 0, "operation.infeasible_hold must be >= 0")
+    need(all(n > 0 for n in op.noise_y + op.noise_ybar), "operation: noise levels must be > 0")
+    need(not op.noise_ybar or len(op.noise_ybar) == len(op.noise_y),
+         f"operation.noise_ybar: need {len(op.noise_y)} levels (one per noise_y) or none")
+    need(op.random_amplitude >= 0 and op.random_duration > 0,
+         "operation: random_amplitude must be >= 0 and random_duration > 0")
+    need(len(op.random_dwell) == 2 and 0 < op.random_dwell[0] <= op.random_dwell[1],
+         "operation.random_dwell: [shortest, longest] with 0 < shortest <= longest")
+    need(op.delay >= 0, "operation.delay must be >= 0")
 
 
 #: Keys of the design file that only set defaults of runtime parameters: the generated
@@ -373,6 +417,7 @@ def structural_dict(spec: DesignSpec) -> dict:
         return obj
     table = plain(dataclasses.asdict(spec))
     table.pop("codegen", None)  # the record states the precision it was generated in
+    table.pop("operation", None)  # scenarios only
     for section, keys in RUNTIME_KEYS.items():
         for key in keys or ():
             table[section].pop(key, None)

@@ -16,7 +16,36 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x ** 2)))
 
 
-def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict:
+#: The output is on the wrong side of a non-zero command when beyond zero by this share of it.
+WRONG_SIDE = 0.1
+#: Runs at least twice this long report ``late_early_ratio`` over their first and last such span.
+DRIFT_SPAN = 100.0
+
+
+def wrong_side_s(y: np.ndarray, y_c: np.ndarray, dt: float) -> float:
+    """Seconds with y on the other side of zero from a non-zero command y_c, by more than
+    :data:`WRONG_SIDE` of the command (an infeasible hold must never do that)."""
+    wrong = (y_c != 0) & (np.sign(y_c) * y < -WRONG_SIDE * np.abs(y_c))
+    return float(np.count_nonzero(wrong)) * dt
+
+
+def drift_metrics(e_ideal: np.ndarray, dt: float, window: float) -> dict:
+    """``rms_ideal_error_window`` (over the last ``window`` s; None without one) and
+    ``late_early_ratio`` (rms ideal error of the last :data:`DRIFT_SPAN` s over the first's;
+    None for a run shorter than twice that), in model units."""
+    n = e_ideal.size
+    last = int(round(window / dt)) if window > 0 and dt > 0 else 0
+    span = int(round(DRIFT_SPAN / dt)) if dt > 0 else 0
+    ratio = None
+    if span and n >= 2 * span:
+        early = _rms(e_ideal[:span])
+        ratio = _rms(e_ideal[-span:]) / early if early > 0 else None
+    return {"rms_ideal_error_window": _rms(e_ideal[-last:]) if last else None,
+            "late_early_ratio": ratio}
+
+
+def metrics(history: History, output: Signal, reference: ReferenceModel,
+            window: float = 0.0) -> dict:
     """Summary numbers of a run.
 
     ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference
@@ -26,7 +55,9 @@ def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict
     ``rms_command_error`` of ``y_c - y``, all in the output's unit shown
     (``unit``); ``max_abs_delta_c`` in the input's model unit; ``count_<bit>`` the
     samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
-    ``reasons``. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    ``reasons``; ``wrong_side_s`` (:func:`wrong_side_s`), and of :func:`drift_metrics`
+    ``rms_ideal_error_window`` over the scenario's last ``window`` s and ``late_early_ratio``.
+    The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
     """
     y_ideal = ideal_response(reference, history.y_c, float(history.y[0]))
     e = history.diagnostic("y_rm") - history.y
@@ -38,10 +69,16 @@ def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict
                    "rms_ideal_error": _rms(e_ideal),
                    "max_ideal_error": float(np.max(np.abs(e_ideal))),
                    "rms_command_error": _rms(ec)}
+    dt = float(history.t[1] - history.t[0]) if history.t.size > 1 else 0.0
+    drift = drift_metrics(e_ideal, dt, window)
+    windowed = drift["rms_ideal_error_window"]
     at_bound = time_at_bound(history)
     healthy, reasons = assess(history, finite, at_bound)
     return {
         **{key: output.shown(value) for key, value in model_units.items()},
+        "rms_ideal_error_window": None if windowed is None else output.shown(windowed),
+        "late_early_ratio": drift["late_early_ratio"],
+        "wrong_side_s": wrong_side_s(history.y, history.y_c, dt),
         "unit": output.unit,
         "max_abs_delta_c": float(np.max(np.abs(history.delta_c))),
         "max_abs_W": history.max_abs_w,

@@ -138,6 +138,8 @@ class Scenario:
     initial_state : tuple of float or None
         The true plant's state at t = 0 (model units, one entry per state; zeros by
         default). The controller starts at rest at the output this state gives.
+    window : float
+        Score the last ``window`` s too (``rms_ideal_error_window``); 0 for none.
     """
 
     name: str
@@ -157,6 +159,7 @@ class Scenario:
     actuator_bandwidth: float = 0.0
     actuator_damping: float = 0.7
     initial_state: tuple[float, ...] | None = None
+    window: float = 0.0
 
 
 def repeat(command: StepCommand, period: float, count: int) -> StepCommand:
