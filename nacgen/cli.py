@@ -212,6 +212,24 @@ def cmd_target(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_tune(args) -> int:
+    from nacgen.tune import tune
+
+    def progress(used: int, best: float) -> None:
+        print(f"nacgen tune: {used}/{args.budget} evaluations, best objective {best:.4g}",
+              file=sys.stderr, flush=True)
+
+    report = tune(args.design, args.budget, workers=args.workers, scheduler=args.scheduler,
+                  out=args.out, seed=args.seed, progress=None if args.json else progress)
+    if args.json:
+        print(json_text(report.as_dict(), indent=1))
+    else:
+        print(report.table, end="")
+        print(f"wrote {report.out} ({report.evaluations} evaluations, {report.repeats} "
+              f"repeated candidates not re-evaluated, seed {report.seed})")
+    return 0
+
+
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
@@ -336,6 +354,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
                    help=set_help)
     p.set_defaults(func=cmd_target)
+
+    p = with_design("tune", "search gains and structure (CMA-ES) for the design's worst case")
+    p.add_argument("--budget", type=count, required=True,
+                   help="evaluations (each: the whole library, NN on and off, in C)")
+    p.add_argument("--workers", type=count, default=1,
+                   help="local worker processes (Dask; 1: in this process)")
+    p.add_argument("--scheduler", help="tcp://host:port of a running Dask scheduler")
+    p.add_argument("--out", help="the tuned design file (default: DESIGN.tuned.toml beside "
+                                 "the design file; the design file itself is never changed "
+                                 "unless named here)")
+    p.add_argument("--seed", type=int, default=1, help="seed of the search (default 1)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
                        parents=[common])

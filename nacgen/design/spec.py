@@ -189,6 +189,23 @@ class OperationSpec:
 
 
 @dataclass(frozen=True)
+class TuneSpec:
+    """What ``nacgen tune`` searches (the optional section ``[tune]``, :mod:`nacgen.tune`);
+    no part of the generated code.
+
+    ``parameters`` lists design-file keys (``section.key``; empty: the defaults of
+    :func:`nacgen.tune.space.default_parameters`); ``ranges`` maps a key to ``[low, high]``
+    or, for a choice, to its choices; ``exclude`` names scenarios (a trailing ``*`` matches
+    a prefix) whose error is not minimised (they count for health and the wrong side only).
+    """
+
+    parameters: tuple[str, ...] = ()
+    ranges: dict = dataclasses.field(default_factory=dict)
+    delay_floor: float = 0.0  # s of true input delay the tuned design must stay healthy at
+    exclude: tuple[str, ...] = ("hold-dc-*", "hold-infeasible", "limits-unhedged")
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     """One whole controller design, as read from a design file."""
 
@@ -210,6 +227,7 @@ class DesignSpec:
     inversion: InversionSpec
     codegen: CodegenSpec = CodegenSpec()  # optional section: the default is double
     operation: OperationSpec = OperationSpec()  # optional: scenario classes of operation
+    tune: TuneSpec = TuneSpec()  # optional: what nacgen tune searches
 
     @property
     def delay_samples(self) -> int:
@@ -232,9 +250,14 @@ def _convert(value, tp, where: str):
             raise DesignFileError(f"{where}: expected a list of poles")
         return tuple(p for i, v in enumerate(value) for p in _pole(v, f"{where}[{i}]"))
     if typing.get_origin(tp) is tuple:
+        item = typing.get_args(tp)[0]
         if not isinstance(value, list):
-            raise DesignFileError(f"{where}: expected a list of numbers")
-        return tuple(_convert(v, float, f"{where}[{i}]") for i, v in enumerate(value))
+            raise DesignFileError(f"{where}: expected a list of {_plural(item)}")
+        return tuple(_convert(v, item, f"{where}[{i}]") for i, v in enumerate(value))
+    if tp is dict:
+        if not isinstance(value, dict):
+            raise DesignFileError(f"{where}: expected a table")
+        return dict(value)
     if tp is bool:
         if not isinstance(value, bool):
             raise DesignFileError(f"{where}: expected true or false, got {value!r}")
@@ -254,6 +277,10 @@ def _convert(value, tp, where: str):
             raise DesignFileError(f"{where}: expected a string, got {value!r}")
         return value
     raise TypeError(f"unsupported field type {_type_name(tp)}")  # pragma: no cover
+
+
+def _plural(tp) -> str:
+    return {float: "numbers", str: "strings", int: "integers"}.get(tp, "values")
 
 
 def _pole(value, where: str) -> tuple[complex, ...]:
@@ -367,6 +394,7 @@ def _validate(spec: DesignSpec) -> None:
     need(spec.inversion.fallback in ("best", "hold"),
          f"inversion.fallback must be 'best' or 'hold', got {spec.inversion.fallback!r}")
     _validate_operation(spec.operation, need)
+    need(spec.tune.delay_floor >= 0, "tune.delay_floor must be >= 0")
     need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
          f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
 
@@ -418,6 +446,7 @@ def structural_dict(spec: DesignSpec) -> dict:
     table = plain(dataclasses.asdict(spec))
     table.pop("codegen", None)  # the record states the precision it was generated in
     table.pop("operation", None)  # scenarios only
+    table.pop("tune", None)  # the tuner's search only
     for section, keys in RUNTIME_KEYS.items():
         for key in keys or ():
             table[section].pop(key, None)

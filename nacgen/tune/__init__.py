@@ -1,0 +1,122 @@
+"""``nacgen tune``: a derivative-free search over a design's gains and structure.
+
+A staged pipeline, one module a stage:
+
+* :mod:`~nacgen.tune.space` - the tuned design-file keys and their ranges (``[tune]``);
+* :mod:`~nacgen.tune.objective` - the worst case over the design's library, with penalties;
+* :mod:`~nacgen.tune.evaluate` - one candidate in the generated C (content-addressed builds);
+* :mod:`~nacgen.tune.parallel` - candidates in this process or on a Dask cluster;
+* :mod:`~nacgen.tune.search` - CMA-ES, reproducible from its seed;
+* :mod:`~nacgen.tune.output` - the tuned design file (comments kept) and the before/after
+  table.
+
+:func:`tune` runs them; the CLI is a thin layer over it.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from nacgen import pipeline
+from nacgen.design.spec import load_design
+from nacgen.errors import NacgenError
+from nacgen.tune.evaluate import Candidate, evaluate
+from nacgen.tune.objective import FAILED, Evaluation
+from nacgen.tune.output import table, tuned_text, write_tuned
+from nacgen.tune.parallel import evaluator
+from nacgen.tune.search import search
+from nacgen.tune.space import space_of
+
+__all__ = ["TuneReport", "tune", "default_out"]
+
+REFERENCES = ("plant", "model", "scenarios")
+
+
+@dataclass
+class TuneReport:
+    """What a search found: the written file, the evaluations before and after, the table."""
+
+    out: Path
+    before: Evaluation
+    after: Evaluation
+    evaluations: int
+    repeats: int
+    seed: int
+    budget: int
+    values_before: dict
+    values_after: dict
+    table: str
+
+    def as_dict(self) -> dict:
+        """The ``--json`` object."""
+        def terms(ev):
+            return {"objective": ev.objective, **ev.terms, "error": ev.error}
+        from nacgen.tune.output import toml_value
+        return {"out": str(self.out), "seed": self.seed, "budget": self.budget,
+                "evaluations": self.evaluations, "repeats": self.repeats,
+                "before": terms(self.before), "after": terms(self.after),
+                "values_before": {k: toml_value(v) for k, v in self.values_before.items()},
+                "values_after": {k: toml_value(v) for k, v in self.values_after.items()}}
+
+
+def default_out(design: Path) -> Path:
+    """``DESIGN.tuned.toml`` beside the design file."""
+    return design.with_name(f"{design.stem}.tuned.toml")
+
+
+def _relocated(values: dict, spec, design: Path, out: Path) -> dict:
+    """The plant/model/scenarios references rewritten relative to ``out``'s folder."""
+    if out.parent.resolve() == design.parent.resolve():
+        return values
+    moved = dict(values)
+    for key in REFERENCES:
+        ref = getattr(spec, key)
+        file, _, func = ref.rpartition(":")
+        if file and not Path(file).is_absolute():
+            target = design.parent.resolve() / file
+            moved[key] = f"{Path(os.path.relpath(target, out.parent.resolve())).as_posix()}:{func}"
+    return moved
+
+
+def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | None = None,
+         out: str | Path | None = None, seed: int = 1,
+         progress: Callable[[int, float], None] | None = None) -> TuneReport:
+    """Search the design's ``[tune]`` space with ``budget`` evaluations and write the best.
+
+    The tuned file is the design file's text with the tuned values (6 significant digits),
+    everything else kept; it is evaluated once more as written ("after").
+
+    Raises
+    ------
+    NacgenError
+        A bad budget, a design that does not prepare, an unreachable scheduler, or a
+        starting design that cannot be evaluated.
+    """
+    if budget < 1:
+        raise NacgenError(f"--budget must be >= 1, got {budget}")
+    design = Path(design)
+    prepared = pipeline.prepare(design)
+    source = str(design.resolve())
+    space = space_of(prepared.spec)
+    out = Path(out) if out is not None else default_out(design)
+    with evaluator(workers, scheduler) as run:
+        result = search(space, budget, seed,
+                        lambda zs: run([Candidate(space.decode(z), source) for z in zs]),
+                        progress)
+    if result.start.objective >= FAILED:
+        raise NacgenError(f"the starting design cannot be evaluated: {result.start.error}")
+    values_before = space.values(prepared.spec)
+    values_after = space.values(space.decode(result.best_z))
+    original = design.read_text(encoding="utf-8")
+    changed = {k: v for k, v in values_after.items() if v != values_before[k]}
+    text_values = _relocated(changed, prepared.spec, design, out)
+    tuned_text(original, text_values)  # a value TOML cannot hold fails before writing
+    written = write_tuned(out, original, text_values)
+    after = evaluate(Candidate(load_design(written), str(written.resolve())))
+    return TuneReport(written, result.start, after, len(result.history), result.repeats, seed,
+                      budget, values_before, values_after,
+                      table(result.start, after, values_before, values_after,
+                            prepared.output.unit))

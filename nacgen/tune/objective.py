@@ -1,0 +1,114 @@
+"""The objective of ``nacgen tune``: the worst case over the design's library, with penalties.
+
+One evaluation runs every scenario of the library (the classes of operation included) with
+the network on and off, and the nominal scenario at the delay floor, in the generated C.
+With ``e_s`` the ideal error of scenario s (over its scoring window when it has one; for a
+scenario with its own actuator limits the error against the hedged reference,
+:func:`error_of`) in the unit shown and ``c_s`` the largest ``|y_c|`` of its command:
+
+* ``tracking = max_s e_s / c_s`` over the scenarios not excluded (``[tune] exclude``) that
+  expect to be healthy, with the network on: the worst relative error;
+* ``unhealthy``: 1 per run that expects health and is not healthy (network on);
+* ``wrong_side``: the share of each hold spent on the wrong side of zero, summed;
+* ``rate_limited``: the share of samples beyond 5 % with the actuator limited, summed over
+  the noise scenarios;
+* ``network_worse``: ``max(0, e_on / e_off - 1)`` summed over the scored scenarios (the
+  network must never be worse than without);
+* ``drift``: ``max(0, late_early_ratio - 1.2)`` summed over the long runs;
+* ``delay_floor``: 1 when the nominal run with ``delay_floor`` s of input delay is unhealthy
+  or its ideal error is more than 3 times the nominal's.
+
+``objective = tracking + sum of the penalties``; a design that cannot be built scores
+:data:`FAILED` with the reason.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass, field, replace
+
+from nacgen.simulation.scenarios import Scenario
+
+#: The score of a candidate that cannot be built (its poles cannot be placed, ...).
+FAILED = 1e6
+#: Allowed share of samples with the actuator limited in a noise scenario.
+RATE_SHARE = 0.05
+#: Allowed late-over-early error ratio of a long run.
+DRIFT_RATIO = 1.2
+#: The delay-floor run may have at most this many times the nominal ideal error.
+DELAY_FACTOR = 3.0
+#: Name of the delay-floor run.
+DELAY_RUN = "nominal-at-delay-floor"
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One candidate's score: ``objective``, its ``terms`` and the rows behind them."""
+
+    objective: float
+    terms: dict = field(default_factory=dict)
+    rows: tuple = ()
+    error: str | None = None
+    errors: dict = field(default_factory=dict)  # scenario -> the error scored (network on)
+
+
+def excluded(name: str, patterns) -> bool:
+    """Whether scenario ``name`` matches one of ``patterns`` (shell-style, ``*`` a prefix)."""
+    return any(fnmatch.fnmatchcase(name, p) for p in patterns)
+
+
+def plan(scenarios: dict[str, Scenario], delay_floor: float) -> list[Scenario]:
+    """The runs of one evaluation: each scenario with the network on and off, then the
+    nominal at the delay floor (when there is one)."""
+    runs = []
+    for s in scenarios.values():
+        runs += [replace(s, nn=True), replace(s, nn=False)]
+    if delay_floor > 0:
+        runs.append(replace(scenarios["nominal"], name=DELAY_RUN, input_delay=delay_floor))
+    return runs
+
+
+def error_of(row: dict, scenario: Scenario) -> float:
+    """The error scored: the ideal error (over the window when there is one), but the error
+    against the hedged reference for a scenario with its own, tighter actuator (the ideal
+    response is out of that actuator's reach by construction: hedging is what it tests)."""
+    if scenario.actuator is not None:
+        return row["rms_error"]
+    window = row.get("rms_ideal_error_window")
+    return row["rms_ideal_error"] if window is None else window
+
+
+def score(scenarios: dict[str, Scenario], rows: list[dict], exclude, delay_floor: float,
+          command_peaks: dict[str, float]) -> Evaluation:
+    """The objective of the module docstring from the rows of :func:`plan`'s runs."""
+    on = {r["scenario"]: r for r in rows if r["nn"] and r["scenario"] != DELAY_RUN}
+    off = {r["scenario"]: r for r in rows if not r["nn"]}
+    terms = dict.fromkeys(("tracking", "unhealthy", "wrong_side", "rate_limited",
+                           "network_worse", "drift", "delay_floor"), 0.0)
+    worst, errors = None, {}
+    for name, s in scenarios.items():
+        row = on[name]
+        errors[name] = error_of(row, s)
+        if s.expect_healthy and not row["healthy"]:
+            terms["unhealthy"] += 1.0
+        if s.window:
+            terms["wrong_side"] += row["wrong_side_s"] / s.duration
+        if s.noise is not None:
+            terms["rate_limited"] += max(0.0, row["count_actuator_limited"] / row["steps"]
+                                         - RATE_SHARE)
+        if row["late_early_ratio"] is not None:
+            terms["drift"] += max(0.0, row["late_early_ratio"] - DRIFT_RATIO)
+        if excluded(name, exclude) or not s.expect_healthy:
+            continue
+        relative = error_of(row, s) / max(command_peaks.get(name, 1.0), 1e-12)
+        if worst is None or relative > terms["tracking"]:
+            terms["tracking"], worst = relative, name
+        if error_of(off[name], s) > 0:
+            terms["network_worse"] += max(0.0, error_of(row, s) / error_of(off[name], s) - 1.0)
+    if delay_floor > 0:
+        delayed = next(r for r in rows if r["scenario"] == DELAY_RUN)
+        bad = (not delayed["healthy"]
+               or delayed["rms_ideal_error"] > DELAY_FACTOR * on["nominal"]["rms_ideal_error"])
+        terms["delay_floor"] = 1.0 if bad else 0.0
+    total = sum(terms.values())
+    return Evaluation(total, {**terms, "worst": worst}, tuple(rows), errors=errors)

@@ -1,0 +1,196 @@
+"""The search space of ``nacgen tune``: design-file keys and the ranges the optimiser moves in.
+
+Every parameter maps a coordinate in [0, 1] to a value of one design-file key; the
+optimiser (:mod:`nacgen.tune.search`) works on the unit cube. Kinds:
+
+* ``log``: a positive number, log-uniform between ``low`` and ``high``;
+* ``linear``: a number, uniform between ``low`` and ``high``;
+* ``int``: an integer, uniform between ``low`` and ``high``, rounded;
+* ``scale``: a list of poles, all multiplied by one factor, log-uniform between ``low`` and
+  ``high`` (the pattern of the starting design's poles is kept, their speed tuned);
+* ``choice``: one of ``choices`` (the unit interval cut into equal bins).
+
+A design's ``[tune]`` section names the parameters and may narrow their ranges; without it
+:func:`default_parameters` applies (gains, pole speeds, the hidden layer, the options of
+docs/extensions.md that do not change the state's size).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from nacgen.design.spec import HEDGES, PROJECTIONS, DesignSpec
+from nacgen.errors import DesignFileError
+
+KINDS = ("log", "linear", "int", "scale", "choice")
+#: Significant digits of a tuned number: the candidate evaluated is the one written.
+DIGITS = 6
+
+
+def rounded(x: float) -> float:
+    """``x`` to :data:`DIGITS` significant digits."""
+    return float(f"{x:.{DIGITS}g}")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One tuned design-file key (``section.key``) and its range."""
+
+    key: str
+    kind: str
+    low: float = 0.0
+    high: float = 1.0
+    choices: tuple = ()
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise DesignFileError(f"tune: {self.key}: unknown kind {self.kind!r}")
+        if self.kind == "choice":
+            if not self.choices:
+                raise DesignFileError(f"tune: {self.key}: a choice needs choices")
+        elif not self.low < self.high or (self.kind in ("log", "scale") and self.low <= 0):
+            raise DesignFileError(f"tune: {self.key}: need 0 < low < high for {self.kind}, "
+                                  f"or low < high ({self.low}, {self.high})")
+
+    def value(self, z: float, start):
+        """The key's value at the unit coordinate ``z`` (``start``: the starting design's)."""
+        z = min(max(float(z), 0.0), 1.0)
+        if self.kind == "choice":
+            return self.choices[min(int(z * len(self.choices)), len(self.choices) - 1)]
+        if self.kind == "linear":
+            return rounded(self.low + z * (self.high - self.low))
+        if self.kind == "int":
+            return int(round(self.low + z * (self.high - self.low)))
+        number = math.exp(math.log(self.low) + z * (math.log(self.high) - math.log(self.low)))
+        if self.kind == "log":
+            return rounded(number)
+        return tuple(complex(rounded(p.real * number), rounded(p.imag * number))
+                     for p in start)  # scale
+
+    def coordinate(self, value, start) -> float:
+        """The unit coordinate of ``value`` (the inverse of :meth:`value`, clipped)."""
+        if self.kind == "choice":
+            if value not in self.choices:
+                raise DesignFileError(f"tune: {self.key} = {value!r} is not one of "
+                                      f"{list(self.choices)}")
+            return (self.choices.index(value) + 0.5) / len(self.choices)
+        if self.kind in ("linear", "int"):
+            z = (float(value) - self.low) / (self.high - self.low)
+        else:
+            number = 1.0 if self.kind == "scale" else float(value)
+            z = ((math.log(number) - math.log(self.low))
+                 / (math.log(self.high) - math.log(self.low)))
+        return float(min(max(z, 0.0), 1.0))
+
+
+def get_value(spec: DesignSpec, key: str):
+    """The value of ``section.key`` (or a top-level key) of ``spec``."""
+    section, _, name = key.rpartition(".")
+    owner = getattr(spec, section) if section else spec
+    if not hasattr(owner, name):
+        raise DesignFileError(f"tune: unknown design-file key {key!r}")
+    return getattr(owner, name)
+
+
+def set_value(spec: DesignSpec, key: str, value) -> DesignSpec:
+    """``spec`` with ``section.key`` set to ``value``."""
+    section, _, name = key.rpartition(".")
+    if not section:
+        return dataclasses.replace(spec, **{name: value})
+    return dataclasses.replace(spec, **{section: dataclasses.replace(getattr(spec, section),
+                                                                     **{name: value})})
+
+
+def default_parameters(spec: DesignSpec) -> tuple[Parameter, ...]:
+    """The parameters tuned when the design names none: around the starting design."""
+    ad, net = spec.adaptation, spec.network
+    out = [Parameter("adaptation.gamma_w", "log", ad.gamma_w / 10, ad.gamma_w * 10),
+           Parameter("adaptation.gamma_v", "log", ad.gamma_v / 10, ad.gamma_v * 10),
+           Parameter("adaptation.k", "linear", 0.0, max(4.0, 2 * ad.k)),
+           Parameter("adaptation.w_norm_bound", "log", ad.w_norm_bound / 4, ad.w_norm_bound * 4),
+           Parameter("adaptation.v_norm_bound", "log", ad.v_norm_bound / 4, ad.v_norm_bound * 4),
+           Parameter("adaptation.projection", "choice", choices=PROJECTIONS),
+           Parameter("actuator.hedge", "choice", choices=HEDGES),
+           Parameter("compensator.feedback_poles", "scale", 0.5, 2.0),
+           Parameter("observer.poles", "scale", 0.5, 2.0),
+           Parameter("network.n2", "int", max(2, net.n2 // 2), 2 * net.n2)]
+    if spec.relative_degree > 1:
+        out.append(Parameter("compensator.observer_poles", "scale", 0.5, 2.0))
+    if spec.compensator.filter_time_constant > 0:
+        tau = spec.compensator.filter_time_constant
+        out.append(Parameter("compensator.filter_time_constant", "log",
+                             max(2 * spec.sample_time, tau / 4), min(1.0, tau * 4)))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Space:
+    """The tuned parameters around a starting design."""
+
+    start: DesignSpec
+    parameters: tuple[Parameter, ...]
+
+    @property
+    def dimension(self) -> int:
+        """Number of coordinates."""
+        return len(self.parameters)
+
+    def decode(self, z) -> DesignSpec:
+        """The design at the unit coordinates ``z`` (the starting design itself at x0)."""
+        spec = self.start
+        x0 = self.x0()
+        for p, zi, z0 in zip(self.parameters, np.asarray(z, dtype=float), x0, strict=True):
+            start = get_value(self.start, p.key)
+            spec = set_value(spec, p.key, start if zi == z0 else p.value(zi, start))
+        return spec
+
+    def x0(self) -> np.ndarray:
+        """The starting design's coordinates."""
+        return np.array([p.coordinate(get_value(self.start, p.key), get_value(self.start, p.key))
+                         for p in self.parameters])
+
+    def values(self, spec: DesignSpec) -> dict:
+        """``{key: value}`` of the tuned keys in ``spec``."""
+        return {p.key: get_value(spec, p.key) for p in self.parameters}
+
+
+def space_of(spec: DesignSpec) -> Space:
+    """The space of the design's ``[tune]`` section (``parameters``, ``ranges``), or the
+    defaults.
+
+    ``parameters`` lists keys of :func:`default_parameters` (their kinds and ranges) or
+    other numeric keys (log-uniform within a factor 4 of their value); ``ranges`` maps a
+    key to ``[low, high]`` (or, for a choice, its list of choices).
+    """
+    defaults = {p.key: p for p in default_parameters(spec)}
+    keys = list(spec.tune.parameters) or list(defaults)
+    ranges = spec.tune.ranges
+    for key in ranges:
+        if key not in keys:
+            raise DesignFileError(f"tune.ranges: {key!r} is not among tune.parameters")
+    params = []
+    for key in keys:
+        base = defaults.get(key) or _extra(spec, key)
+        if key in ranges:
+            value = ranges[key]
+            if not isinstance(value, list) or (base.kind != "choice" and len(value) != 2):
+                raise DesignFileError(f"tune.ranges.{key}: expected [low, high]"
+                                      + (" or a list of choices" if base.kind == "choice"
+                                         else ""))
+            base = (dataclasses.replace(base, choices=tuple(value)) if base.kind == "choice"
+                    else dataclasses.replace(base, low=float(value[0]), high=float(value[1])))
+        params.append(base)
+    return Space(spec, tuple(params))
+
+
+def _extra(spec: DesignSpec, key: str) -> Parameter:
+    """A parameter outside the defaults: a number by its current value (log around it)."""
+    value = get_value(spec, key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
+        raise DesignFileError(f"tune: {key!r} has no default range: give one in tune.ranges")
+    kind = "int" if isinstance(value, int) else "log"
+    return Parameter(key, kind, value / 4, value * 4)

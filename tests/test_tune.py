@@ -1,0 +1,158 @@
+"""nacgen tune: the search improves a deliberately detuned design, reproducibly from its seed;
+a repeated candidate is never re-evaluated nor rebuilt; the tuned file keeps its comments."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from nacgen.design.spec import load_design
+from nacgen.errors import NacgenError
+from nacgen.native.library import build_dir
+from nacgen.tune import tune
+from nacgen.tune.evaluate import Candidate, evaluate
+from nacgen.tune.objective import score
+from nacgen.tune.output import tuned_text
+from nacgen.tune.search import search
+from nacgen.tune.space import Parameter, Space, space_of
+from tests.helpers import design_path, run_cli, write_design
+
+ROLL = design_path("roll_rate")
+#: Detuned: a network that hardly learns; only its two gains are searched.
+DETUNED = {"gamma_w": "0.03", "gamma_v": "0.01"}
+TUNE = """
+[tune]
+parameters = ["adaptation.gamma_w", "adaptation.gamma_v"]
+[tune.ranges]
+"adaptation.gamma_w" = [0.01, 10.0]
+"adaptation.gamma_v" = [0.01, 3.0]
+"""
+
+
+@pytest.fixture(scope="module")
+def detuned(tmp_path_factory):
+    return write_design(tmp_path_factory.mktemp("tune"), DETUNED, TUNE, source=ROLL)
+
+
+@pytest.fixture(scope="module")
+def tuned(detuned, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out") / "tuned.toml"
+    return tune(detuned, budget=8, seed=3, out=out), out
+
+
+def test_tune_improves_a_detuned_design(tuned):
+    report, out = tuned
+    assert report.after.objective < 0.8 * report.before.objective
+    spec = load_design(out)
+    assert spec.adaptation.gamma_w != 0.03 and spec.adaptation.gamma_w == \
+        report.values_after["adaptation.gamma_w"]
+    assert "| objective |" in report.table and "adaptation.gamma_w" in report.table
+
+
+def test_tuned_file_keeps_comments_and_every_other_key(tuned, detuned):
+    _, out = tuned
+    before, after = detuned.read_text().splitlines(), out.read_text().splitlines()
+    assert len(before) == len(after)
+    changed = [(a, b) for a, b in zip(before, after, strict=True) if a != b]
+    assert len(changed) == 2 and all(b.split("=")[0] in ("gamma_v ", "gamma_w ")
+                                     for _, b in changed)
+    assert any("# k = 0.1 pins W near W0" in line for line in after)
+
+
+def test_tune_is_reproducible_from_its_seed(tuned, detuned, tmp_path):
+    report, _ = tuned
+    again = tune(detuned, budget=8, seed=3, out=tmp_path / "again.toml")
+    assert again.values_after == report.values_after
+    assert again.after.objective == report.after.objective
+
+
+def test_a_repeated_candidate_is_not_evaluated_again():
+    """Points that decode to the same design (a choice's bin) are evaluated once."""
+    spec = load_design(ROLL)
+    space = Space(spec, (Parameter("actuator.hedge", "choice", choices=("full", "magnitude")),))
+    seen = []
+
+    def evaluate_many(points):
+        seen.extend(points)
+        return [score_stub(p) for p in points]
+
+    def score_stub(z):
+        from nacgen.tune.objective import Evaluation
+        return Evaluation(float(z[0] < 0.5))
+    result = search(space, budget=12, seed=1, evaluate_many=evaluate_many)
+    assert len(seen) <= 2 and result.repeats >= 10 - len(seen)
+
+
+def test_a_repeated_structure_is_not_rebuilt(tmp_path):
+    """Two candidates that differ in runtime gains only share one compiled library."""
+    spec = load_design(ROLL)
+    source = str(ROLL.resolve())
+    evaluate(Candidate(spec, source))
+    libraries = {p: p.stat().st_mtime_ns for p in build_dir().glob("libroll_rate_*.so")}
+    import dataclasses
+    other = dataclasses.replace(spec, adaptation=dataclasses.replace(spec.adaptation,
+                                                                     gamma_w=1.5))
+    ev = evaluate(Candidate(other, source))
+    assert ev.error is None
+    assert {p: p.stat().st_mtime_ns for p in build_dir().glob("libroll_rate_*.so")} == libraries
+
+
+def test_a_candidate_that_cannot_be_built_scores_failed():
+    spec = load_design(ROLL)
+    space = Space(spec, (Parameter("compensator.feedback_poles", "scale", 0.5, 2.0),))
+    bad = space.decode(np.array([1.0]))
+    import dataclasses
+    bad = dataclasses.replace(bad, compensator=dataclasses.replace(bad.compensator,
+                                                                   feedback_poles=(0.5 + 0j,)))
+    ev = evaluate(Candidate(bad, str(ROLL.resolve())))
+    assert ev.objective >= 1e6 and "left half plane" in ev.error
+
+
+def test_objective_counts_each_penalty(prepared_designs):
+    r50 = prepared_designs["r50_pitch"]
+    scen = {n: r50.scenarios[n] for n in ("nominal", "noise-2", "hold-tracked-50%")}
+
+    def row(name, nn, **kw):
+        base = {"scenario": name, "nn": nn, "rms_ideal_error": 1.0, "rms_error": 1.0,
+                "rms_ideal_error_window": None, "healthy": True, "wrong_side_s": 0.0,
+                "count_actuator_limited": 0, "steps": 100, "late_early_ratio": None}
+        return {**base, **kw}
+    rows = [row("nominal", True, rms_ideal_error=0.5), row("nominal", False),
+            row("noise-2", True, count_actuator_limited=15), row("noise-2", False),
+            row("hold-tracked-50%", True, rms_ideal_error_window=2.0, wrong_side_s=12.0,
+                healthy=False), row("hold-tracked-50%", False, rms_ideal_error_window=1.0)]
+    ev = score(scen, rows, (), 0.0, {"nominal": 10.0, "noise-2": 10.0,
+                                     "hold-tracked-50%": 1.0})
+    assert ev.terms["tracking"] == 2.0 and ev.terms["worst"] == "hold-tracked-50%"
+    assert ev.terms["unhealthy"] == 1.0
+    assert ev.terms["wrong_side"] == pytest.approx(12.0 / 120.0)
+    assert ev.terms["rate_limited"] == pytest.approx(0.10)
+    assert ev.terms["network_worse"] == pytest.approx(1.0)  # hold: 2.0 against 1.0
+    assert ev.objective == pytest.approx(sum(v for k, v in ev.terms.items() if k != "worst"))
+
+
+def test_default_space_of_every_design(design):
+    space = space_of(design.spec)
+    assert space.decode(space.x0()) == design.spec
+    keys = {p.key for p in space.parameters}
+    assert {"adaptation.gamma_w", "compensator.feedback_poles", "actuator.hedge"} <= keys
+
+
+def test_tuned_text_writes_poles_as_the_design_file_does():
+    text = "[compensator]\nfeedback_poles = [-6.0, [-2.0, 1.5]]  # kept\n"
+    out = tuned_text(text, {"compensator.feedback_poles": (-7.0 + 0j, -3 + 2j, -3 - 2j)})
+    assert out == "[compensator]\nfeedback_poles = [-7.0, [-3.0, 2.0]]  # kept\n"
+
+
+def test_cli_tune_json_and_bad_budget(detuned, tmp_path):
+    result = run_cli("tune", str(detuned), "--budget", "2", "--out", str(tmp_path / "t.toml"),
+                     "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["evaluations"] == 2 and report["before"]["objective"] > 0
+    bad = run_cli("tune", str(detuned), "--budget", "0")
+    assert bad.returncode == 2 and "must be >= 1" in bad.stderr
+    with pytest.raises(NacgenError, match="--workers must be >= 1"):
+        tune(detuned, 1, workers=0)
