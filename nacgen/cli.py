@@ -212,6 +212,21 @@ def cmd_target(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_margin(args) -> int:
+    from nacgen.margins import margins, report
+
+    design = _design(args)
+    drivers = pipeline.drivers(design, _generated(args, design), args.precision)
+    result = margins(design, scenario=args.scenario, nn=not args.no_nn, factor=args.factor,
+                     hold=args.hold, resolution=args.resolution,
+                     runner=pipeline.c_runner(design, drivers))
+    unit = design.output.unit
+    summary = report.summary(result, design.output.shown)
+    summary["figure"] = str(report.write_figure(result, args.out, design.output.shown, unit))
+    print(json_text(summary) if args.json else report.text(summary, unit))
+    return 0
+
+
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
@@ -239,6 +254,17 @@ def count(text: str) -> int:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    return value
+
+
+def factor(text: str) -> float:
+    """An argparse type: a number >= 1, or ``inf`` (no limit)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value >= 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1 (or inf), got {text}")
     return value
 
 
@@ -336,6 +362,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
                    help=set_help)
     p.set_defaults(func=cmd_target)
+
+    p = with_design("margin", "time-delay and gain margins by search on the C closed loop")
+    p.add_argument("--scenario", default="margin",
+                   help="scenario whose runs are perturbed (default 'margin': the design's, or "
+                        "a step to a tenth of the nominal peak)")
+    p.add_argument("--no-nn", action="store_true",
+                   help="switch the network off; also the linear loop's margins")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--factor", type=factor, default=3.0,
+                   help="a run fails when max |y_ideal - y| exceeds this times the reference "
+                        "run's (default 3; inf: no error limit)")
+    p.add_argument("--hold", type=seconds, default=60.0,
+                   help="seconds the command is held after its last change (default 60)")
+    p.add_argument("--resolution", type=seconds,
+                   help="delay resolution, s (default a tenth of the sample time)")
+    p.add_argument("--out", default="margin-out", help="folder for the figure (default: "
+                                                       "margin-out)")
+    with_generated(p)
+    with_precision(p, "precision of the generated C the runs use")
+    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
+                   help=set_help)
+    p.set_defaults(func=cmd_margin)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
                        parents=[common])
