@@ -359,7 +359,7 @@ def test_margin_text_and_user_errors(tmp_path):
     assert_one_line_error(run_cli("margin", R50, "--scenario", "nope"), "unknown scenario")
     assert run_cli("margin", R50, "--factor", "0.5").returncode == 2
     result = run_cli("margin", R50, "--scenario", "doublet", "--no-nn", "--hold", "30",
-                     "--out", tmp_path)
+                     "--factor", "inf", "--out", tmp_path)
     assert result.returncode == 0, result.stderr
     assert "delay margin:" in result.stdout and "linear loop:" in result.stdout
     assert (tmp_path / "r50_pitch_doublet_no-nn.png").exists()

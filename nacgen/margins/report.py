@@ -162,14 +162,16 @@ def _panel(ax, points: list[Point], shown, limit: float, margins: list[float | N
     err = np.array([shown(p.verdict.max_ideal_error) for p in points])
     failed = np.array([p.verdict.failed for p in points], dtype=bool)
     finite = np.isfinite(err) & (err > 0)
-    top = 10 * max(float(np.max(err[finite], initial=limit)), limit)
+    shown_limit = limit if np.isfinite(limit) else 0.0     # factor inf: no error limit
+    top = 10 * max(float(np.max(err[finite], initial=shown_limit)), shown_limit, 1e-12)
     ax.plot(x[finite], err[finite], "-", color="0.7", lw=0.8)
     ax.plot(x[~failed & finite], err[~failed & finite], "o", ms=3, color="C0", label="passes")
     ax.plot(x[failed & finite], err[failed & finite], "x", ms=5, color="C3", label="fails")
     if np.any(~finite):
         ax.plot(x[~finite], np.full(np.count_nonzero(~finite), top), "^", color="C3",
                 label="not finite")
-    ax.axhline(limit, color="C1", ls="--", lw=1, label="error limit")
+    if shown_limit:
+        ax.axhline(limit, color="C1", ls="--", lw=1, label="error limit")
     found = [m for m in margins if m is not None]
     for i, m in enumerate(found):
         ax.axvline(m, color="C2", lw=1.2,
