@@ -266,7 +266,8 @@ class MarginResult:
         The linear loop's margins (network off only).
     runs : int
     wall_s : float
-        Of the search (the C runs and their verdicts).
+        Of the search: the C runs and their verdicts (and building or loading the C
+        when no runner was given).
     """
 
     design: str
