@@ -3,6 +3,8 @@ given as a control.StateSpace (Plant.from_state_space) behaving as the CasADi pl
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import control as ct
 import numpy as np
@@ -10,9 +12,11 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.design import lti
+from nacgen.design.linear import linear_design
+from nacgen.design.spec import load_design
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import Plant, Signal, relative_degree
-from tests.helpers import ROOT, write_design
+from tests.helpers import R50, ROOT, write_design
 
 PARTS = (lti.reference_model, lti.compensator, lti.observer, lti.target)
 R50_LTI = ROOT / "tests" / "designs" / "r50_lti_plant.py"
@@ -41,6 +45,22 @@ def test_the_parts_are_the_designs(r50):
     np.testing.assert_allclose(lti.target(lin)(s), lin.g_d(s), rtol=1e-12)   # G_d (32)
     comp = lti.compensator(lin)
     assert comp.nstates == 2 and comp.input_labels == ["e"]
+
+
+def test_parts_with_the_compensators_extensions():
+    """Integral action and a measurement filter add compensator states (r - 1 + 2)."""
+    spec = load_design(R50)
+    spec = dataclasses.replace(
+        spec, compensator=dataclasses.replace(spec.compensator, integral=True,
+                                              filter_time_constant=0.02,
+                                              feedback_poles=(-6.0, -8.0, -10.0, -3.0)),
+        observer=dataclasses.replace(spec.observer, poles=tuple(-20.0 - 2 * i for i in range(7))),
+        lyapunov=dataclasses.replace(spec.lyapunov, q_diag=(1.0,) * 7))
+    lin = linear_design(spec)
+    comp, obs = lti.compensator(lin, discrete=True), lti.observer(lin)
+    assert comp.nstates == 4 and obs.input_labels == ["e", "eta0", "eta1", "eta2", "eta3"]
+    np.testing.assert_allclose(comp.A, ct.c2d(lti.compensator(lin), lin.sample_time).A,
+                               rtol=1e-10, atol=1e-12)
 
 
 def test_roll_rates_compensator_is_a_static_gain(prepared_designs):

@@ -6,6 +6,7 @@ import json
 import math
 from dataclasses import replace
 
+import control as ct
 import numpy as np
 import pytest
 import scipy.integrate
@@ -363,3 +364,12 @@ def test_margin_text_and_user_errors(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "delay margin:" in result.stdout and "linear loop:" in result.stdout
     assert (tmp_path / "r50_pitch_doublet_no-nn.png").exists()
+
+
+def test_a_loop_with_an_integrator_and_an_unstable_one_are_reported(r50, r50_run):
+    """A pole at z = 1 (integral action) gives an infinite response, not an error; a loop
+    unstable at the design point says so."""
+    integrator = ct.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]], 0.01)
+    assert np.isinf(loop.frequency_response(integrator, [0.0, 1.0])[0])
+    m = loop.linear_margins(r50, replace(r50_run, input_gain=3.0))   # beyond its 2.52
+    assert not m.stable and m.spectral_radius > 1

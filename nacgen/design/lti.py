@@ -52,23 +52,28 @@ def reference_model(lin: LinearDesign, discrete: bool = False) -> ct.StateSpace:
                    names)
 
 
+def _etas(lin: LinearDesign) -> list[str]:
+    """Names of the compensator's states: r - 1, more with its extensions (integral
+    action, measurement filter)."""
+    return [f"eta{i}" for i in range(lin.compensator.a_c.shape[0])]
+
+
 def compensator(lin: LinearDesign, discrete: bool = False) -> ct.StateSpace:
-    """Compensator (17): input the tracking error e, output v_dc, states eta (r - 1 of
-    them; a static gain for r = 1)."""
+    """Compensator (17): input the tracking error e, output v_dc, states eta (a static
+    gain for r = 1 without extensions)."""
     comp = lin.compensator
     return _system(comp.a_c, comp.b_c, comp.c_c, comp.d_c,
                    comp.discrete if discrete else None, lin.sample_time, ["e"], ["v_dc"],
-                   [f"eta{i}" for i in range(lin.r - 1)])
+                   _etas(lin))
 
 
 def observer(lin: LinearDesign, discrete: bool = False) -> ct.StateSpace:
     """Error observer (19): ``E_hat' = (Abar - K Cbar) E_hat + K z`` with inputs
     ``z = [e, eta...]`` and outputs (and states) E_hat."""
-    n = lin.abar.shape[0]
+    n, inputs = lin.abar.shape[0], ["e"] + _etas(lin)
     names = [f"E_hat{i}" for i in range(n)]
-    return _system(lin.abar - lin.k @ lin.cbar, lin.k, np.eye(n), np.zeros((n, lin.r)),
-                   lin.observer if discrete else None, lin.sample_time,
-                   ["e"] + [f"eta{i}" for i in range(lin.r - 1)], names, names)
+    return _system(lin.abar - lin.k @ lin.cbar, lin.k, np.eye(n), np.zeros((n, len(inputs))),
+                   lin.observer if discrete else None, lin.sample_time, inputs, names, names)
 
 
 def target(lin: LinearDesign, discrete: bool = False) -> ct.StateSpace:

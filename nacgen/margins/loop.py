@@ -297,9 +297,21 @@ def frequency_response(sys: ct.StateSpace, w: np.ndarray) -> np.ndarray:
     if a.shape[0] == 0:
         return np.full(w.shape, complex(d[0, 0]))
     z = np.exp(1j * w * sys.dt)
-    x = np.linalg.solve(z[:, None, None] * np.eye(a.shape[0]) - a,
-                        np.broadcast_to(b.astype(complex), (w.size,) + b.shape))
+    m = z[:, None, None] * np.eye(a.shape[0]) - a
+    rhs = np.broadcast_to(b.astype(complex), (w.size,) + b.shape)
+    try:
+        x = np.linalg.solve(m, rhs)
+    except np.linalg.LinAlgError:  # a pole on the unit circle (an integrator at z = 1)
+        return np.array([_response_at(mi, b, c, d) for mi in m])
     return (c @ x)[:, 0, 0] + d[0, 0]
+
+
+def _response_at(m: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> complex:
+    """``C m^-1 B + D`` at one frequency; infinite at a pole."""
+    try:
+        return complex((c @ np.linalg.solve(m, b.astype(complex)))[0, 0] + d[0, 0])
+    except np.linalg.LinAlgError:
+        return complex(math.inf)
 
 
 def sweep(dt: float, points: int = SWEEP_POINTS) -> np.ndarray:
@@ -428,7 +440,8 @@ class LinearMargins:
     python_control : dict
         :func:`control.stability_margins` on the FRD (the cross-check).
     spectral_radius : float
-        Of the closed loop at the run's delay and gain.
+        Of the closed loop at the run's delay and gain; at 1 or above the loop is
+        unstable there and the margins mean nothing (``stable`` False).
     controller_order, plant_order : int
         Orders of K_y and of the discrete plant with its delay states.
     exact : bool
@@ -452,6 +465,11 @@ class LinearMargins:
     exact: bool
     controller: ct.StateSpace
     plant: ct.StateSpace
+
+    @property
+    def stable(self) -> bool:
+        """The linear loop is stable at the run's own delay and gain."""
+        return self.spectral_radius < 1.0
 
 
 def is_exact(prepared) -> bool:

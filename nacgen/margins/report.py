@@ -68,7 +68,7 @@ def linear_summary(result: MarginResult) -> dict:
         "linear_gain_margin_high": lin.gain_margin_high,
         "linear_phase_margin_deg": lin.phase_margin_deg,
         "linear_crossover_rad_s": lin.crossover_rad_s,
-        "linear_exact": lin.exact,
+        "linear_exact": lin.exact, "linear_stable": lin.stable,
         "linear_agrees": {
             "delay": _agrees(delay, lin.delay_margin_s, result.resolution_s, False),
             "delay_eig": _agrees(delay, lin.delay_margin_eig_s, result.resolution_s, False),
@@ -147,6 +147,8 @@ def text(s: dict, unit: str) -> str:
             f"{_value(s['linear_gain_margin_high'], '.5g', 'none')}; "
             + ("exact (linear plant, affine model)" if s["linear_exact"]
                else "the linearisation at the origin")
+            + ("" if s["linear_stable"] else "; UNSTABLE at the design point (spectral "
+               f"radius {s['linear']['spectral_radius']:.6g}): its margins mean nothing")
             + "; search agrees within resolution: "
             + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in s["linear_agrees"].items()))
     if "figure" in s:
