@@ -3,17 +3,18 @@ a repeated candidate is never re-evaluated nor rebuilt; the tuned file keeps its
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
-from nacgen.design.spec import load_design
+from nacgen.design.spec import TuneSpec, load_design
 from nacgen.errors import NacgenError
 from nacgen.native.library import build_dir
 from nacgen.tune import tune
 from nacgen.tune.evaluate import Candidate, evaluate
-from nacgen.tune.objective import score
+from nacgen.tune.objective import normalisers, score
 from nacgen.tune.output import tuned_text
 from nacgen.tune.search import search
 from nacgen.tune.space import Parameter, Space, space_of
@@ -22,8 +23,10 @@ from tests.helpers import design_path, run_cli, write_design
 ROLL = design_path("roll_rate")
 #: Detuned: a network that hardly learns; only its two gains are searched.
 DETUNED = {"gamma_w": "0.03", "gamma_v": "0.01"}
+#: Evaluations: two CMA-ES generations of the two gains are not enough from this start.
+BUDGET = 16
+#: Appended to the design's own ``[tune]`` section, its last.
 TUNE = """
-[tune]
 parameters = ["adaptation.gamma_w", "adaptation.gamma_v"]
 [tune.ranges]
 "adaptation.gamma_w" = [0.01, 10.0]
@@ -39,7 +42,7 @@ def detuned(tmp_path_factory):
 @pytest.fixture(scope="module")
 def tuned(detuned, tmp_path_factory):
     out = tmp_path_factory.mktemp("out") / "tuned.toml"
-    return tune(detuned, budget=8, seed=3, out=out), out
+    return tune(detuned, budget=BUDGET, seed=3, out=out), out
 
 
 def test_tune_improves_a_detuned_design(tuned):
@@ -63,7 +66,7 @@ def test_tuned_file_keeps_comments_and_every_other_key(tuned, detuned):
 
 def test_tune_is_reproducible_from_its_seed(tuned, detuned, tmp_path):
     report, _ = tuned
-    again = tune(detuned, budget=8, seed=3, out=tmp_path / "again.toml")
+    again = tune(detuned, budget=BUDGET, seed=3, out=tmp_path / "again.toml")
     assert again.values_after == report.values_after
     assert again.after.objective == report.after.objective
 
@@ -123,19 +126,26 @@ def test_objective_counts_each_penalty(prepared_designs):
             row("noise-2", True, count_actuator_limited=15), row("noise-2", False),
             row("hold-tracked-50%", True, rms_ideal_error_window=2.0, wrong_side_s=12.0,
                 healthy=False), row("hold-tracked-50%", False, rms_ideal_error_window=1.0)]
-    ev = score(scen, rows, (), 0.0, {"nominal": 10.0, "noise-2": 10.0,
-                                     "hold-tracked-50%": 1.0})
+    tune = TuneSpec(exclude=(), network_factor=3.0)
+    ev = score(scen, rows, tune, {"nominal": 0.5, "noise-2": 10.0, "hold-tracked-50%": 1.0})
     assert ev.terms["tracking"] == 2.0 and ev.terms["worst"] == "hold-tracked-50%"
+    assert ev.terms["network_benefit"] == pytest.approx(0.5)  # 3 x 0.5 / 1.0 - 1
     assert ev.terms["unhealthy"] == 1.0
     assert ev.terms["wrong_side"] == pytest.approx(12.0 / 120.0)
     assert ev.terms["rate_limited"] == pytest.approx(0.10)
     assert ev.terms["network_worse"] == pytest.approx(1.0)  # hold: 2.0 against 1.0
     assert ev.objective == pytest.approx(sum(v for k, v in ev.terms.items() if k != "worst"))
+    # targets scale the start's errors; the others are its own (a ratio of 1)
+    norms = normalisers(scen, ev.errors, {"hold-*": 0.5})
+    assert norms == {"nominal": 0.5, "noise-2": 1.0, "hold-tracked-50%": 0.5}
 
 
 def test_default_space_of_every_design(design):
-    space = space_of(design.spec)
-    assert space.decode(space.x0()) == design.spec
+    """A design's space when its ``[tune]`` names no parameters; it starts at the design."""
+    spec = dataclasses.replace(design.spec, tune=dataclasses.replace(design.spec.tune,
+                                                                    parameters=()))
+    space = space_of(spec)
+    assert space.decode(space.x0()) == spec
     keys = {p.key for p in space.parameters}
     assert {"adaptation.gamma_w", "compensator.feedback_poles", "actuator.hedge"} <= keys
 

@@ -195,12 +195,16 @@ class TuneSpec:
 
     ``parameters`` lists design-file keys (``section.key``; empty: the defaults of
     :func:`nacgen.tune.space.default_parameters`); ``ranges`` maps a key to ``[low, high]``
-    or, for a choice, to its choices; ``exclude`` names scenarios (a trailing ``*`` matches
+    or, for a choice, to its choices; ``targets`` maps a scenario name pattern to the error
+    (unit shown) it should reach (the others: no worse than the starting design);
+    ``exclude`` names scenarios (a trailing ``*`` matches
     a prefix) whose error is not minimised (they count for health and the wrong side only).
     """
 
     parameters: tuple[str, ...] = ()
     ranges: dict = dataclasses.field(default_factory=dict)
+    targets: dict = dataclasses.field(default_factory=dict)  # scenario pattern -> error
+    network_factor: float = 3.0  # the network must make nominal this many times better
     delay_floor: float = 0.0  # s of true input delay the tuned design must stay healthy at
     exclude: tuple[str, ...] = ("hold-dc-*", "hold-infeasible", "limits-unhedged")
 
@@ -395,6 +399,9 @@ def _validate(spec: DesignSpec) -> None:
          f"inversion.fallback must be 'best' or 'hold', got {spec.inversion.fallback!r}")
     _validate_operation(spec.operation, need)
     need(spec.tune.delay_floor >= 0, "tune.delay_floor must be >= 0")
+    need(spec.tune.network_factor >= 0, "tune.network_factor must be >= 0")
+    need(all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+             for v in spec.tune.targets.values()), "tune.targets: each must be a number > 0")
     need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
          f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
 

@@ -24,7 +24,7 @@ from nacgen import pipeline
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
 from nacgen.tune.evaluate import Candidate, evaluate
-from nacgen.tune.objective import FAILED, Evaluation
+from nacgen.tune.objective import FAILED, Evaluation, normalisers
 from nacgen.tune.output import table, tuned_text, write_tuned
 from nacgen.tune.parallel import evaluator
 from nacgen.tune.search import search
@@ -102,10 +102,17 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     source = str(design.resolve())
     space = space_of(prepared.spec)
     out = Path(out) if out is not None else default_out(design)
+    norms: dict = {}  # after the start: each scenario's scale (its target, or the start's)
+
+    def evaluate_many(run, zs):
+        evaluations = run([Candidate(space.decode(z), source, norms or None) for z in zs])
+        if not norms and evaluations[0].objective < FAILED:
+            norms.update(normalisers(prepared.scenarios, evaluations[0].errors,
+                                     prepared.spec.tune.targets))
+        return evaluations
+
     with evaluator(workers, scheduler) as run:
-        result = search(space, budget, seed,
-                        lambda zs: run([Candidate(space.decode(z), source) for z in zs]),
-                        progress)
+        result = search(space, budget, seed, lambda zs: evaluate_many(run, zs), progress)
     if result.start.objective >= FAILED:
         raise NacgenError(f"the starting design cannot be evaluated: {result.start.error}")
     values_before = space.values(prepared.spec)
@@ -115,7 +122,7 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     text_values = _relocated(changed, prepared.spec, design, out)
     tuned_text(original, text_values)  # a value TOML cannot hold fails before writing
     written = write_tuned(out, original, text_values)
-    after = evaluate(Candidate(load_design(written), str(written.resolve())))
+    after = evaluate(Candidate(load_design(written), str(written.resolve()), norms or None))
     return TuneReport(written, result.start, after, len(result.history), result.repeats, seed,
                       budget, values_before, values_after,
                       table(result.start, after, values_before, values_after,

@@ -12,8 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from nacgen import pipeline
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import NacgenError
@@ -26,16 +24,7 @@ class Candidate:
 
     spec: DesignSpec
     source: str
-
-
-def command_peaks(prepared) -> dict[str, float]:
-    """The largest ``|y_c|`` of each scenario's command, in the unit shown."""
-    ts = prepared.spec.sample_time
-    out = {}
-    for name, s in prepared.scenarios.items():
-        t = np.arange(0.0, s.duration, ts)
-        out[name] = float(np.max(np.abs(s.command.sample(t)))) if t.size else 0.0
-    return out
+    norms: dict | None = None  # the scale of each scenario's error (None: the start's own)
 
 
 def evaluate(candidate: Candidate) -> Evaluation:
@@ -49,5 +38,4 @@ def evaluate(candidate: Candidate) -> Evaluation:
         rows = [summary for _, summary in pipeline.simulate_many(prepared, runs, drivers)]
     except NacgenError as exc:
         return Evaluation(FAILED, {}, (), str(exc).splitlines()[0])
-    return score(prepared.scenarios, rows, tune.exclude, tune.delay_floor,
-                 command_peaks(prepared))
+    return score(prepared.scenarios, rows, tune, candidate.norms)

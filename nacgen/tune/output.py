@@ -50,7 +50,7 @@ def write_tuned(path: str | Path, original: str, values: dict) -> Path:
 
 
 TERMS = ("objective", "tracking", "unhealthy", "wrong_side", "rate_limited", "network_worse",
-         "drift", "delay_floor")
+         "network_benefit", "drift", "delay_floor")
 
 
 def table(before: Evaluation, after: Evaluation, values_before: dict, values_after: dict,

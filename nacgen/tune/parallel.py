@@ -51,7 +51,7 @@ def evaluator(workers: int = 1, scheduler: str | None = None) -> Iterator[Evalua
         if scheduler is None:
             cluster = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True,
-                dashboard_address=None, env=env, silence_logs=40))
+                dashboard_address=":0", env=env, silence_logs=40))
             client = stack.enter_context(Client(cluster))
         else:
             try:

@@ -105,6 +105,33 @@ def set_value(spec: DesignSpec, key: str, value) -> DesignSpec:
                                                                      **{name: value})})
 
 
+def with_sizes(spec: DesignSpec) -> DesignSpec:
+    """``spec`` with as many poles and Q entries as its extensions need (docs/extensions.md).
+
+    Switching integral action or the measurement filter on or off changes the order of the
+    compensator: a missing feedback pole is added at half the slowest one (the integrator's
+    mode, slow), a missing observer pole beyond the fastest (times 1.1), a missing Q entry as
+    1; surplus ones are dropped from the end.
+    """
+    r, comp = spec.relative_degree, spec.compensator
+    n_fb, n_e = r + int(comp.integral), 2 * r - 1 + comp.extra_states
+
+    def fit(values: tuple, n: int, new) -> tuple:
+        values = tuple(values[:n])
+        while len(values) < n:
+            values += (new(values),)
+        return values
+    feedback = fit(comp.feedback_poles, n_fb,
+                   lambda v: complex(rounded(0.5 * max(p.real for p in v)), 0.0))
+    observer = fit(spec.observer.poles, n_e,
+                   lambda v: complex(rounded(1.1 * min(p.real for p in v)), 0.0))
+    q = fit(spec.lyapunov.q_diag, n_e, lambda v: 1.0)
+    return dataclasses.replace(
+        spec, compensator=dataclasses.replace(comp, feedback_poles=feedback),
+        observer=dataclasses.replace(spec.observer, poles=observer),
+        lyapunov=dataclasses.replace(spec.lyapunov, q_diag=q))
+
+
 def default_parameters(spec: DesignSpec) -> tuple[Parameter, ...]:
     """The parameters tuned when the design names none: around the starting design."""
     ad, net = spec.adaptation, spec.network
@@ -115,15 +142,14 @@ def default_parameters(spec: DesignSpec) -> tuple[Parameter, ...]:
            Parameter("adaptation.v_norm_bound", "log", ad.v_norm_bound / 4, ad.v_norm_bound * 4),
            Parameter("adaptation.projection", "choice", choices=PROJECTIONS),
            Parameter("actuator.hedge", "choice", choices=HEDGES),
+           Parameter("compensator.integral", "choice", choices=(False, True)),
+           Parameter("compensator.filter_time_constant", "choice",
+                     choices=(0.0, 3 * spec.sample_time, 6 * spec.sample_time)),
            Parameter("compensator.feedback_poles", "scale", 0.5, 2.0),
            Parameter("observer.poles", "scale", 0.5, 2.0),
            Parameter("network.n2", "int", max(2, net.n2 // 2), 2 * net.n2)]
     if spec.relative_degree > 1:
         out.append(Parameter("compensator.observer_poles", "scale", 0.5, 2.0))
-    if spec.compensator.filter_time_constant > 0:
-        tau = spec.compensator.filter_time_constant
-        out.append(Parameter("compensator.filter_time_constant", "log",
-                             max(2 * spec.sample_time, tau / 4), min(1.0, tau * 4)))
     return tuple(out)
 
 
@@ -146,7 +172,7 @@ class Space:
         for p, zi, z0 in zip(self.parameters, np.asarray(z, dtype=float), x0, strict=True):
             start = get_value(self.start, p.key)
             spec = set_value(spec, p.key, start if zi == z0 else p.value(zi, start))
-        return spec
+        return with_sizes(spec)
 
     def x0(self) -> np.ndarray:
         """The starting design's coordinates."""
