@@ -52,7 +52,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=384cc28a654edb9da098bb7f735b828c9ce82836f70b1d187563c356107ccdd3";
+  return "design=r50_pitch;record=65ab32b896995bc462d39251b3504e335d5449ccc9f8f72702d0eb858a41664b";
 }
 
 int r50_pitch_controller_init(double y, double* state) {
