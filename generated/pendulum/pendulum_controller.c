@@ -52,7 +52,7 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
 }
 
 const char* pendulum_nacgen_identity(void) {
-  return "design=pendulum;record=5fab054d5058ca3e72a8004540d43aa58ab6becdc56846ed38e25fd2a62e3967";
+  return "design=pendulum;record=0368e3792f00ef9a6b5cb95f4e24b6d6aeb469702230086e3500389ee473553d";
 }
 
 int pendulum_controller_init(double y, double* state) {

@@ -21,7 +21,7 @@
 #include "pendulum_step.h"
 
 /* sizes */
-#define PENDULUM_NX 61                       /* controller state entries */
+#define PENDULUM_NX 79                       /* controller state entries */
 #define PENDULUM_NP 11                       /* runtime parameters */
 #define PENDULUM_NYBAR 1                     /* measured outputs besides y */
 #define PENDULUM_NDIAG 10                    /* diagnostics */
@@ -36,14 +36,14 @@
 #define PENDULUM_STATE_E_HAT_OFFSET 3
 #define PENDULUM_STATE_E_HAT_SIZE 3
 #define PENDULUM_STATE_V_OFFSET 6
-#define PENDULUM_STATE_V_SIZE 40
-#define PENDULUM_STATE_W_OFFSET 46
-#define PENDULUM_STATE_W_SIZE 9
-#define PENDULUM_STATE_V_HIST_OFFSET 55
+#define PENDULUM_STATE_V_SIZE 55
+#define PENDULUM_STATE_W_OFFSET 61
+#define PENDULUM_STATE_W_SIZE 12
+#define PENDULUM_STATE_V_HIST_OFFSET 73
 #define PENDULUM_STATE_V_HIST_SIZE 1
-#define PENDULUM_STATE_Y_HIST_OFFSET 56
+#define PENDULUM_STATE_Y_HIST_OFFSET 74
 #define PENDULUM_STATE_Y_HIST_SIZE 4
-#define PENDULUM_STATE_DELTA_C_HAT_OFFSET 60
+#define PENDULUM_STATE_DELTA_C_HAT_OFFSET 78
 #define PENDULUM_STATE_DELTA_C_HAT_SIZE 1
 
 /* runtime parameters: index */
