@@ -256,11 +256,11 @@ def c_runner(prepared: PreparedDesign, c_drivers: CompiledDrivers | None = None)
 
 
 def summarise(prepared: PreparedDesign, scenario: Scenario, runner_name: str,
-              history: History) -> dict:
-    """The ``simulate --json`` object of one run."""
+              history: History, y_ideal: np.ndarray | None = None) -> dict:
+    """The ``simulate --json`` object of one run (``y_ideal``: see :func:`metrics`)."""
     return {"scenario": scenario.name, "backend": runner_name, "nn": scenario.nn,
             "hedging": scenario.hedging,
-            **metrics(history, prepared.output, prepared.linear.reference_model)}
+            **metrics(history, prepared.output, prepared.linear.reference_model, y_ideal)}
 
 
 def run(prepared: PreparedDesign, runner, scenarios: list[Scenario]

@@ -24,20 +24,52 @@ PINNED_FRACTION = 0.05
 AT_BOUND = 1e-9
 
 
+def _advance(phi: list, gamma: list, x: list, command):
+    """One step ``x <- phi x + gamma command`` written out, for floats or arrays of runs alike."""
+    new = []
+    for row, g in zip(phi, gamma, strict=True):
+        acc = row[0] * x[0]
+        for i in range(1, len(row)):
+            acc = acc + row[i] * x[i]
+        new.append(acc + g * command)
+    return new
+
+
 def ideal_response(rm: ReferenceModel, y_c: np.ndarray, y0: float) -> np.ndarray:
     """y_ideal: the reference model (30) driven by ``y_c`` alone (no hedge), from rest at y0.
 
     The same zero-order-hold discretisation as the step's reference model, sampled
-    like the step's ``y_rm`` diagnostic (before each update).
+    like the step's ``y_rm`` diagnostic (before each update). The arithmetic is
+    that of :func:`ideal_responses` (the same products and sums in the same
+    order), so one run gives the same bits either way.
     """
-    phi, gamma = rm.discrete.phi, rm.discrete.gamma[:, 0]
-    x = np.zeros(phi.shape[0])
-    x[0] = y0
+    phi, gamma = rm.discrete.phi.tolist(), rm.discrete.gamma[:, 0].tolist()
+    x = [float(y0)] + [0.0] * (len(phi) - 1)
     out = np.empty(len(y_c))
-    for k, command in enumerate(y_c):
+    for k, command in enumerate(np.asarray(y_c, dtype=float).tolist()):
         out[k] = x[0]
-        x = phi @ x + gamma * command
+        x = _advance(phi, gamma, x, command)
     return out
+
+
+def ideal_responses(rm: ReferenceModel, y_c: np.ndarray, y0: np.ndarray) -> np.ndarray:
+    """:func:`ideal_response` of many runs at once: ``y_c`` (runs, samples), ``y0`` (runs,).
+
+    Equal bit for bit to :func:`ideal_response` run by run (elementwise products
+    and sums over the runs, in its order); runs that share a command and y0 are
+    computed once.
+    """
+    y_c, y0 = np.asarray(y_c, dtype=float), np.asarray(y0, dtype=float)
+    keys = np.concatenate([y0[:, None], y_c], axis=1)
+    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    phi, gamma = rm.discrete.phi.tolist(), rm.discrete.gamma[:, 0].tolist()
+    commands = unique[:, 1:]
+    x = [unique[:, 0].copy()] + [np.zeros(len(unique)) for _ in range(len(phi) - 1)]
+    out = np.empty_like(commands)
+    for k in range(commands.shape[1]):
+        out[:, k] = x[0]
+        x = _advance(phi, gamma, x, commands[:, k])
+    return out[np.ravel(inverse)]
 
 
 def time_at_bound(history: History) -> float:

@@ -16,7 +16,8 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x ** 2)))
 
 
-def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict:
+def metrics(history: History, output: Signal, reference: ReferenceModel,
+            y_ideal: np.ndarray | None = None) -> dict:
     """Summary numbers of a run.
 
     ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference
@@ -26,9 +27,13 @@ def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict
     ``rms_command_error`` of ``y_c - y``, all in the output's unit shown
     (``unit``); ``max_abs_delta_c`` in the input's model unit; ``count_<bit>`` the
     samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
-    ``reasons``. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    ``reasons``; ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``.
+    The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    ``y_ideal`` may pass the ideal response already computed (by
+    :func:`~nacgen.simulation.health.ideal_responses` for a batch: the same numbers).
     """
-    y_ideal = ideal_response(reference, history.y_c, float(history.y[0]))
+    if y_ideal is None:
+        y_ideal = ideal_response(reference, history.y_c, float(history.y[0]))
     e = history.diagnostic("y_rm") - history.y
     e_ideal = y_ideal - history.y
     ec = history.y_c - history.y
@@ -46,6 +51,8 @@ def metrics(history: History, output: Signal, reference: ReferenceModel) -> dict
         "max_abs_delta_c": float(np.max(np.abs(history.delta_c))),
         "max_abs_W": history.max_abs_w,
         "max_abs_V": history.max_abs_v,
+        "max_norm_W": float(np.max(history.w_norm)),
+        "max_norm_V": float(np.max(history.v_norm)),
         "time_at_weight_bound_s": at_bound,
         **{f"count_{key}": n for key, n in counts(history.diagnostic("status")).items()},
         "finite": finite,

@@ -75,6 +75,46 @@ class SineCommand:
         return np.where(t < self.start, 0.0, wave)
 
 
+@dataclass(frozen=True, init=False)
+class PiecewiseCommand:
+    """Piecewise-linear command through the points ``(times[i], values[i])`` (0 before the first).
+
+    Between two points of different times the command is a ramp; two points at
+    the same time make a step (the later one applies from that time on); after
+    the last point its value is held. Values are in the unit shown, as
+    :class:`StepCommand`. :func:`nacgen.montecarlo.commands.random_profile`
+    draws such profiles (steps, holds and ramps) for Monte Carlo campaigns.
+    """
+
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def __init__(self, times, values):
+        times, values = tuple(float(t) for t in times), tuple(float(v) for v in values)
+        if not times or len(times) != len(values):
+            raise NacgenError(f"PiecewiseCommand: {len(times)} times and {len(values)} values "
+                              "(at least one point each)")
+        if not all(map(math.isfinite, times + values)) \
+                or any(b < a for a, b in zip(times, times[1:], strict=False)):
+            raise NacgenError("PiecewiseCommand: times must be finite and non-decreasing, "
+                              "values finite")
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "values", values)
+
+    def sample(self, t: np.ndarray, unit: Signal | None = None) -> np.ndarray:
+        """The command at the times ``t``: in model units of ``unit``, else as written."""
+        times, values = np.array(self.times), np.array(self.values) * _factor(unit)
+        t = np.asarray(t, dtype=float)
+        i = np.searchsorted(times, t, side="right") - 1  # the last point at or before t
+        nxt = np.minimum(i + 1, len(times) - 1)
+        cur = np.maximum(i, 0)
+        span = times[nxt] - times[cur]
+        ramp = (i >= 0) & (nxt > cur) & (span > 0)
+        frac = np.where(ramp, (t - times[cur]) / np.where(span > 0, span, 1.0), 0.0)
+        out = values[cur] + frac * (values[nxt] - values[cur])
+        return np.where(i < 0, 0.0, out)
+
+
 @dataclass(frozen=True)
 class Scale:
     """A runtime-parameter override as a factor on the design's default (``Scale(0.5)``)."""
@@ -105,7 +145,7 @@ class Scenario:
     name, description : str
     duration : float
         Simulated time, s.
-    command : StepCommand or SineCommand
+    command : StepCommand, SineCommand or PiecewiseCommand
         The command y_c, in the unit shown of the plant's output.
     nn, hedging : bool
         Network and hedging on or off (runtime parameters of the step).
@@ -140,7 +180,7 @@ class Scenario:
     name: str
     description: str
     duration: float
-    command: StepCommand | SineCommand
+    command: StepCommand | SineCommand | PiecewiseCommand
     nn: bool = True
     hedging: bool = True
     params: dict[str, float | Scale] = field(default_factory=dict)
