@@ -40,7 +40,8 @@ def _spec_dict(spec) -> dict:
         if isinstance(obj, dict):
             return {k: plain(v) for k, v in obj.items()}
         return obj
-    return plain(dataclasses.asdict(spec))
+    # The [uncertainty] section is no part of the generated code (campaigns only).
+    return plain({k: v for k, v in dataclasses.asdict(spec).items() if k != "uncertainty"})
 
 
 def _signal(signal: Signal) -> dict:

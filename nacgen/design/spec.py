@@ -13,10 +13,12 @@ import difflib
 import math
 import re
 import tomllib
+import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError
 
 Poles = tuple[complex, ...]
@@ -151,6 +153,8 @@ class DesignSpec:
     adaptation: AdaptationSpec
     actuator: ActuatorSpec
     inversion: InversionSpec
+    #: What a Monte Carlo campaign samples (optional; no part of the generated code).
+    uncertainty: UncertaintySpec | None = None
 
     @property
     def delay_samples(self) -> int:
@@ -164,6 +168,10 @@ def _type_name(tp) -> str:
 
 def _convert(value, tp, where: str):
     """Check and convert one TOML value to the annotated type ``tp``."""
+    if isinstance(tp, types.UnionType):  # an optional section: ``X | None``
+        tp = next(t for t in typing.get_args(tp) if t is not type(None))
+    if hasattr(tp, "from_table"):  # a section with its own parser
+        return tp.from_table(value, where)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise DesignFileError(f"{where}: expected a table")
