@@ -19,6 +19,7 @@ from nacgen.errors import (
     NacgenWarning,
 )
 from nacgen.fileio import json_text
+from nacgen.montecarlo.spec import CHUNK_SIZE
 from nacgen.simulation.plot import plot_runs
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
@@ -65,11 +66,29 @@ def cmd_check(args) -> int:
     return 0
 
 
+def _simulate_case(args, design):
+    """``--case DIR:INDEX``: one run of a campaign again, in the C loop the campaign used."""
+    from nacgen.montecarlo.replay import parse_case, replay
+
+    if args.scenario is not None or args.no_nn or args.duration is not None \
+            or args.backend != "compiled":
+        raise NacgenError("--case replays a campaign's run as it was sampled: it takes no "
+                          "--scenario, --no-nn, --duration or --backend")
+    folder, index = parse_case(args.case)
+    draw, history, summary = replay(design, folder, index,
+                                    pipeline.drivers(design, _out(args)))
+    return draw.scenario, history, summary
+
+
 def cmd_simulate(args) -> int:
     design = pipeline.prepare(args.design)
-    scenario = design.scenario(args.scenario, nn=not args.no_nn, duration=args.duration)
-    controller = pipeline.backend(design, args.backend, _out(args))
-    history, summary = pipeline.simulate(design, scenario, controller)
+    if args.case is not None:
+        scenario, history, summary = _simulate_case(args, design)
+    else:
+        scenario = design.scenario(args.scenario or "nominal", nn=not args.no_nn,
+                                   duration=args.duration)
+        controller = pipeline.backend(design, args.backend, _out(args))
+        history, summary = pipeline.simulate(design, scenario, controller)
     if args.plot:
         plot_runs({args.backend: history}, args.plot, design.output, design.plant.input_signal,
                   title=f"{design.spec.name}: {scenario.name}")
@@ -92,6 +111,14 @@ def _table(rows: list[dict]) -> str:
         lines.append(" | ".join(f"{row[c]:.4g}" if isinstance(row[c], float) else str(row[c])
                                 for c in cols))
     return "\n".join(lines)
+
+
+def cmd_montecarlo(args) -> int:
+    from nacgen.montecarlo.command import run_command
+
+    record, text = run_command(args)
+    print(json_text(record, indent=2) if args.json else text)
+    return 0
 
 
 def cmd_demo(args) -> int:
@@ -156,15 +183,24 @@ def seconds(text: str) -> float:
     return value
 
 
-def count(text: str) -> int:
-    """An argparse type: an integer >= 1."""
+def _integer(text: str, low: int) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text}")
+    if value < low:
+        raise argparse.ArgumentTypeError(f"must be >= {low}, got {text}")
     return value
+
+
+def count(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    return _integer(text, 1)
+
+
+def natural(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    return _integer(text, 0)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -200,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check)
 
     p = with_design("simulate", "run one closed-loop scenario")
-    p.add_argument("--scenario", default="nominal", help="a scenario of the design's library")
+    p.add_argument("--scenario", help="a scenario of the design's library (default: nominal)")
     p.add_argument("--backend", default="compiled", choices=("compiled", "symbolic"))
     p.add_argument("--no-nn", action="store_true", help="switch the network off")
     p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
@@ -209,7 +245,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="generated folder (default: generated/NAME beside design/)")
     p.add_argument("--allow-unhealthy", action="store_true",
                    help="exit 0 even when the run is not healthy (exploratory runs)")
+    p.add_argument("--case", metavar="DIR:INDEX",
+                   help="replay run INDEX of the Monte Carlo campaign in DIR exactly (in the "
+                        "generated C loop, as the campaign ran it)")
     p.set_defaults(func=cmd_simulate)
+
+    p = with_design("montecarlo", "run a Monte Carlo campaign over the design's [uncertainty]")
+    p.add_argument("--runs", type=count, help="number of runs N (default on --resume: the "
+                   "campaign's)")
+    p.add_argument("--seed", type=natural, help="seed S: run i draws from SeedSequence(S, "
+                   "spawn_key=(i,)) (default 0; on --resume the campaign's)")
+    p.add_argument("--workers", type=count, help="local worker processes, one thread each "
+                   "(default: one per usable core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="tcp://host:port of a running Dask scheduler to use instead")
+    p.add_argument("--ship", choices=("path", "upload"), default="path",
+                   help="how workers get the design and library: their paths (shared file "
+                        "system, default) or Dask's upload")
+    p.add_argument("--out", default="montecarlo-out", help="campaign folder")
+    p.add_argument("--resume", action="store_true",
+                   help="finish the interrupted campaign in --out (same table)")
+    p.add_argument("--chunk-size", type=count,
+                   help=f"runs per task, one C call each (default {CHUNK_SIZE})")
+    p.add_argument("--inline", action="store_true", help="no Dask: run the chunks in this "
+                   "process (debugging)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_montecarlo)
 
     p = with_design("validate", "run the scenario library (NN on/off) and write figures")
     p.add_argument("--out", default="validate-out", help="output folder")

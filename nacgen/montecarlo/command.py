@@ -1,0 +1,58 @@
+"""``nacgen montecarlo``: the command's options -> a campaign -> its record and a short text."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from nacgen import pipeline
+from nacgen.montecarlo.cluster import ClusterOptions
+from nacgen.montecarlo.engine import campaign_spec, run_campaign
+from nacgen.montecarlo.errors import CampaignError
+from nacgen.montecarlo.spec import CHUNK_SIZE
+from nacgen.montecarlo.store import read_manifest
+
+
+def _text(record: dict[str, Any], design: str) -> str:
+    """The few lines printed without ``--json``."""
+    out = record["out"]
+    if not record["complete"]:
+        return f"campaign {design}: stopped before the end; --resume finishes it ({out})"
+    ci = record["healthy_interval"]
+    lines = [f"campaign {design}: {record['runs']} runs (seed {record['seed']}) in "
+             f"{record['wall_s']:.1f} s on {record['workers']} worker(s)",
+             f"healthy: {100 * record['healthy_fraction']:.2f} % (95 % Clopper-Pearson "
+             f"[{100 * ci['lower']:.2f}, {100 * ci['upper']:.2f}] %)"]
+    for name, d in record["errors"].items():
+        lines.append(f"{name}: p95 {d['p95']:.4g}, p99 {d['p99']:.4g}, max {d['max']:.4g} "
+                     f"{record['unit']}")
+    lines.append(f"wrote {out}/: runs.csv, summary.json, summary.md, figures/")
+    return "\n".join(lines)
+
+
+def run_command(args) -> tuple[dict[str, Any], str]:
+    """Run the campaign the parsed arguments ask for; (the ``--json`` record, the text).
+
+    Without ``--runs``, ``--seed`` or ``--chunk-size``, a ``--resume`` takes the
+    campaign's own values.
+
+    Raises
+    ------
+    CampaignError
+        No ``--runs`` for a new campaign, or a refused resume.
+    """
+    prepared = pipeline.prepare(args.design)
+    out = Path(args.out)
+    manifest = (read_manifest(out) if args.resume else None) or {}
+    n_runs = args.runs if args.runs is not None else manifest.get("n_runs")
+    if n_runs is None:
+        raise CampaignError("--runs N is needed (or --resume with a campaign in --out)")
+    seed = args.seed if args.seed is not None else manifest.get("seed", 0)
+    chunk = args.chunk_size or manifest.get("chunk_size", CHUNK_SIZE)
+    cluster = ClusterOptions(workers=args.workers, scheduler=args.scheduler, ship=args.ship,
+                             inline=args.inline)
+    spec = campaign_spec(prepared, n_runs, seed, chunk)
+    result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
+                          progress=not args.quiet)
+    record = result.record()
+    return record, _text(record, prepared.spec.name)

@@ -1,0 +1,146 @@
+"""What decides a campaign's table: the task (design, library, model), N, the seed, the chunks.
+
+Plain frozen data: hashable, picklable, and with a canonical JSON form whose
+SHA-256 identifies a campaign in its manifest (a resume must match it).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from nacgen.montecarlo.errors import CampaignError
+
+#: Runs per chunk by default: one C call each (about 75 MB of histories at 2000 steps).
+CHUNK_SIZE = 250
+#: The worker-side task of a nacgen design (:class:`nacgen.montecarlo.task.DesignTask`).
+DESIGN_TASK = "nacgen.montecarlo.task:DesignTask"
+
+
+def canonical_json(obj: Any) -> str:
+    """The canonical JSON text of ``obj`` (sorted keys, no spaces), for hashing."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def sha256_text(text: str) -> str:
+    """Hex SHA-256 of a UTF-8 text."""
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes.
+
+    Raises
+    ------
+    CampaignError
+        The file cannot be read.
+    """
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise CampaignError(f"cannot read {path} ({exc.strerror})") from None
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """How a worker builds the task of a campaign (built once per worker process).
+
+    Attributes
+    ----------
+    design : str
+        The design file (the client's path; a worker with an uploaded copy uses it).
+    library : str
+        The compiled library of the design (checked current by the client).
+    files : tuple of (str, str)
+        ``(path, sha256)`` of every file the task reads: the design file, the
+        plant modules beside it, the library. Workers check what they load
+        against these digests; ``ship="upload"`` sends these files.
+    fingerprint : str
+        The design record's fingerprint the library must carry.
+    model_sha256 : str
+        :meth:`~nacgen.montecarlo.model.CampaignModel.digest` of the client's
+        model; a worker whose design samples other runs refuses to start.
+    factory : str
+        ``"module:callable"`` building the task (tests wrap the design task).
+    options : tuple of (str, value)
+        Further keyword options of the factory.
+    """
+
+    design: str
+    library: str
+    files: tuple[tuple[str, str], ...]
+    fingerprint: str
+    model_sha256: str
+    factory: str = DESIGN_TASK
+    options: tuple[tuple[str, Any], ...] = ()
+
+    def digest(self) -> str:
+        """SHA-256 of what decides the runs: factory, options, model, file contents."""
+        return sha256_text(canonical_json({
+            "factory": self.factory, "options": [list(o) for o in self.options],
+            "model": self.model_sha256, "fingerprint": self.fingerprint,
+            "files": sorted([Path(p).name, d] for p, d in self.files)}))
+
+
+@dataclass(frozen=True)
+class ChunkSpec:
+    """A block of runs ``start .. start + count - 1`` of a campaign of seed ``seed``."""
+
+    index: int
+    start: int
+    count: int
+    seed: int
+
+    @property
+    def indices(self) -> range:
+        """The run indices of the chunk."""
+        return range(self.start, self.start + self.count)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """A campaign: its task, N runs, the seed S and the chunk size.
+
+    The chunk size does not change the table, but it fixes the chunk files, so
+    a resume uses the campaign's own.
+    """
+
+    task: TaskSpec
+    n_runs: int
+    seed: int
+    chunk_size: int = CHUNK_SIZE
+
+    def __post_init__(self) -> None:
+        for what in ("n_runs", "chunk_size"):
+            value = getattr(self, what)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise CampaignError(f"{what} must be an integer >= 1, got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise CampaignError(f"seed must be an integer >= 0, got {self.seed!r}")
+
+    @property
+    def n_chunks(self) -> int:
+        """Number of chunks (the last may be shorter)."""
+        return -(-self.n_runs // self.chunk_size)
+
+    def chunk(self, index: int) -> ChunkSpec:
+        """Chunk number ``index``."""
+        start = index * self.chunk_size
+        return ChunkSpec(index, start, min(self.chunk_size, self.n_runs - start), self.seed)
+
+    def chunks(self) -> Iterator[ChunkSpec]:
+        """Every chunk, in order."""
+        return (self.chunk(i) for i in range(self.n_chunks))
+
+    def identity(self) -> dict[str, Any]:
+        """What a resume must match (the manifest's identity)."""
+        return {"seed": self.seed, "n_runs": self.n_runs, "chunk_size": self.chunk_size,
+                "task_sha256": self.task.digest()}
+
+    def campaign_id(self) -> str:
+        """A short hash of :meth:`identity`, stamped into every chunk file."""
+        return sha256_text(canonical_json(self.identity()))[:16]
