@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,7 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     CampaignError
         No ``--runs`` for a new campaign, or a refused resume.
     """
+    t0 = time.perf_counter()
     prepared = pipeline.prepare(args.design)
     out = Path(args.out)
     manifest = (read_manifest(out) if args.resume else None) or {}
@@ -52,7 +54,12 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     cluster = ClusterOptions(workers=args.workers, scheduler=args.scheduler, ship=args.ship,
                              inline=args.inline)
     spec = campaign_spec(prepared, n_runs, seed, chunk)
+    prepare_s = time.perf_counter() - t0
     result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
                           progress=not args.quiet)
     record = result.record()
+    # The whole command: the design prepared, its library checked and loaded, the campaign.
+    wall = time.perf_counter() - t0
+    record.update(wall_s=wall, runs_per_s=record["runs_computed"] / wall)
+    record["overhead_s"] = {"prepare_s": prepare_s, **record["overhead_s"]}
     return record, _text(record, prepared.spec.name)

@@ -61,7 +61,9 @@ def ideal_responses(rm: ReferenceModel, y_c: np.ndarray, y0: np.ndarray) -> np.n
     """
     y_c, y0 = np.asarray(y_c, dtype=float), np.asarray(y0, dtype=float)
     keys = np.concatenate([y0[:, None], y_c], axis=1)
-    unique, inverse = np.unique(keys, axis=0, return_inverse=True)
+    ids: dict[bytes, int] = {}  # each distinct (y0, command), numbered as first seen
+    inverse = np.array([ids.setdefault(row.tobytes(), len(ids)) for row in keys])
+    unique = keys[np.unique(inverse, return_index=True)[1]]
     phi, gamma = rm.discrete.phi.tolist(), rm.discrete.gamma[:, 0].tolist()
     commands = unique[:, 1:]
     x = [unique[:, 0].copy()] + [np.zeros(len(unique)) for _ in range(len(phi) - 1)]
@@ -69,7 +71,7 @@ def ideal_responses(rm: ReferenceModel, y_c: np.ndarray, y0: np.ndarray) -> np.n
     for k in range(commands.shape[1]):
         out[:, k] = x[0]
         x = _advance(phi, gamma, x, commands[:, k])
-    return out[np.ravel(inverse)]
+    return out[inverse]
 
 
 def time_at_bound(history: History) -> float:
