@@ -30,3 +30,17 @@ class KillOnce(DesignTask):
                 os.close(fd)
                 os.kill(os.getpid(), signal.SIGKILL)
         return super().rows(chunk, timing)
+
+
+class Slow(DesignTask):
+    """The design's task, sleeping ``seconds`` before each chunk (time to kill a campaign)."""
+
+    def __init__(self, seconds: float, **task):
+        super().__init__(**task)
+        self.seconds = seconds
+
+    def rows(self, chunk, timing):
+        import time
+
+        time.sleep(self.seconds)
+        return super().rows(chunk, timing)

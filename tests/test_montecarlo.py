@@ -5,6 +5,11 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -21,7 +26,7 @@ from nacgen.montecarlo.store import format_value
 from nacgen.montecarlo.task import with_options
 from nacgen.simulation.health import ideal_response, ideal_responses
 from nacgen.simulation.scenarios import PiecewiseCommand
-from tests.helpers import R50, assert_one_line_error, run_cli, write_design
+from tests.helpers import R50, ROOT, assert_one_line_error, run_cli, write_design
 
 N, SEED = 24, 2024
 
@@ -111,6 +116,37 @@ def test_a_worker_killed_mid_campaign_costs_its_chunk_a_rerun(design, reference,
     assert (tmp_path / "k" / "runs.csv").read_bytes() == reference
     chunk = json.loads((tmp_path / "k" / "chunks" / "chunk-000002.json").read_text())
     assert chunk["timing"]["worker"].split(":")[1] != marker.read_text().strip()
+
+
+SLOW_CAMPAIGN = """
+import sys
+from dataclasses import replace
+from nacgen import pipeline
+from nacgen.montecarlo import ClusterOptions, campaign_spec, run_campaign
+from nacgen.montecarlo.task import with_options
+design = pipeline.prepare(sys.argv[1])
+spec = campaign_spec(design, {n}, {seed}, 3)
+spec = replace(spec, task=with_options(spec.task, "tests.mc_faults:Slow", seconds=0.15))
+run_campaign(spec, design, sys.argv[2], cluster=ClusterOptions(inline=True), progress=False,
+             resume=sys.argv[3] == "resume")
+"""
+
+
+def test_a_campaign_killed_at_any_moment_resumes_to_the_same_table(design, reference, tmp_path):
+    out, script = tmp_path / "killed", SLOW_CAMPAIGN.format(n=N, seed=SEED)
+    args = [sys.executable, "-c", script, str(design.source), str(out)]
+    child = subprocess.Popen([*args, "new"], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    chunks = out / "chunks"
+    deadline = time.monotonic() + 60
+    while not (chunks.is_dir() and len(list(chunks.glob("chunk-*.json"))) >= 2):
+        assert child.poll() is None and time.monotonic() < deadline, "finished before the kill"
+        time.sleep(0.01)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    assert not (out / "runs.csv").exists()
+    subprocess.run([*args, "resume"], cwd=ROOT, check=True, env={**os.environ,
+                                                                "PYTHONPATH": str(ROOT)})
+    assert (out / "runs.csv").read_bytes() == reference
 
 
 def test_a_replayed_case_equals_its_row_to_the_last_digit(design, tmp_path):
