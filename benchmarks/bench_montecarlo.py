@@ -16,6 +16,7 @@ process tree), so a disturbed figure shows as such.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import resource
@@ -69,23 +70,27 @@ def direct(design: Path, chunks: int, chunk_size: int) -> dict:
             "task_s_per_run": {"mean": sum(whole) / len(whole), "best": min(whole)}}
 
 
-def campaign(design: Path, runs: int, workers: int) -> dict:
+def campaign(design: Path, runs: int, workers: int, seed: int) -> dict:
     """One ``nacgen montecarlo --json`` in a child process, with the others' CPU meanwhile."""
     with tempfile.TemporaryDirectory(prefix="nacgen-bench-mc-") as tmp:
         cmd = [sys.executable, "-m", "nacgen.cli", "montecarlo", str(design), "--runs", str(runs),
-               "--workers", str(workers), "--out", f"{tmp}/out", "--json", "--quiet"]
+               "--seed", str(seed), "--workers", str(workers), "--out", f"{tmp}/out", "--json",
+               "--quiet"]
         busy0, own0, t0 = busy_seconds(), children_cpu(), time.perf_counter()
         done = subprocess.run(cmd, capture_output=True, text=True, check=True)
         wall = time.perf_counter() - t0
         others = (busy_seconds() - busy0 - (children_cpu() - own0)) / wall
+        table = hashlib.sha256(Path(f"{tmp}/out/runs.csv").read_bytes()).hexdigest()
     record = json.loads(done.stdout)
-    return {"workers": workers, "process_wall_s": wall, "others_cores": others, **record}
+    return {"workers": workers, "process_wall_s": wall, "others_cores": others,
+            "runs_csv_sha256": table, "load_after": os.getloadavg(), **record}
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("design", nargs="?", default=str(ROOT / "design" / "r50_pitch.toml"))
     parser.add_argument("--runs", type=int, default=10_000)
+    parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--out", help="write the results here (JSON)")
     args = parser.parse_args()
@@ -94,12 +99,13 @@ def main() -> int:
               "direct": direct(design, 4, 250), "campaigns": []}
     for _ in range(args.repeat):
         for workers in (2, 1):
-            result["campaigns"].append(campaign(design, args.runs, workers))
+            result["campaigns"].append(campaign(design, args.runs, workers, args.seed))
             c = result["campaigns"][-1]
             print(f"{workers} worker(s): wall {c['wall_s']:.2f} s, {c['runs_per_s']:.0f} runs/s, "
                   f"compute {c['compute_runs_per_s']:.0f} runs/s, others "
                   f"{c['others_cores']:.2f} cores", file=sys.stderr)
     result["direct_after"] = direct(design, 4, 250)
+    result["identical_tables"] = len({c["runs_csv_sha256"] for c in result["campaigns"]}) == 1
     text = json.dumps(result, indent=2)
     if args.out:
         Path(args.out).write_text(text + "\n")

@@ -195,7 +195,7 @@ def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
     timing["figures_s"] = time.perf_counter() - t
     names = [f"figures/{name}" for name in figures]
     write_file(out / "summary.json", json_text({**summary, "figures": names}, indent=2) + "\n")
-    write_file(out / "summary.md", markdown(summary, prepared.source.name, str(out), names))
+    write_file(out / "summary.md", markdown(summary, str(prepared.source), str(out), names))
     return summary, timing
 
 
