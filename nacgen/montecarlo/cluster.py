@@ -133,7 +133,7 @@ class DaskExecutor:
                         env=dict(THREAD_ENV), local_directory=options.local_directory)
                 self.client = Client(self.cluster, set_as_default=False)
             else:
-                self.client = Client(options.scheduler, set_as_default=False, timeout="30s")
+                self.client = Client(options.scheduler, set_as_default=False, timeout="10s")
         except (OSError, TimeoutError) as exc:
             self.close()
             where = options.scheduler or "a local cluster"

@@ -28,7 +28,13 @@ from nacgen.montecarlo.figures import render
 from nacgen.montecarlo.model import CampaignModel
 from nacgen.montecarlo.progress import ProgressBar
 from nacgen.montecarlo.spec import CHUNK_SIZE, CampaignSpec, TaskSpec, file_sha256
-from nacgen.montecarlo.store import merge, prepare_folder, read_manifest, write_chunk
+from nacgen.montecarlo.store import (
+    check_folder,
+    merge,
+    read_manifest,
+    write_chunk,
+    write_manifest,
+)
 from nacgen.montecarlo.summary import Table, markdown, summarise
 from nacgen.montecarlo.task import ChunkResult
 from nacgen.native.library import record_fingerprint
@@ -149,13 +155,19 @@ class _Tally:
 
 
 def _compute(spec: CampaignSpec, out: Path, todo: list[int], cluster: ClusterOptions,
-             max_chunks: int | None, bar: ProgressBar, stream: TextIO
-             ) -> tuple[int, int, dict[str, Any]]:
-    """Run the chunks ``todo``, writing each as it completes; (written, workers, timing)."""
+             max_chunks: int | None, bar: ProgressBar, stream: TextIO,
+             manifest: dict[str, Any] | None) -> tuple[int, int, dict[str, Any]]:
+    """Run the chunks ``todo``, writing each as it completes; (written, workers, timing).
+
+    A new campaign's ``manifest`` is written once the workers are ready: a cluster
+    that cannot be reached leaves no campaign behind.
+    """
     write_s, written, tally = 0.0, 0, _Tally()
     with open_executor(cluster, stream) as executor:
         try:
             executor.prepare(spec.task)
+            if manifest is not None:
+                write_manifest(out, spec, manifest)
             bar.restart()
             t0 = time.perf_counter()
             results = executor.run(spec.task, [spec.chunk(i) for i in todo])
@@ -239,14 +251,16 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
     model = CampaignModel(prepared)
     record = {"design": prepared.spec.name, "design_file": prepared.source.name,
               "model_sha256": model.digest(), "columns": list(model.columns)}
-    done = prepare_folder(out, spec, resume, record)
+    done = check_folder(out, spec, resume)
+    new, done = done is None, done or set()
     todo = [i for i in range(spec.n_chunks) if i not in done]
     timing: dict[str, Any] = {}
     written, workers = 0, 0
     if todo:
         bar = ProgressBar(spec.n_runs, sum(spec.chunk(i).count for i in done), stream,
                           enabled=progress)
-        written, workers, more = _compute(spec, out, todo, cluster, max_chunks, bar, stream)
+        written, workers, more = _compute(spec, out, todo, cluster, max_chunks, bar, stream,
+                                          record if new else None)
         timing.update(more)
     complete = len(done) + written == spec.n_chunks
     summary = None

@@ -60,9 +60,15 @@ def read_manifest(out_dir: Path) -> dict[str, Any] | None:
     return found
 
 
-def prepare_folder(out_dir: Path, spec: CampaignSpec, resume: bool,
-                   record: dict[str, Any]) -> set[int]:
-    """Check or start the campaign folder; the chunk numbers already done.
+def write_manifest(out_dir: Path, spec: CampaignSpec, record: dict[str, Any]) -> None:
+    """Start a campaign folder: its manifest (identity and ``record``'s readable facts)."""
+    manifest = {"format": FORMAT, "campaign_id": spec.campaign_id(), **spec.identity(),
+                "n_chunks": spec.n_chunks, **record}
+    write_file(out_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+
+
+def check_folder(out_dir: Path, spec: CampaignSpec, resume: bool) -> set[int] | None:
+    """Check the campaign folder; the chunk numbers already done (None: a new campaign).
 
     Parameters
     ----------
@@ -73,8 +79,6 @@ def prepare_folder(out_dir: Path, spec: CampaignSpec, resume: bool,
     resume : bool
         Finish the campaign found in ``out_dir``; without it a folder holding one
         is refused.
-    record : dict
-        Readable facts written into a new manifest (design, sampled columns...).
 
     Raises
     ------
@@ -101,9 +105,7 @@ def prepare_folder(out_dir: Path, spec: CampaignSpec, resume: bool,
         if foreign:
             raise CampaignMismatchError(f"{out_dir} holds files that are no campaign's (e.g. "
                                         f"{foreign[0]!r}): choose another --out")
-        manifest = {"format": FORMAT, "campaign_id": spec.campaign_id(), **spec.identity(),
-                    "n_chunks": spec.n_chunks, **record}
-        write_file(out_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+        return None
     return {i for i in range(spec.n_chunks) if chunk_path(out_dir, i).is_file()
             and read_chunk(out_dir, spec, i) is not None}
 
