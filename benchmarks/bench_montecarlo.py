@@ -55,19 +55,20 @@ def direct(design: Path, chunks: int, chunk_size: int) -> dict:
     runner = pipeline.c_runner(prepared, drivers)
     task = DesignTask(str(design), str(drivers.library),
                       record_fingerprint(pipeline.generated_dir(prepared)), model.digest())
-    sim, whole = [], []
+    times: dict[str, list[float]] = {k: [] for k in ("run_setups", "run_setups_cpu", "task",
+                                                       "task_cpu")}
     for k in range(chunks):
         chunk = ChunkSpec(k, k * chunk_size, chunk_size, 0)
         setups = [run_setup(prepared.spec, prepared.plant, prepared.step,
                             model.sample(0, i).scenario) for i in chunk.indices]
-        t = time.perf_counter()
-        runner.run_setups(setups)
-        sim.append((time.perf_counter() - t) / chunk_size)
-        t = time.perf_counter()
-        task.rows(chunk, {})
-        whole.append((time.perf_counter() - t) / chunk_size)
-    return {"run_setups_s_per_run": {"mean": sum(sim) / len(sim), "best": min(sim)},
-            "task_s_per_run": {"mean": sum(whole) / len(whole), "best": min(whole)}}
+        for name, call, arg in (("run_setups", runner.run_setups, setups),
+                                ("task", lambda c: task.rows(c, {}), chunk)):
+            t, c = time.perf_counter(), time.thread_time()
+            call(arg)
+            times[name].append((time.perf_counter() - t) / chunk_size)
+            times[f"{name}_cpu"].append((time.thread_time() - c) / chunk_size)
+    return {f"{k}_s_per_run": {"mean": sum(v) / len(v), "best": min(v)}
+            for k, v in times.items()}
 
 
 def campaign(design: Path, runs: int, workers: int, seed: int) -> dict:

@@ -77,6 +77,13 @@ def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE
     return CampaignSpec(task_spec(prepared), n_runs, seed, chunk_size)
 
 
+#: What the workers' timings add up to: seconds sampling and setting up the runs, in the C
+#: driver, computing the metrics, the whole chunk; the chunk's CPU seconds in its thread
+#: and in the worker's other threads (Dask's own) meanwhile.
+WORKER_PARTS = ("sample_s", "sim_s", "metrics_s", "evaluate_s", "evaluate_cpu_s",
+                "other_threads_cpu_s")
+
+
 @dataclass(frozen=True)
 class CampaignResult:
     """What :func:`run_campaign` did.
@@ -126,8 +133,7 @@ class CampaignResult:
             "overhead_s": {k: t.get(k, 0.0) for k in (
                 "cluster_start_s", "load_s", "compute_s", "write_s", "merge_s", "summary_s",
                 "figures_s", "close_s")},
-            "worker_s": {k: t.get(k, 0.0) for k in ("sample_s", "sim_s", "metrics_s",
-                                                    "evaluate_s")},
+            "worker_s": {k: t.get(k, 0.0) for k in WORKER_PARTS},
             "per_worker": t.get("per_worker", {}),
         }
 
@@ -144,7 +150,7 @@ class _Tally:
         worker = str(result.timing["worker"])
         self.runs[worker] += len(result.rows)
         self.seconds[worker] += result.timing["evaluate_s"]
-        for key in ("sample_s", "sim_s", "metrics_s", "evaluate_s"):
+        for key in WORKER_PARTS:
             self.parts[key] += result.timing[key]
 
     def record(self) -> dict[str, Any]:

@@ -209,13 +209,15 @@ def _plain(value: Any) -> Scalar:
 def evaluate_chunk(spec: TaskSpec, chunk: ChunkSpec) -> ChunkResult:
     """Worker entry point: the rows of ``chunk`` with its timings."""
     task, load_s = get_task(spec)
-    t0, c0 = time.perf_counter(), time.thread_time()
+    t0, c0, p0 = time.perf_counter(), time.thread_time(), time.process_time()
     timing: dict[str, Any] = {"load_s": load_s}
     rows = task.rows(chunk, timing)
+    cpu, process = time.thread_time() - c0, time.process_time() - p0
     columns = tuple(rows[0]) if rows else ()
     if any(tuple(r) != columns for r in rows):
         raise CampaignError(f"chunk {chunk.index}: runs with different columns")
-    timing.update(evaluate_s=time.perf_counter() - t0, evaluate_cpu_s=time.thread_time() - c0,
+    timing.update(evaluate_s=time.perf_counter() - t0, evaluate_cpu_s=cpu,
+                  other_threads_cpu_s=process - cpu,
                   worker=f"{os.uname().nodename}:{os.getpid()}", numpy=np.__version__,
                   files=_FILES.get(spec, {}))
     return ChunkResult(chunk.index, columns,
