@@ -94,6 +94,8 @@ def test_two_workers_by_address_with_upload_and_interrupted_then_resumed(
     assert again.returncode == 0, again.stderr
     record = json.loads(again.stdout)
     assert record["runs_computed"] == N - 8 and record["workers"] == 2
+    assert {"runs", "wall_s", "runs_per_s", "healthy_fraction", "overhead_s", "worker_s",
+            "per_worker"} <= set(record) and len(record["per_worker"]) == 2
     assert (out / "runs.csv").read_bytes() == reference
     files = json.loads((out / "chunks" / "chunk-000003.json").read_text())["timing"]["files"]
     assert set(files) == {"d.toml", design.spec.plant.split(":")[0].split("/")[-1],
@@ -216,6 +218,15 @@ def test_uncertainty_errors_are_one_line(tmp_path, text, match):
     result = run_cli("montecarlo", path, "--runs", 2, "--out", tmp_path / "o", "--inline")
     assert_one_line_error(result, match)
     assert not (tmp_path / "o").exists()
+
+
+def test_a_design_without_uncertainty_is_refused(tmp_path):
+    path = write_design(tmp_path, source=R50)
+    text = path.read_text()
+    start, end = text.index("[uncertainty]"), text.index("[inversion]")
+    path.write_text(text[:start] + text[end:])
+    assert_one_line_error(run_cli("montecarlo", path, "--runs", 2, "--out", tmp_path / "o"),
+                          "no [uncertainty] section")
 
 
 @pytest.mark.parametrize("k,n,lower,upper", [

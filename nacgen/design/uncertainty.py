@@ -225,7 +225,7 @@ class Distribution:
         dist = cls(kind, a, b, within, bounds)
         if dist.mass() < 1e-12:
             raise DesignFileError(f"{where}.within: [{within[0]:g}, {within[1]:g}] holds no "
-                                  f"probability of {dist.describe().split(' ')[0]}")
+                                  f"probability of {kind}({a:g}, {b:g})")
         return dist, factor
 
 

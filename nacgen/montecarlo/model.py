@@ -17,7 +17,7 @@ import numpy as np
 
 from nacgen.design.spec import closest
 from nacgen.design.uncertainty import Quantity, UncertaintySpec
-from nacgen.errors import DesignFileError
+from nacgen.errors import DesignFileError, NacgenError
 from nacgen.montecarlo.commands import random_profile
 from nacgen.plant.discrete import split_delay
 from nacgen.simulation.scenarios import Noise, Scale, Scenario
@@ -68,11 +68,7 @@ def check_model(prepared) -> None:
     known = {"plant": prepared.plant.parameter_names,
              "params": prepared.step.param_layout.names}
     owner = {"plant": f"plant {prepared.plant.name!r} has", "params": "the step has"}
-    seen: set[str] = set()
     for q in unc.quantities:
-        if q.column in seen:
-            raise DesignFileError(f"{where}.{q.column}: sampled twice")
-        seen.add(q.column)
         if q.group in known and q.name not in known[q.group]:
             names = known[q.group]
             raise DesignFileError(f"{where}.{q.group}.{q.name}: {owner[q.group]} no parameter "
@@ -89,7 +85,7 @@ def check_model(prepared) -> None:
             for end in q.distribution.support:
                 try:
                     split_delay(end, ts, prepared.spec.plant_substeps, f"{where}.input_delay:")
-                except Exception as exc:  # noqa: BLE001 - a NacgenError, reworded to one line
+                except NacgenError as exc:
                     raise DesignFileError(str(exc)) from None
     if base.actuator is not None:
         clash = [q.column for q in unc.quantities if q.column in
