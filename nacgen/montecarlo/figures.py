@@ -6,6 +6,7 @@ import io
 import math
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator, NullLocator
 
 from nacgen.montecarlo.summary import SCATTER_METRICS, Table
 
@@ -50,6 +51,7 @@ def histograms(table: Table, errors: tuple[str, ...], unit: str) -> bytes:
             ax.hist(v[ok & ~healthy], bins=bins, color="tab:red", label="unhealthy")
         ax.legend(fontsize=7)
         ax.set_yscale("log")  # the tail is what a campaign is for
+        ax.yaxis.set_minor_locator(NullLocator())  # (minor log ticks cost most of the drawing)
         ax.set_xlabel(_label(name, unit, errors), fontsize=8)
         ax.set_ylabel("runs", fontsize=8)
         ax.tick_params(labelsize=7)
@@ -71,15 +73,19 @@ def scatter_matrix(table: Table, metrics: tuple[str, ...], errors: tuple[str, ..
     axes = fig.subplots(n_rows, n_cols, sharex="col", sharey="row", squeeze=False)
     healthy = np.asarray([bool(v) for v in table.column("healthy")])
     xs = {name: _values(table, name) for name in table.sampled}
+    for ax in (*axes[0], *axes[:, 0]):  # shared per column and row: few ticks, drawn fast
+        ax.xaxis.set_major_locator(MaxNLocator(3))
+        ax.yaxis.set_major_locator(MaxNLocator(3))
     for i, metric in enumerate(metrics):
         y = _values(table, metric)
         for j, name in enumerate(table.sampled):
             ax = axes[i][j]
-            ax.scatter(xs[name][healthy], y[healthy], s=2, color="tab:blue", lw=0,
-                       rasterized=True)
+            # Line2D markers draw several times faster than scatter's PathCollection.
+            ax.plot(xs[name][healthy], y[healthy], ls="none", marker=".", ms=1.5, mew=0,
+                    color="tab:blue", rasterized=True)
             if (~healthy).any():
-                ax.scatter(xs[name][~healthy], y[~healthy], s=10, marker="x", lw=0.8,
-                           color="tab:red", rasterized=True)
+                ax.plot(xs[name][~healthy], y[~healthy], ls="none", marker="x", ms=3, mew=0.7,
+                        color="tab:red", rasterized=True)
             ax.tick_params(labelsize=6, length=2)
             if j == 0:
                 ax.set_ylabel(_label(metric, unit, errors), fontsize=6)

@@ -64,6 +64,8 @@ def ideal_responses(rm: ReferenceModel, y_c: np.ndarray, y0: np.ndarray) -> np.n
     ids: dict[bytes, int] = {}  # each distinct (y0, command), numbered as first seen
     inverse = np.array([ids.setdefault(row.tobytes(), len(ids)) for row in keys])
     unique = keys[np.unique(inverse, return_index=True)[1]]
+    if len(unique) == 1:  # one command for all (a scenario's): the scalar loop is faster
+        return np.repeat(ideal_response(rm, unique[0, 1:], unique[0, 0])[None], len(keys), 0)
     phi, gamma = rm.discrete.phi.tolist(), rm.discrete.gamma[:, 0].tolist()
     commands = unique[:, 1:]
     x = [unique[:, 0].copy()] + [np.zeros(len(unique)) for _ in range(len(phi) - 1)]
