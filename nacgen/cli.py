@@ -262,7 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ship", choices=("path", "upload"), default="path",
                    help="how workers get the design and library: their paths (shared file "
                         "system, default) or Dask's upload")
-    p.add_argument("--out", default="montecarlo-out", help="campaign folder")
+    p.add_argument("--out", default="montecarlo-out", help="campaign folder (default: "
+                   "montecarlo-out)")
     p.add_argument("--resume", action="store_true",
                    help="finish the interrupted campaign in --out (same table)")
     p.add_argument("--chunk-size", type=count,
