@@ -30,7 +30,9 @@ VARIANTS = {
 
 
 def variant(spec, changes: dict):
-    """``spec`` with ``changes``; an extension already on is switched off instead."""
+    """``spec`` with ``changes`` and whether it switched an extension off: one already on
+    in ``spec`` is switched off instead."""
+    off = False
     for key, value in changes.items():
         if value == "3Ts":
             value = 0.0 if spec.compensator.filter_time_constant else 3 * spec.sample_time
@@ -39,9 +41,9 @@ def variant(spec, changes: dict):
         if isinstance(value, (bool, str)) and current == value:
             default = {"compensator.integral": False, "adaptation.projection": "norm",
                        "actuator.hedge": "full"}[key]
-            value = default
+            value, off = default, True
         spec = set_value(spec, key, value)
-    return with_sizes(spec)
+    return with_sizes(spec), off
 
 
 def main() -> None:
@@ -52,7 +54,10 @@ def main() -> None:
     path = Path(args.design)
     prepared = pipeline.prepare(path)
     source = str(path.resolve())
-    specs = {label: variant(prepared.spec, changes) for label, changes in VARIANTS.items()}
+    specs = {}
+    for label, changes in VARIANTS.items():
+        spec, off = variant(prepared.spec, changes)
+        specs[f"{label}: switched off" if off else label] = spec
     with evaluator(args.workers) as run:
         (base,) = run([Candidate(prepared.spec, source)])
         norms = normalisers(prepared.scenarios, base.errors, prepared.spec.tune.targets)

@@ -5,6 +5,7 @@ in the compensator (17), the smooth projection of the weights (27), the magnitud
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import casadi as ca
 import numpy as np
@@ -39,8 +40,22 @@ def extended(request):
     return pipeline.prepare_spec(spec, design_path(request.param).resolve())
 
 
-def test_defaults_are_the_paper_and_leave_the_record_unchanged(design):
-    spec = design.spec
+#: The design-file keys of the extensions (docs/extensions.md).
+EXTENSION_KEYS = ("integral", "filter_time_constant", "projection", "projection_tolerance",
+                  "hedge")
+
+
+def test_defaults_are_the_paper_and_leave_the_record_unchanged(design, tmp_path):
+    """A design file that names no extension gets the paper's controller, and a record (and
+    so generated code) with no trace of the options."""
+    source = design_path(design.spec.name)
+    lines = [line for line in source.read_text().splitlines()
+             if line.split("=")[0].strip() not in EXTENSION_KEYS]
+    path = tmp_path / source.name
+    text = re.sub(r'^(plant|model|scenarios) = "', rf'\1 = "{source.parent.as_posix()}/',
+                  "\n".join(lines), flags=re.M)
+    path.write_text(text + "\n")
+    spec = load_design(path)
     assert (spec.compensator.integral, spec.compensator.filter_time_constant,
             spec.adaptation.projection, spec.actuator.hedge) == (False, 0.0, "norm", "full")
     record = structural_dict(spec)
@@ -139,10 +154,12 @@ def test_projection_keeps_the_discrete_weights_bounded():
 
 
 def test_magnitude_hedge_ignores_rate_limiting(r50):
-    spec = dataclasses.replace(r50.spec, actuator=dataclasses.replace(r50.spec.actuator,
-                                                                      hedge="magnitude"))
-    prepared = pipeline.prepare_spec(spec, R50.resolve())
-    full, mag = r50.step, prepared.step
+    def with_hedge(hedge: str):
+        spec = dataclasses.replace(r50.spec, actuator=dataclasses.replace(r50.spec.actuator,
+                                                                          hedge=hedge))
+        return pipeline.prepare_spec(spec, R50.resolve()).step
+
+    full, mag = with_hedge("full"), with_hedge("magnitude")
     h = full.state_layout.slices()
     state = full.initial_state(0.0)
     # a large command error: delta_c jumps beyond the rate limit but not the magnitude one
@@ -157,8 +174,6 @@ def test_magnitude_hedge_ignores_rate_limiting(r50):
     assert out_full[2][v_h] != 0.0 and out_mag[2][v_h] == 0.0
 
 
-
-
 @pytest.mark.parametrize("key, value, match", [
     ("projection", '"box"', "adaptation.projection must be one of 'norm', 'smooth'"),
     ("projection_tolerance", "1.5", "projection_tolerance must be in"),
@@ -169,7 +184,9 @@ def test_magnitude_hedge_ignores_rate_limiting(r50):
 def test_bad_extension_values_are_one_line_errors(tmp_path, key, value, match):
     section = {"projection": "adaptation", "projection_tolerance": "adaptation",
                "hedge": "actuator"}.get(key, "compensator")
-    text = R50.read_text().replace(f"[{section}]", f"[{section}]\n{key} = {value}", 1)
+    lines = [line for line in R50.read_text().splitlines()
+             if line.split("=")[0].strip() != key]  # the design's own value, if any
+    text = "\n".join(lines).replace(f"[{section}]", f"[{section}]\n{key} = {value}", 1)
     path = tmp_path / "d.toml"
     path.write_text(text)
     with pytest.raises(DesignFileError, match=match):

@@ -166,3 +166,10 @@ def test_cli_tune_json_and_bad_budget(detuned, tmp_path):
     assert bad.returncode == 2 and "must be >= 1" in bad.stderr
     with pytest.raises(NacgenError, match="--workers must be >= 1"):
         tune(detuned, 1, workers=0)
+
+
+def test_a_target_matching_no_scenario_is_refused(tmp_path):
+    path = write_design(tmp_path, {}, TUNE + '[tune.targets]\n"nomnal" = 0.5\n', source=ROLL)
+    with pytest.raises(NacgenError, match="tune.targets 'nomnal' match no scenario"):
+        tune(path, 1, out=tmp_path / "t.toml")
+    assert not (tmp_path / "t.toml").exists()

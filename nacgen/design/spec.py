@@ -13,10 +13,12 @@ import difflib
 import math
 import re
 import tomllib
+import types
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError
 
 #: The precisions of the generated C (``[codegen] precision``); the first is the default.
@@ -232,6 +234,7 @@ class DesignSpec:
     codegen: CodegenSpec = CodegenSpec()  # optional section: the default is double
     operation: OperationSpec = OperationSpec()  # optional: scenario classes of operation
     tune: TuneSpec = TuneSpec()  # optional: what nacgen tune searches
+    uncertainty: UncertaintySpec | None = None  # optional: what nacgen montecarlo samples
 
     @property
     def delay_samples(self) -> int:
@@ -245,6 +248,10 @@ def _type_name(tp) -> str:
 
 def _convert(value, tp, where: str):
     """Check and convert one TOML value to the annotated type ``tp``."""
+    if isinstance(tp, types.UnionType):  # an optional section: ``X | None``
+        tp = next(t for t in typing.get_args(tp) if t is not type(None))
+    if hasattr(tp, "from_table"):  # a section with its own parser
+        return tp.from_table(value, where)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise DesignFileError(f"{where}: expected a table")
@@ -454,6 +461,7 @@ def structural_dict(spec: DesignSpec) -> dict:
     table.pop("codegen", None)  # the record states the precision it was generated in
     table.pop("operation", None)  # scenarios only
     table.pop("tune", None)  # the tuner's search only
+    table.pop("uncertainty", None)  # Monte Carlo campaigns only
     for section, keys in RUNTIME_KEYS.items():
         for key in keys or ():
             table[section].pop(key, None)

@@ -45,7 +45,7 @@ def drift_metrics(e_ideal: np.ndarray, dt: float, window: float) -> dict:
 
 
 def metrics(history: History, output: Signal, reference: ReferenceModel,
-            window: float = 0.0) -> dict:
+            window: float = 0.0, y_ideal: np.ndarray | None = None) -> dict:
     """Summary numbers of a run.
 
     ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference
@@ -57,9 +57,13 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
     ``reasons``; ``wrong_side_s`` (:func:`wrong_side_s`), and of :func:`drift_metrics`
     ``rms_ideal_error_window`` over the scenario's last ``window`` s and ``late_early_ratio``.
+    ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``.
     The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    ``y_ideal`` may pass the ideal response already computed (by
+    :func:`~nacgen.simulation.health.ideal_responses` for a batch: the same numbers).
     """
-    y_ideal = ideal_response(reference, history.y_c, float(history.y[0]))
+    if y_ideal is None:
+        y_ideal = ideal_response(reference, history.y_c, float(history.y[0]))
     e = history.diagnostic("y_rm") - history.y
     e_ideal = y_ideal - history.y
     ec = history.y_c - history.y
@@ -83,6 +87,8 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
         "max_abs_delta_c": float(np.max(np.abs(history.delta_c))),
         "max_abs_W": history.max_abs_w,
         "max_abs_V": history.max_abs_v,
+        "max_norm_W": float(np.max(history.w_norm)),
+        "max_norm_V": float(np.max(history.v_norm)),
         "time_at_weight_bound_s": at_bound,
         **{f"count_{key}": n for key, n in counts(history.diagnostic("status")).items()},
         "finite": finite,

@@ -24,7 +24,7 @@ from nacgen import pipeline
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
 from nacgen.tune.evaluate import Candidate, evaluate
-from nacgen.tune.objective import FAILED, Evaluation, normalisers
+from nacgen.tune.objective import FAILED, Evaluation, excluded, normalisers
 from nacgen.tune.output import table, tuned_text, write_tuned
 from nacgen.tune.parallel import evaluator
 from nacgen.tune.search import search
@@ -92,7 +92,7 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     Raises
     ------
     NacgenError
-        A bad budget, a design that does not prepare, an unreachable scheduler, or a
+        A bad budget, a design that does not prepare, a target matching no scenario, an unreachable scheduler, or a
         starting design that cannot be evaluated.
     """
     if budget < 1:
@@ -100,6 +100,11 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     design = Path(design)
     prepared = pipeline.prepare(design)
     source = str(design.resolve())
+    unmatched = [p for p in prepared.spec.tune.targets
+                 if not any(excluded(name, (p,)) for name in prepared.scenarios)]
+    if unmatched:
+        raise NacgenError(f"{design}: tune.targets {', '.join(map(repr, unmatched))} match no "
+                          f"scenario (the library: {', '.join(prepared.scenarios)})")
     space = space_of(prepared.spec)
     out = Path(out) if out is not None else default_out(design)
     norms: dict = {}  # after the start: each scenario's scale (its target, or the start's)
