@@ -1,4 +1,11 @@
-"""Shared fixtures: the committed designs, their backends, and a private build folder."""
+"""Shared fixtures: the committed designs, their backends built from the current sources,
+and a private build folder.
+
+The compiled steps and drivers come from a fresh generation (:class:`FreshProject`), not
+from the committed ``generated/``: a behavioural test then fails for what a change does,
+whether or not ``generated/`` was regenerated. That the committed files are current is
+checked by their own tests (``test_codegen.py``) and by CI's first step (``.ci/run``).
+"""
 
 from __future__ import annotations
 
@@ -11,19 +18,25 @@ import pytest
 os.environ.setdefault("NACGEN_BUILD_DIR", tempfile.mkdtemp(prefix="nacgen-test-build-"))
 
 from nacgen import pipeline  # noqa: E402
-from tests.helpers import DESIGNS, R50, design_path  # noqa: E402
+from tests.helpers import DESIGNS, FreshProject, prepared  # noqa: E402
 
 
 @pytest.fixture(scope="session")
 def r50():
     """The prepared R-50 design of the committed design file."""
-    return pipeline.prepare(R50)
+    return prepared("r50_pitch")
 
 
 @pytest.fixture(scope="session")
-def compiled(r50):
-    """The committed generated C of R-50, compiled and loaded."""
-    return pipeline.backend(r50, "compiled")
+def fresh(tmp_path_factory):
+    """A project generated from the current sources (design/ copied, generated/ fresh)."""
+    return FreshProject(tmp_path_factory.mktemp("fresh-project"))
+
+
+@pytest.fixture(scope="session")
+def compiled(r50, fresh):
+    """The generated C of R-50 (a fresh generation), compiled and loaded."""
+    return fresh.compiled(r50)
 
 
 @pytest.fixture(scope="session")
@@ -33,15 +46,15 @@ def symbolic(r50):
 
 
 @pytest.fixture(scope="session")
-def r50_drivers(r50):
-    """The compiled C drivers of R-50."""
-    return pipeline.drivers(r50)
+def r50_drivers(r50, fresh):
+    """The compiled C drivers of R-50 (a fresh generation)."""
+    return fresh.drivers(r50)
 
 
 @pytest.fixture(scope="session")
 def prepared_designs():
     """Every committed design, prepared once: name -> PreparedDesign."""
-    return {name: pipeline.prepare(design_path(name)) for name in DESIGNS}
+    return {name: prepared(name) for name in DESIGNS}
 
 
 @pytest.fixture(params=sorted(DESIGNS))

@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import functools
 import io
+import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from nacgen import cli
+from nacgen import cli, pipeline
 from nacgen.bench import sample_inputs
+from nacgen.design.spec import DesignSpec, load_design
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN_DIR = ROOT / "design"
@@ -26,6 +31,110 @@ N_RANDOM = 300
 def design_path(name: str) -> Path:
     """The committed design file of ``name``."""
     return DESIGN_DIR / f"{name}.toml"
+
+
+@functools.cache
+def prepared(name: str) -> pipeline.PreparedDesign:
+    """The committed design ``name``, prepared once per process (fixtures and collection)."""
+    return pipeline.prepare(design_path(name))
+
+
+class FreshProject:
+    """A project folder built from the current sources: ``design/`` copied, ``generated/``
+    written by a fresh generation, never the committed ``generated/``.
+
+    Behavioural tests build their compiled steps and drivers here, so that a change of the
+    controller fails them for what it does, even before ``generated/`` is regenerated (the
+    committed files have their own tests, ``test_codegen.py``, and CI's first step).
+
+    Parameters
+    ----------
+    root : Path
+        An empty folder; ``root/design`` and ``root/generated/<name>`` are made in it.
+    """
+
+    def __init__(self, root: Path):
+        self.root = Path(root)
+        shutil.copytree(DESIGN_DIR, self.root / "design",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        (self.root / "generated").mkdir()
+        self._done: set[str] = set()
+
+    def generated(self, name: str) -> Path:
+        """``generated/<name>`` of the committed design ``name``, generated on first use."""
+        folder = self.root / "generated" / name
+        if name not in self._done:
+            pipeline.generate(prepared(name), folder)
+            self._done.add(name)
+        return folder
+
+    def design_file(self, name: str) -> Path:
+        """The copy of ``design/<name>.toml`` whose default generated folder is fresh."""
+        self.generated(name)
+        return self.root / "design" / f"{name}.toml"
+
+    def relocated(self, design: pipeline.PreparedDesign) -> pipeline.PreparedDesign:
+        """``design`` read from the copy: its default generated folder is the fresh one."""
+        return dataclasses.replace(design, source=self.design_file(design.spec.name))
+
+    def compiled(self, design: pipeline.PreparedDesign):
+        """The compiled step of the fresh generation of a committed design."""
+        return pipeline.backend(design, "compiled", self.generated(design.spec.name))
+
+    def drivers(self, design: pipeline.PreparedDesign):
+        """The C drivers of the fresh generation of a committed design."""
+        return pipeline.drivers(design, self.generated(design.spec.name))
+
+
+def with_extensions(spec: DesignSpec) -> DesignSpec:
+    """A variant of a design with every extension on (and poles for the extra states)."""
+    r = spec.relative_degree
+    comp = dataclasses.replace(spec.compensator, integral=True, filter_time_constant=0.02,
+                               feedback_poles=(*spec.compensator.feedback_poles, -3.0))
+    n_e = 2 * r + 1
+    obs = dataclasses.replace(spec.observer, poles=tuple(-20.0 - 2.0 * i for i in range(n_e)))
+    return dataclasses.replace(
+        spec, compensator=comp, observer=obs,
+        lyapunov=dataclasses.replace(spec.lyapunov, q_diag=(1.0,) * n_e),
+        adaptation=dataclasses.replace(spec.adaptation, projection="smooth"),
+        actuator=dataclasses.replace(spec.actuator, hedge="magnitude"))
+
+
+def _inversion(**changes) -> Callable[[DesignSpec], DesignSpec]:
+    return lambda spec: dataclasses.replace(
+        spec, inversion=dataclasses.replace(spec.inversion, **changes))
+
+
+def _ybar(samples: int, scale: float) -> Callable[[DesignSpec], DesignSpec]:
+    return lambda spec: dataclasses.replace(spec, network=dataclasses.replace(
+        spec.network, ybar_samples=samples, ybar_scale=scale))
+
+
+#: Variants of the committed designs that cover the step's other branches: name ->
+#: (committed design, change of its spec). Newton with few iterations falls back often.
+VARIANTS: dict[str, tuple[str, Callable[[DesignSpec], DesignSpec]]] = {
+    "pendulum-newton2-best": ("pendulum", _inversion(newton_iterations=2)),
+    "pendulum-newton2-hold": ("pendulum", _inversion(newton_iterations=2, fallback="hold")),
+    "r50_pitch-ybar2": ("r50_pitch", _ybar(2, 0.5)),
+    "pendulum-ybar3": ("pendulum", _ybar(3, 2.0)),
+    **{f"{name}-extensions": (name, with_extensions) for name in DESIGNS},
+}
+
+
+@functools.cache
+def fresh_compiled(name: str):
+    """The compiled step of a fresh generation of :func:`variant` ``name``, built once."""
+    return pipeline.fresh_backend(variant(name))
+
+
+@functools.cache
+def variant(name: str) -> pipeline.PreparedDesign:
+    """The prepared design of a committed design (its name) or of one of :data:`VARIANTS`."""
+    if name in DESIGNS:
+        return prepared(name)
+    base, change = VARIANTS[name]
+    return pipeline.prepare_spec(change(load_design(design_path(base))),
+                                 design_path(base).resolve())
 
 
 def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: str = "",

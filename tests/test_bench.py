@@ -14,8 +14,10 @@ def _positive(value) -> bool:
     return isinstance(value, int | float) and math.isfinite(value) and value > 0
 
 
-def test_run_bench_reports_every_key(r50):
-    result = bench.run_bench(r50, repeats=1, calls=3, loop_steps=10, batch=4, duration=0.2,
+def test_run_bench_reports_every_key(r50, fresh):
+    """(On the design read from a fresh project: the bench builds its default generated/.)"""
+    result = bench.run_bench(fresh.relocated(r50), repeats=1, calls=3, loop_steps=10, batch=4,
+                             duration=0.2,
                              closed_loop_repeats=1, batched_runs=2,
                              baselines=bench.project_baselines(r50))
     for key in bench.TIMING_KEYS:

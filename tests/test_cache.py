@@ -14,7 +14,7 @@ from nacgen.errors import BuildError
 from nacgen.native import library
 from nacgen.native.loader import CompiledFunction
 from nacgen.native.toolchain import STRICT_FLAGS, compile_c
-from tests.helpers import R50, run_cli_process, write_design
+from tests.helpers import run_cli_process, write_design
 
 
 @pytest.fixture
@@ -26,13 +26,13 @@ def cache(tmp_path, monkeypatch):
 
 
 @pytest.fixture(scope="module")
-def prebuilt(r50, tmp_path_factory):
+def prebuilt(r50, fresh, tmp_path_factory):
     """The R-50 library and its build record, compiled once (not loaded)."""
     folder = tmp_path_factory.mktemp("prebuilt")
     old = os.environ.get("NACGEN_BUILD_DIR")
     os.environ["NACGEN_BUILD_DIR"] = str(folder)
     try:
-        lib = library.build(r50.spec.name, pipeline.generated_dir(r50))
+        lib = library.build(r50.spec.name, fresh.generated(r50.spec.name))
     finally:
         os.environ["NACGEN_BUILD_DIR"] = old or ""
     return lib, library.record_path(lib)
@@ -47,21 +47,23 @@ def _cached(cache, prebuilt):
     return cache / prebuilt[0].name
 
 
-def _nominal_in_a_process(cache) -> dict:
-    """``nacgen simulate --json`` of 2 s of nominal in a new process using ``cache``.
+def _nominal_in_a_process(design, cache) -> dict:
+    """``nacgen simulate --json`` of 2 s of nominal of ``design`` in a new process using
+    ``cache``.
 
     A new process, as a later run would be: a library mapped into this process must
     not be rewritten under it.
     """
-    proc = run_cli_process("simulate", R50, "--duration", "2", "--json",
+    proc = run_cli_process("simulate", design, "--duration", "2", "--json",
                            env={**os.environ, "NACGEN_BUILD_DIR": str(cache)})
     assert proc.returncode == 0, proc.stderr
     return json.loads(proc.stdout)
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    return _nominal_in_a_process(tmp_path_factory.mktemp("reference-cache"))
+def reference(fresh, tmp_path_factory):
+    return _nominal_in_a_process(fresh.design_file("r50_pitch"),
+                                 tmp_path_factory.mktemp("reference-cache"))
 
 
 def _constructor_library(tmp_path, marker):
@@ -75,8 +77,8 @@ def _constructor_library(tmp_path, marker):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["foreign variant", "constructor", "truncated", "random"])
-def test_a_bad_file_under_the_cached_name_is_rebuilt_not_loaded(r50, cache, tmp_path, kind,
-                                                                 reference, _cached):
+def test_a_bad_file_under_the_cached_name_is_rebuilt_not_loaded(r50, fresh, cache, tmp_path,
+                                                                 kind, reference, _cached):
     lib = _cached  # compiled, not loaded into this process
     marker = tmp_path / "constructor-ran"
     if kind == "foreign variant":  # another R-50 (other compensator poles), same sizes
@@ -91,42 +93,42 @@ def test_a_bad_file_under_the_cached_name_is_rebuilt_not_loaded(r50, cache, tmp_
         lib.write_bytes(lib.read_bytes()[:4096])
     else:
         lib.write_bytes(np.random.default_rng(0).bytes(20_000))
-    summary = _nominal_in_a_process(cache)
+    summary = _nominal_in_a_process(fresh.design_file("r50_pitch"), cache)
     assert summary["rms_error"] == reference["rms_error"]
     assert not marker.exists(), "a refused library's constructor ran"
     assert library.verified(lib, library.source_digest(
         (library.find_compiler(), *STRICT_FLAGS),
-        [pipeline.generated_dir(r50) / f for f in library.c_sources("r50_pitch")]))
+        [fresh.generated("r50_pitch") / f for f in library.c_sources("r50_pitch")]))
 
 
-def test_a_record_of_another_build_is_not_trusted(r50, cache, _cached):
+def test_a_record_of_another_build_is_not_trusted(r50, fresh, cache, _cached):
     lib = _cached
     record = library.record_path(lib)
     wrong = record.read_text().replace('"library": "', '"library": "0')
     record.write_text(wrong)
     assert not library.verified(lib, json.loads(wrong)["sources"])
-    assert library.build(r50.spec.name, pipeline.generated_dir(r50)) == lib
+    assert library.build(r50.spec.name, fresh.generated(r50.spec.name)) == lib
     assert record.read_text() != wrong and library.verified(lib, json.loads(wrong)["sources"])
 
 
-def test_identity_is_checked_after_loading(r50, prepared_designs, cache):
+def test_identity_is_checked_after_loading(r50, prepared_designs, fresh, cache):
     roll = prepared_designs["roll_rate"]
-    roll_lib = library.build("roll_rate", pipeline.generated_dir(roll))
+    roll_lib = library.build("roll_rate", fresh.generated("roll_rate"))
     fn = roll.step.function
     loaded = CompiledFunction(roll_lib, fn.name(), [fn.numel_in(i) for i in range(5)],
                               [fn.numel_out(i) for i in range(3)])
     library.check_identity(loaded.lib, roll_lib, "roll_rate",
-                           library.record_fingerprint(pipeline.generated_dir(roll)))
+                           library.record_fingerprint(fresh.generated("roll_rate")))
     with pytest.raises(BuildError, match="not a nacgen library of design 'r50_pitch'"):
         library.check_identity(loaded.lib, roll_lib, "r50_pitch", "0" * 64)
     with pytest.raises(BuildError, match="was built for 'design=roll_rate;record="):
         library.check_identity(loaded.lib, roll_lib, "roll_rate", "0" * 64)
 
 
-def test_litter_of_an_interrupted_build_is_cleaned(r50, cache, _cached):
+def test_litter_of_an_interrupted_build_is_cleaned(r50, fresh, cache, _cached):
     lib = _cached
     litter = lib.with_name(f".nacgen-tmp-999999999-{lib.name}")
     litter.write_bytes(b"half a library")
     library.record_path(lib).unlink()  # killed between the library and its record
-    assert library.build(r50.spec.name, pipeline.generated_dir(r50)) == lib
+    assert library.build(r50.spec.name, fresh.generated(r50.spec.name)) == lib
     assert not litter.exists() and library.record_path(lib).is_file()

@@ -9,12 +9,12 @@ import shutil
 
 import pytest
 
-from nacgen import pipeline
 from tests.helpers import R50, assert_one_line_error, run_cli, run_cli_process, write_design
 
 
-def test_entry_point_runs_in_a_process():
-    proc = run_cli_process("simulate", R50, "--duration", "0.5", "--json")
+def test_entry_point_runs_in_a_process(fresh):
+    proc = run_cli_process("simulate", fresh.design_file("r50_pitch"), "--duration", "0.5",
+                           "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["steps"] == 50
 
@@ -26,9 +26,9 @@ def test_check_passes_on_committed_tree(name):
     assert "up to date" in result.stdout
 
 
-def test_check_fails_naming_altered_file(r50, tmp_path):
+def test_check_fails_naming_altered_file(r50, fresh, tmp_path):
     out = tmp_path / "gen"
-    shutil.copytree(pipeline.generated_dir(r50), out)
+    shutil.copytree(fresh.generated(r50.spec.name), out)
     record = out / "design_record.json"
     record.write_text(record.read_text().replace('"n1": 6', '"n1": 7'))
     result = run_cli("check", R50, "--out", out)
@@ -36,8 +36,9 @@ def test_check_fails_naming_altered_file(r50, tmp_path):
     assert str(record) in result.stderr
 
 
-def test_simulate_json_keys():
-    result = run_cli("simulate", R50, "--scenario", "nominal", "--json", "--duration", "2")
+def test_simulate_json_keys(fresh):
+    result = run_cli("simulate", fresh.design_file("r50_pitch"), "--scenario", "nominal",
+                     "--json", "--duration", "2")
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     for key in ("scenario", "backend", "rms_error", "max_error", "rms_command_error", "unit",
@@ -67,24 +68,25 @@ def test_unreadable_design():
     assert_one_line_error(run_cli("check", "no/such/design.toml"), "cannot read design file")
 
 
-def test_compiler_failure_one_line(tmp_path, monkeypatch):
+def test_compiler_failure_one_line(fresh, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "false")
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path))
-    result = run_cli("simulate", R50, "--duration", "0.1")
+    result = run_cli("simulate", fresh.design_file("r50_pitch"), "--duration", "0.1")
     assert_one_line_error(result, "C compiler on r50_pitch_step.c failed")
     assert list(tmp_path.iterdir()) == []
 
 
-def test_missing_compiler_one_line(tmp_path, monkeypatch):
+def test_missing_compiler_one_line(fresh, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "no-such-cc")
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path))
-    assert_one_line_error(run_cli("simulate", R50, "--duration", "0.1"),
+    assert_one_line_error(run_cli("simulate", fresh.design_file("r50_pitch"), "--duration",
+                                  "0.1"),
                           "C compiler 'no-such-cc' not found")
 
 
-def test_stale_generated_files_refused(r50, tmp_path):
+def test_stale_generated_files_refused(r50, fresh, tmp_path):
     out = tmp_path / "gen"
-    shutil.copytree(pipeline.generated_dir(r50), out)
+    shutil.copytree(fresh.generated(r50.spec.name), out)
     (out / f"{r50.step.name}.c").write_text("/* stale */\n")
     assert_one_line_error(run_cli("simulate", R50, "--out", out), "stale")
 

@@ -30,16 +30,17 @@ def test_relative_degree_and_sizes(design):
     assert design.spec.network.n1 >= design.plant.n
 
 
-def test_network_helps_in_nominal(design):
-    c_drivers = pipeline.drivers(design)
+def test_network_helps_in_nominal(design, fresh):
+    c_drivers = fresh.drivers(design)
     runs = [design.scenario("nominal"), design.scenario("nominal", nn=False)]
     (_, with_nn), (_, without) = pipeline.simulate_many(design, runs, c_drivers)
     assert with_nn["finite"] and without["finite"]
     assert with_nn["rms_error"] < 0.8 * without["rms_error"]
 
 
-def test_validate_short_horizon(design, tmp_path):
-    rows = validate(design, tmp_path, duration=1.0, progress=False)
+def test_validate_short_horizon(design, fresh, tmp_path):
+    rows = validate(design, tmp_path, duration=1.0, progress=False,
+                    generated=fresh.generated(design.spec.name))
     assert all_finite(rows)
     assert {r["scenario"] for r in rows} == set(design.scenarios)
     assert (tmp_path / "summary.png").is_file()
@@ -56,13 +57,13 @@ def test_pendulum_model_is_not_affine(pendulum, prepared_designs):
     assert inversion.is_affine(prepared_designs["roll_rate"].model)
 
 
-def test_newton_converges_in_the_step(pendulum):
+def test_newton_converges_in_the_step(pendulum, fresh):
     """delta_c from the step satisfies g_r_hat(y, ybar, delta_c) = v (to the tolerance)."""
     step = pendulum.step
     states, y, ybar, y_c, params = random_inputs(step, 200, seed=9)
     g_hat = _g_hat(pendulum)
     estimates = slice(len(step.param_layout.names) - 2, None)
-    compiled = pipeline.backend(pendulum, "compiled")
+    compiled = fresh.compiled(pendulum)
     converged = 0
     for i in range(200):
         _, delta_c, diag = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
@@ -76,10 +77,10 @@ def test_newton_converges_in_the_step(pendulum):
     assert converged >= 190
 
 
-def test_newton_fallback_holds_last_command(pendulum):
+def test_newton_fallback_holds_last_command(pendulum, fresh):
     """Zero control power: no root, Newton divides by zero; the step holds and says so."""
     step = pendulum.step
-    compiled = pipeline.backend(pendulum, "compiled")
+    compiled = fresh.compiled(pendulum)
     state = step.initial_state()
     sl = step.state_layout.slices()
     state[sl["delta_c_hat"]] = 0.25

@@ -18,13 +18,13 @@ SCENARIOS = {"r50_pitch": ["nominal", "limits-unhedged", "noise", "delay-0.06"],
 
 @pytest.mark.parametrize("name,scenario", [(d, s) for d, names in SCENARIOS.items()
                                            for s in names])
-def test_c_closed_loop_equals_python_loop(prepared_designs, name, scenario):
+def test_c_closed_loop_equals_python_loop(prepared_designs, fresh, name, scenario):
     """Every design (roll_rate has no ybar): the C driver and the Python loop over the
     compiled step simulate the same run."""
     design = prepared_designs[name]
     run = design.scenario(scenario, duration=8.0)
-    (h_c, m_c), = pipeline.run(design, pipeline.c_runner(design), [run])
-    h_p, m_p = pipeline.simulate(design, run, pipeline.backend(design, "compiled"))
+    (h_c, m_c), = pipeline.run(design, pipeline.c_runner(design, fresh.drivers(design)), [run])
+    h_p, m_p = pipeline.simulate(design, run, fresh.compiled(design))
     np.testing.assert_allclose(h_c.y, h_p.y, rtol=0, atol=1e-12)
     np.testing.assert_allclose(h_c.delta_c, h_p.delta_c, rtol=0, atol=1e-12)
     np.testing.assert_allclose(h_c.delta_applied, h_p.delta_applied, rtol=0, atol=1e-12)
@@ -77,9 +77,9 @@ def test_driver_rejects_excessive_delay_by_name(r50, r50_drivers):
                         np.zeros((1, 5)), [settings])
 
 
-def test_advance_equals_pure_steps(r50):
+def test_advance_equals_pure_steps(r50, fresh):
     """CompiledStep.advance (state kept in the C buffers) = a sequence of pure step() calls."""
-    fast, pure = pipeline.backend(r50, "compiled"), pipeline.backend(r50, "compiled")
+    fast, pure = fresh.compiled(r50), fresh.compiled(r50)
     params = r50.step.params(gamma_w=0.5)
     state = r50.step.initial_state()
     fast.reset(state)

@@ -16,27 +16,13 @@ from nacgen.controller.step import DIAGNOSTICS
 from nacgen.design import linear
 from nacgen.design.spec import load_design, structural_dict
 from nacgen.errors import DesignFileError
-from tests.helpers import DESIGNS, R50, assert_matches_symbolic, design_path
-
-
-def with_extensions(spec):
-    """A variant of a design with every extension on (and poles for the extra states)."""
-    r = spec.relative_degree
-    comp = dataclasses.replace(spec.compensator, integral=True, filter_time_constant=0.02,
-                               feedback_poles=(*spec.compensator.feedback_poles, -3.0))
-    n_e = 2 * r + 1
-    obs = dataclasses.replace(spec.observer, poles=tuple(-20.0 - 2.0 * i for i in range(n_e)))
-    return dataclasses.replace(
-        spec, compensator=comp, observer=obs,
-        lyapunov=dataclasses.replace(spec.lyapunov, q_diag=(1.0,) * n_e),
-        adaptation=dataclasses.replace(spec.adaptation, projection="smooth"),
-        actuator=dataclasses.replace(spec.actuator, hedge="magnitude"))
+from tests.helpers import DESIGNS, R50, assert_matches_symbolic, fresh_compiled, variant
 
 
 @pytest.fixture(scope="module", params=sorted(DESIGNS))
 def extended(request):
-    spec = with_extensions(load_design(design_path(request.param)))
-    return pipeline.prepare_spec(spec, design_path(request.param).resolve())
+    """Each committed design with every extension on (helpers.with_extensions)."""
+    return variant(f"{request.param}-extensions")
 
 
 def test_defaults_are_the_paper_and_leave_the_record_unchanged(design):
@@ -63,7 +49,7 @@ def test_extended_state_has_the_extra_compensator_states(extended):
 
 
 def test_extended_c_matches_symbolic(extended):
-    backend = pipeline.fresh_backend(extended)
+    backend = fresh_compiled(f"{extended.spec.name}-extensions")
     statuses = assert_matches_symbolic(extended.step, backend, n=100)
     assert any(s & 4 for s in statuses)  # limited steps ran: the magnitude hedge's branch
 

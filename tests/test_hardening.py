@@ -24,7 +24,6 @@ from nacgen.verify import hardening, source_checks
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN = ROOT / "design" / "r50_pitch.toml"
-GENERATED = ROOT / "generated" / "r50_pitch"
 #: Values a step must survive in any input or runtime parameter.
 BAD_VALUES = (math.nan, math.inf, -math.inf, 1e308, -1e308)
 #: Status bit of the step's guard: input rejected.
@@ -36,8 +35,14 @@ MAIN_OUTPUT = re.compile(r"^theta (\S+) delta_c (\S+) checksum (\S+)$", re.MULTI
 
 
 @pytest.fixture(scope="module")
-def sources():
-    return hardening.design_sources(GENERATED)
+def generated(fresh):
+    """The R-50 C of a fresh generation (equal to the committed one when that is current)."""
+    return fresh.generated("r50_pitch")
+
+
+@pytest.fixture(scope="module")
+def sources(generated):
+    return hardening.design_sources(generated)
 
 
 def _require(tool: str) -> None:
@@ -222,11 +227,8 @@ def sanitized_run(sources, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def normal_results(r50):
-    from nacgen import pipeline
-
-    drivers = pipeline.drivers(r50)
-    return exercise(r50, pipeline.backend(r50, "compiled").compiled, drivers)
+def normal_results(r50, compiled, r50_drivers):
+    return exercise(r50, compiled.compiled, r50_drivers)
 
 
 def test_sanitizer_runtime_is_found():
@@ -278,11 +280,11 @@ def test_sanitized_run_has_no_float_division_by_zero(sanitized_run):
     assert divisions == [], "\n".join(divisions)
 
 
-def test_sanitized_run_catches_an_overflow_in_the_drivers(tmp_path):
+def test_sanitized_run_catches_an_overflow_in_the_drivers(generated, tmp_path):
     """The same run on a copy whose driver writes one double past ``out_state`` must fail."""
     _require("gcc")
-    copy = tmp_path / GENERATED.name
-    shutil.copytree(GENERATED, copy)
+    copy = tmp_path / generated.name
+    shutil.copytree(generated, copy)
     sim = copy / "r50_pitch_sim.c"
     good = "memcpy(out_state, state, sizeof state);"
     assert sim.read_text().count(good) == 1

@@ -8,7 +8,7 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.simulation.health import ideal_response
-from tests.helpers import R50, run_cli
+from tests.helpers import run_cli
 
 
 def test_y_ideal_is_the_reference_model_simulated_by_python_control(r50):
@@ -52,10 +52,11 @@ def test_a_healthy_run_says_so(r50, r50_drivers):
                                                     "state_reset"))
 
 
-def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed():
-    result = run_cli("simulate", R50, "--scenario", "limits-unhedged", "--json")
+def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed(fresh):
+    design = fresh.design_file("r50_pitch")
+    result = run_cli("simulate", design, "--scenario", "limits-unhedged", "--json")
     assert result.returncode == 1
     assert "unhealthy run (limits-unhedged): weights at their norm bound" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
-    assert run_cli("simulate", R50, "--scenario", "limits-unhedged", "--json",
+    assert run_cli("simulate", design, "--scenario", "limits-unhedged", "--json",
                    "--allow-unhealthy").returncode == 0

@@ -7,10 +7,10 @@ from nacgen import pipeline
 
 
 @pytest.fixture(scope="module")
-def runs(r50):
+def runs(r50, r50_drivers):
     names = ["nominal-long-600s", "limits-disturbed"]
     scenarios = [r50.scenario(n) for n in names]
-    return dict(zip(names, pipeline.simulate_many(r50, scenarios, pipeline.drivers(r50)),
+    return dict(zip(names, pipeline.simulate_many(r50, scenarios, r50_drivers),
                     strict=True))
 
 

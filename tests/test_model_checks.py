@@ -133,10 +133,10 @@ def test_hedging_check_warns_for_a_design_that_relies_on_the_hedge(r50, r50_driv
     assert note is not None and "relies on the hedge" in note
 
 
-def test_a_bad_initial_state_is_a_clear_error(r50):
+def test_a_bad_initial_state_is_a_clear_error(r50, r50_drivers):
     bad = replace(r50.scenario("nominal"), initial_state=(0.1, 0.2))
     with pytest.raises(NacgenError, match="initial_state needs 6 finite numbers"):
-        pipeline.c_runner(r50).run([bad])
+        pipeline.c_runner(r50, r50_drivers).run([bad])
 
 
 def test_check_of_a_never_generated_design(tmp_path):

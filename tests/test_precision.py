@@ -128,14 +128,14 @@ def test_float_generation_is_single_precision_everywhere(design):
 
 
 @pytest.mark.slow
-def test_float_generation_builds_strictly_and_its_main_runs(r50, tmp_path):
+def test_float_generation_builds_strictly_and_its_main_runs(r50, fresh, tmp_path):
     """Every float file under -Wdouble-promotion -Wshadow -Werror (gcc, clang if installed);
     the stand-alone run ends where the double one does."""
     folder = pipeline.generate(r50, tmp_path / r50.spec.name, precision="float")
     builds = hardening.build_strict_all(hardening.design_sources(folder))
     finals = []
     for build in (*builds.values(), hardening.build_strict(hardening.design_sources(
-            pipeline.generated_dir(r50)))):
+            fresh.generated(r50.spec.name)))):
         output = run_checked([str(build.executable)], build.executable.name).stdout
         finals.append(float(re.match(r"theta (\S+) ", output).group(1)))
     *floats, double = finals

@@ -140,16 +140,18 @@ def test_a_delay_beyond_the_driver_is_refused(tmp_path):
                           "input_delay 3 s is 1200 RK4 substeps; the C driver holds at most 1024")
 
 
-def test_plot_and_demo_into_an_unwritable_place(tmp_path):
+def test_plot_and_demo_into_an_unwritable_place(fresh, tmp_path):
+    """(demo regenerates its design's generated/: the fresh copy's, never the committed.)"""
     blocker = tmp_path / "a-file"
     blocker.write_text("")
-    assert_one_line_error(run_cli("simulate", R50, "--duration", "0.5", "--plot",
+    design = fresh.design_file("r50_pitch")
+    assert_one_line_error(run_cli("simulate", design, "--duration", "0.5", "--plot",
                                   blocker / "x.png"), "cannot write")
-    assert_one_line_error(run_cli("demo", R50, "--out", blocker / "out"), "cannot write")
+    assert_one_line_error(run_cli("demo", design, "--out", blocker / "out"), "cannot write")
     assert _no_litter(tmp_path)
 
 
-def test_disk_full_in_the_build_folder_is_reported(tmp_path, monkeypatch):
+def test_disk_full_in_the_build_folder_is_reported(fresh, tmp_path, monkeypatch):
     """A compiler that runs out of space: its message, not a FileNotFoundError."""
     fake = tmp_path / "cc"
     fake.write_text("#!/bin/sh\necho 'fatal error: cannot write: No space left on device' >&2\n"
@@ -157,6 +159,6 @@ def test_disk_full_in_the_build_folder_is_reported(tmp_path, monkeypatch):
     fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
     monkeypatch.setenv("CC", str(fake))
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path / "cache"))
-    result = run_cli("simulate", R50, "--duration", "0.5")
+    result = run_cli("simulate", fresh.design_file("r50_pitch"), "--duration", "0.5")
     assert_one_line_error(result, "No space left on device")
     assert os.listdir(tmp_path / "cache") == []

@@ -19,8 +19,9 @@ HEADLINE = ["nominal", "uncertain-q0.5-d0.5", "uncertain-q0.5-d1.5", "uncertain-
 PREFIXES = ("nominal", "uncertain", "delay", "limits", "doublet", "sine", "noise")
 
 
-def test_validate_short_horizon_writes_every_file(r50, tmp_path):
-    rows = validate(r50, tmp_path, duration=1.5, progress=False)
+def test_validate_short_horizon_writes_every_file(r50, fresh, tmp_path):
+    rows = validate(r50, tmp_path, duration=1.5, progress=False,
+                    generated=fresh.generated(r50.spec.name))
     names = {r["scenario"] for r in rows}
     assert names == set(r50.scenarios)
     assert all(n.startswith(PREFIXES) for n in names)
@@ -43,10 +44,10 @@ def committed():
 
 
 @pytest.fixture(scope="module")
-def headline_runs(r50):
+def headline_runs(r50, r50_drivers):
     """The headline scenarios in compiled code (equal to the Python loop: test_drivers.py)."""
     scenarios = [r50.scenario(name) for name in HEADLINE]
-    runs = pipeline.simulate_many(r50, scenarios, pipeline.drivers(r50))
+    runs = pipeline.simulate_many(r50, scenarios, r50_drivers)
     return {name: summary for name, (_, summary) in zip(HEADLINE, runs, strict=True)}
 
 
