@@ -1,0 +1,251 @@
+"""The per-step oracle (tests/oracle.py, numpy, written from the documented equations)
+against the symbolic and the compiled step, for every committed design and the variants
+that reach the other branches (helpers.VARIANTS): r = 1, 2, 3; exact inversion and Newton
+with its "best" and "hold" fallbacks; ybar samples in mu; integral action, measurement
+filter, smooth projection and magnitude-only hedge.
+
+The inputs are random states and parameters, states whose actuator estimate sits at and
+beyond the magnitude limit, unsaturated samples, zero control power, fractional flags,
+large demands, and a few rejected and reset samples. A failure names the output (state
+segment, diagnostic or delta_c) and the kind of input where the step and the oracle part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests import oracle
+from tests.helpers import DESIGNS, VARIANTS, fresh_compiled, random_inputs, variant
+from tests.oracle import OracleStep
+
+#: Every design the oracle is compared on: the committed ones and the variants.
+ALL = (*sorted(DESIGNS), *VARIANTS)
+#: Relative and absolute tolerance of the comparison.
+RTOL, ATOL = 1e-12, 1e-14
+#: Random samples per design (other kinds add about as many again).
+N_RANDOM = 200
+#: Samples whose actuator estimate is next to the command (neither limit clips it).
+N_UNSATURATED = 24
+
+
+@pytest.fixture(scope="module", params=ALL)
+def case(request):
+    """A design, its oracle and its inputs: ``(name, prepared, oracle, cases)``."""
+    design = variant(request.param)
+    ref = OracleStep(design)
+    return request.param, design, ref, Cases.of(design, ref)
+
+
+class Cases:
+    """Inputs of the step, one column per sample, and the kind of each sample."""
+
+    def __init__(self, states, y, ybar, y_c, params, kinds):
+        self.states, self.y, self.ybar, self.y_c, self.params = states, y, ybar, y_c, params
+        self.kinds = kinds
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return self.y.size
+
+    def column(self, i: int):
+        """The inputs of sample i: ``(state, y, ybar, y_c, params)``."""
+        return (self.states[:, i], self.y[i], self.ybar[:, i], self.y_c[i],
+                self.params[:, i])
+
+    def add(self, kind: str, state, y, ybar, y_c, params) -> None:
+        """Append one sample."""
+        self.states = np.column_stack([self.states, state])
+        self.y, self.y_c = np.append(self.y, y), np.append(self.y_c, y_c)
+        self.ybar = np.column_stack([self.ybar, np.reshape(ybar, (-1, 1))])
+        self.params = np.column_stack([self.params, params])
+        self.kinds.append(kind)
+
+    @classmethod
+    def of(cls, design, ref: OracleStep, seed: int = 3) -> Cases:
+        """The inputs of every kind for ``design``."""
+        step = design.step
+        states, y, ybar, y_c, params = random_inputs(step, N_RANDOM, seed)
+        cases = cls(states, y, ybar, y_c, params, ["random"] * N_RANDOM)
+        rng = np.random.default_rng(seed)
+        sl, pl = ref.sl, ref.p
+        for i in range(N_RANDOM // 2):
+            base = list(cases.column(i))
+            kind, state, params = _perturbed(i, base[0].copy(), base[4].copy(), ref, rng)
+            base[0], base[4] = state, params
+            if kind == "large demand":
+                base[3] = rng.choice([-1.0, 1.0]) * rng.uniform(3.0, 30.0)
+            cases.add(kind, *base)
+        for i in range(N_UNSATURATED):  # the estimate next to the command, inside the limit
+            base = [np.copy(v) for v in cases.column(i)]
+            root = _root(ref, base)
+            base[4][pl["magnitude_limit"]] = max(base[4][pl["magnitude_limit"]], 2 * abs(root))
+            base[0][sl["delta_c_hat"]] = root + 1e-3 * base[4][pl["rate_limit"]] \
+                * design.spec.sample_time * rng.uniform(-1, 1)
+            cases.add("unsaturated", *base)
+        for kind, mutate in _HELD.items():
+            base = list(cases.column(0))
+            cases.add(kind, *mutate(base, ref))
+        return cases
+
+
+def _root(ref: OracleStep, base: list) -> float:
+    """The command that delivers the sample's pseudo-control (Newton run to convergence)."""
+    _, delta_c, diag = ref.step(*base)
+    if ref.affine:
+        return delta_c
+    state, y, ybar, _, params = base
+    u = state[ref.sl["delta_c_hat"]][0]
+    for _ in range(10):
+        u, _ = ref.newton(y, ybar, diag[0], params[ref.theta], u)
+    return u
+
+
+def _perturbed(i: int, state, params, ref: OracleStep, rng):
+    """A random sample turned into one of the edge kinds (by ``i``)."""
+    sl, pl = ref.sl, ref.p
+    limit = params[pl["magnitude_limit"]]
+    kinds = ["at the limit", "at the integrity bound", "beyond the integrity bound",
+             "no control power", "weak control power", "fractional flags", "large demand"]
+    kind = kinds[i % len(kinds)]
+    sign = 1.0 if i % 2 else -1.0
+    if kind == "at the limit":
+        state[sl["delta_c_hat"]] = sign * limit
+    elif kind == "at the integrity bound":
+        state[sl["delta_c_hat"]] = sign * oracle.SLACK * limit
+    elif kind == "beyond the integrity bound":
+        state[sl["delta_c_hat"]] = sign * np.nextafter(oracle.SLACK * limit, np.inf)
+    elif kind == "no control power":  # each estimate of the model zero in turn
+        names = ref.parameter_names[len(oracle.BASE_PARAMETERS):]
+        params[pl[names[(i // len(kinds)) % len(names)]]] = 0.0
+    elif kind == "weak control power":  # the estimates scaled down: Newton converges slowly
+        names = ref.parameter_names[len(oracle.BASE_PARAMETERS):]
+        for name in names:
+            params[pl[name]] *= 10.0 ** -rng.uniform(0.0, 7.0)
+    elif kind == "fractional flags":
+        for flag in ("nn_enabled", "hedging_enabled"):
+            params[pl[flag]] = rng.uniform(0.0, 1.0)
+    return kind, state, params
+
+
+def _nan_measurement(base, ref):
+    base[1] = np.nan
+    return base
+
+
+def _diverging_update(base, ref):
+    state, params = base[0].copy(), base[4].copy()
+    state[ref.sl["E_hat"]] = 1e10
+    for name in ("gamma_v", "gamma_w", "v_norm_bound", "w_norm_bound"):
+        params[ref.p[name]] = 1e12
+    params[ref.p["nn_enabled"]] = 1.0
+    return [state, base[1], base[2], base[3], params]
+
+
+def _corrupt_weight(base, ref):
+    state = base[0].copy()
+    state[ref.sl["W"].start] = np.nan
+    return [state, *base[1:]]
+
+
+#: Samples the guard holds or resets: kind -> change of a random sample.
+_HELD = {"rejected input": _nan_measurement, "rejected update": _diverging_update,
+         "corrupt state": _corrupt_weight}
+
+
+def _names(ref: OracleStep) -> list[list[str]]:
+    """The name of every output entry: state segments, delta_c, diagnostics."""
+    state = [name for name, n in ref.segments for _ in range(n)]
+    return [state, ["delta_c"], list(oracle.DIAGNOSTICS)]
+
+
+#: Outputs in the order the sample forms them: the first that differs is nearest the cause.
+ORDER = ("v_rm", "e", "v_dc", "v_ad", "v", "delta_c", "delta_c_hat", "v_h", "x_rm", "eta",
+         "E_hat", "V", "W", "v_hist", "y_hist", "ybar_hist", "status")
+
+
+def mismatches(ref: OracleStep, cases: Cases, expected, actual, what: str) -> list[str]:
+    """One line per named output that differs beyond the tolerance, the earliest first."""
+    lines = []
+    for output, names, exp, act in zip(("state_next", "delta_c", "diag"), _names(ref),
+                                       expected, actual, strict=True):
+        exp, act = np.atleast_2d(exp), np.atleast_2d(act)
+        both_nan = np.isnan(exp) & np.isnan(act)
+        bad = ~both_nan & ~(np.abs(act - exp) <= RTOL * np.abs(exp) + ATOL)
+        for name in dict.fromkeys(names):
+            rows = [k for k, n in enumerate(names) if n == name]
+            samples = np.flatnonzero(bad[rows].any(axis=0))
+            if samples.size:
+                i = samples[0]
+                k = rows[int(np.argmax(bad[rows, i]))]
+                kinds = sorted({cases.kinds[j] for j in samples})
+                lines.append((name, f"{what}: {output}[{name}] differs in {samples.size} of "
+                              f"{cases.n} samples ({', '.join(kinds)}); e.g. sample {i} "
+                              f"({cases.kinds[i]}): step {float(act[k, i])!r}, oracle "
+                              f"{float(exp[k, i])!r}"))
+    rank = {name: i for i, name in enumerate(ORDER)}
+    return [line for _, line in sorted(lines, key=lambda x: rank.get(x[0], len(ORDER)))]
+
+
+def oracle_outputs(ref: OracleStep, cases: Cases) -> list[np.ndarray]:
+    """The oracle's ``(state_next, delta_c, diag)`` of every sample, one column each."""
+    outs = [ref.step(*cases.column(i)) for i in range(cases.n)]
+    return [np.column_stack([o[j] for o in outs]) for j in range(3)]
+
+
+@pytest.fixture(scope="module")
+def expected(case):
+    """The oracle's outputs of the module's current design."""
+    _, _, ref, cases = case
+    return oracle_outputs(ref, cases)
+
+
+def test_layouts_are_the_documented_ones(case):
+    """State and parameter layouts, V0, W0 and the rest state, as documented."""
+    name, design, ref, _ = case
+    step = design.step
+    assert step.state_layout.entries == ref.segments, f"{name}: state layout"
+    assert step.param_layout.names == ref.parameter_names, f"{name}: parameter layout"
+    np.testing.assert_array_equal(step.v0, ref.v0, err_msg=f"{name}: V0")
+    np.testing.assert_array_equal(step.w0, ref.w0, err_msg=f"{name}: W0")
+    for y0 in (0.0, 0.3):
+        np.testing.assert_array_equal(step.initial_state(y0), ref.initial_state(y0),
+                                      err_msg=f"{name}: the state at rest")
+
+
+def test_symbolic_step_matches_the_oracle(case, expected):
+    name, design, ref, cases = case
+    fn = design.step.function.map(cases.n)
+    actual = [np.array(o) for o in fn(cases.states, cases.y[None, :], cases.ybar,
+                                      cases.y_c[None, :], cases.params)]
+    problems = mismatches(ref, cases, expected, actual, f"{name} (symbolic)")
+    assert not problems, "\n".join(problems)
+
+
+def test_compiled_step_matches_the_oracle(case, expected):
+    """The C of a fresh generation of the design, sample by sample."""
+    name, _, ref, cases = case
+    backend = fresh_compiled(name)
+    outs = [backend.step(*cases.column(i)) for i in range(cases.n)]
+    actual = [np.column_stack([o[j] for o in outs]) for j in range(3)]
+    problems = mismatches(ref, cases, expected, actual, f"{name} (compiled)")
+    assert not problems, "\n".join(problems)
+
+
+def test_the_inputs_reach_every_branch(case, expected):
+    """The comparison ran accepted, limited, held and reset samples, and for Newton
+    designs converged and fallen-back ones."""
+    name, _, ref, _ = case
+    status = expected[2][-1].astype(int)
+    seen = {bit: bool(np.any(status & bit)) for bit in (
+        oracle.INPUT_REJECTED, oracle.UPDATE_REJECTED, oracle.ACTUATOR_LIMITED,
+        oracle.INVERSION_FALLBACK, oracle.STATE_RESET)}
+    assert all(seen.values()), f"{name}: status bits never set: {seen}"
+    assert np.any(status == 0), f"{name}: no sample accepted unlimited"
+    if not ref.affine:
+        accepted = (status & (oracle.INPUT_REJECTED | oracle.UPDATE_REJECTED
+                              | oracle.STATE_RESET)) == 0
+        fell_back = (status & oracle.INVERSION_FALLBACK) != 0
+        assert np.sum(accepted & ~fell_back) >= N_UNSATURATED // 2, \
+            f"{name}: too few converged samples"
