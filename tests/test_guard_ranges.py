@@ -1,0 +1,227 @@
+"""Every check of the guard pinned, for every committed design: each runtime parameter and
+each input just inside and just outside each bound of its documented range, at NaN and at
++-inf; the incoming state's integrity bounds likewise.
+
+The cases are generated from the step's own parameter layout and inputs (``y``, each entry
+of ``ybar``, ``y_c``), with the documented ranges of tests/oracle.py (``RANGES``): a new
+runtime parameter without a documented range fails here, and one whose check is missing
+from nacgen/controller/guard.py fails its "just outside" cases. Every case also compares
+the symbolic and the compiled step with the oracle.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+import numpy as np
+import pytest
+
+from nacgen import pipeline
+from tests import oracle
+from tests.helpers import DESIGNS, assert_close, prepared
+from tests.oracle import OracleError, OracleStep, Range
+
+#: The documented range of each input (README: |y|, |ybar|, |y_c| <= 1e6).
+INPUT = Range(-oracle.INPUT_BOUND, True, oracle.INPUT_BOUND, True, "an input within +-1e6")
+
+
+def boundary_values(rng: Range) -> list[tuple[str, float, bool]]:
+    """``(label, value, accepted)`` just inside and just outside each end of ``rng``,
+    -0.0 at an end of 0, and NaN, +-inf."""
+    out = []
+    for end, closed, outward in ((rng.lo, rng.lo_closed, -math.inf),
+                                 (rng.hi, rng.hi_closed, math.inf)):
+        beyond = float(np.nextafter(end, outward))
+        within = float(np.nextafter(end, -outward))
+        if closed:
+            out += [(f"at {end:g}", end, True), (f"just beyond {end:g}", beyond, False)]
+        else:
+            out += [(f"just within {end:g}", within, True), (f"at {end:g}", end, False)]
+        if end == 0:
+            out.append(("at -0.0", -0.0, closed))
+    return out + [("NaN", math.nan, False), ("+inf", math.inf, False),
+                  ("-inf", -math.inf, False)]
+
+
+def parameter_cases(name: str) -> list:
+    """``pytest.param(design, parameter, label, value, accepted)`` for every runtime
+    parameter of the committed design ``name`` (one failing case for a parameter without a
+    documented range)."""
+    design = prepared(name)
+    estimates = tuple(design.model.parameter_names)
+    cases = []
+    for parameter in design.step.param_layout.names:
+        try:
+            rng = oracle.parameter_range(parameter, estimates)
+        except OracleError:
+            cases.append(pytest.param(name, parameter, "no range", math.nan, False,
+                                      id=f"{name}-{parameter}-no documented range"))
+            continue
+        cases += [pytest.param(name, parameter, label, value, accepted,
+                               id=f"{name}-{parameter}-{label}")
+                  for label, value, accepted in boundary_values(rng)]
+    return cases
+
+
+def input_cases(name: str) -> list:
+    """``pytest.param(design, input, index, label, value, accepted)`` for y, each entry of
+    ybar and y_c of the committed design ``name``."""
+    design = prepared(name)
+    where = [("y", 0), *(("ybar", i) for i in range(design.step.function.numel_in(2))),
+             ("y_c", 0)]
+    return [pytest.param(name, what, i, label, value, accepted,
+                         id=f"{name}-{what}{f'[{i}]' if what == 'ybar' else ''}-{label}")
+            for what, i in where for label, value, accepted in boundary_values(INPUT)]
+
+
+def _bits(x) -> list[int]:
+    return [struct.unpack("<Q", struct.pack("<d", v))[0] for v in np.ravel(x)]
+
+
+@pytest.fixture(scope="module")
+def backends(fresh):
+    """Per committed design: its prepared design, oracle, symbolic and compiled step."""
+    out = {}
+    for name in DESIGNS:
+        design = prepared(name)
+        out[name] = (design, OracleStep(design), pipeline.backend(design, "symbolic"),
+                     fresh.compiled(design))
+    return out
+
+
+def nominal(design) -> tuple:
+    """An ordinary sample: the state at rest at y = 0.01 with some weight and an actuator
+    estimate inside the limit, and moderate measurements and command."""
+    step = design.step
+    state = step.initial_state(0.01)
+    sl = step.state_layout.slices()
+    state[sl["W"]] = 0.05
+    state[sl["delta_c_hat"]] = 0.3 * design.spec.actuator.magnitude_limit
+    n_ybar = step.function.numel_in(2)
+    return state, 0.01, np.full(n_ybar, 0.02), 0.1, step.params()
+
+
+def run_all(entry, state, y, ybar, y_c, params) -> dict:
+    """The outputs of the oracle, the symbolic and the compiled step; the step's agree with
+    the oracle's (NaN where NaN) to 1e-12 relative to each entry and to the inputs' size
+    (an input at 1e6 makes the reference model's update cancel terms of that size)."""
+    design, ref, symbolic, compiled = entry
+    expected = ref.step(state, y, ybar, y_c, params)
+    outs = {"symbolic": symbolic.step(state, y, ybar, y_c, params),
+            "compiled": compiled.step(state, y, ybar, y_c, params)}
+    sizes = np.abs(np.concatenate(([1.0, y, y_c], ybar)))
+    scale = float(np.max(sizes[np.isfinite(sizes)]))
+    for backend, out in outs.items():
+        for got, want, what in zip(out, expected, ("state_next", "delta_c", "diag"),
+                                   strict=True):
+            assert_close(got, want, f"{design.spec.name} {backend} {what} against the oracle",
+                         atol=1e-14 * scale)
+    return outs
+
+
+def assert_accepted_or_held(outs: dict, state, accepted: bool, what: str) -> None:
+    """An accepted input: no INPUT_REJECTED bit. A rejected one: the bit, the state held
+    bit for bit, delta_c held at the actuator estimate, the update's diagnostics 0."""
+    for backend, (state_next, delta_c, diag) in outs.items():
+        status = int(diag[-1])
+        rejected = bool(status & oracle.INPUT_REJECTED)
+        verdict = "accepted" if accepted else "rejected"
+        assert rejected != accepted, f"{what} should be {verdict} ({backend}: status {status})"
+        if not accepted:
+            assert _bits(state_next) == _bits(state), f"{what}: state not held ({backend})"
+            held = state[-1]  # the actuator estimate: the last segment (test_oracle.py)
+            assert delta_c == held, f"{what}: delta_c not held ({backend})"
+            assert not np.any(diag[:6]), f"{what}: the update's diagnostics not 0 ({backend})"
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_every_runtime_parameter_has_a_documented_range(name):
+    design = prepared(name)
+    estimates = tuple(design.model.parameter_names)
+    for parameter in design.step.param_layout.names:
+        oracle.parameter_range(parameter, estimates)  # raises OracleError, naming it
+
+
+@pytest.mark.parametrize("name,parameter,label,value,accepted",
+                         [c for n in sorted(DESIGNS) for c in parameter_cases(n)])
+def test_runtime_parameter_range(backends, name, parameter, label, value, accepted):
+    entry = backends[name]
+    design = entry[0]
+    rule = oracle.parameter_range(parameter, tuple(design.model.parameter_names)).rule
+    state, y, ybar, y_c, params = nominal(design)
+    params[design.step.param_layout.slices()[parameter]] = value
+    outs = run_all(entry, state, y, ybar, y_c, params)
+    assert_accepted_or_held(outs, state, accepted,
+                            f"{name}: {parameter} = {value!r} ({label}; {rule})")
+
+
+@pytest.mark.parametrize("name,where,index,label,value,accepted",
+                         [c for n in sorted(DESIGNS) for c in input_cases(n)])
+def test_input_range(backends, name, where, index, label, value, accepted):
+    entry = backends[name]
+    state, y, ybar, y_c, params = nominal(entry[0])
+    ybar = ybar.copy()
+    if where == "y":
+        y = value
+    elif where == "y_c":
+        y_c = value
+    else:
+        ybar[index] = value
+    outs = run_all(entry, state, y, ybar, y_c, params)
+    assert_accepted_or_held(outs, state, accepted, f"{name}: {where}[{index}] = {value!r} "
+                            f"({label}; {INPUT.rule})")
+
+
+def state_cases(name: str) -> list:
+    """``pytest.param(design, label, change, intact)``: the incoming state at and beyond
+    its documented integrity bounds, and NaN in each segment."""
+    design = prepared(name)
+    slack, limit = oracle.SLACK, design.spec.actuator.magnitude_limit
+    bounds = {"W": design.spec.adaptation.w_norm_bound, "V": design.spec.adaptation.v_norm_bound}
+    cases = []
+    for sign in (1.0, -1.0):
+        for label, value, intact in ((f"at {sign * slack:g} x the limit", slack * limit, True),
+                                     ("just beyond", np.nextafter(slack * limit, np.inf), False)):
+            cases.append(pytest.param(name, f"delta_c_hat {label}",
+                                      {"delta_c_hat": [sign * value]}, intact,
+                                      id=f"{name}-delta_c_hat-{sign:+g}-{label}"))
+    for segment, bound in bounds.items():  # one entry: ||.|| is |entry| exactly
+        for label, value, intact in (("at 2 x its bound", slack * bound, True),
+                                     ("just beyond", np.nextafter(slack * bound, np.inf), False)):
+            cases.append(pytest.param(name, f"||{segment}|| {label}", {segment: value}, intact,
+                                      id=f"{name}-{segment}-{label}"))
+    for label, value, intact in (("at 1e12", oracle.STATE_BOUND, True),
+                                 ("just beyond", np.nextafter(oracle.STATE_BOUND, np.inf),
+                                  False)):
+        cases.append(pytest.param(name, f"|x_rm| {label}", {"x_rm": value}, intact,
+                                  id=f"{name}-x_rm-{label}"))
+    for segment, n in design.step.state_layout.entries:
+        if n:
+            cases.append(pytest.param(name, f"NaN in {segment}", {segment: math.nan}, False,
+                                      id=f"{name}-{segment}-NaN"))
+    return cases
+
+
+@pytest.mark.parametrize("name,label,change,intact",
+                         [c for n in sorted(DESIGNS) for c in state_cases(n)])
+def test_state_integrity_bound(backends, name, label, change, intact):
+    """A state within its integrity bounds is used; beyond them it is reset from y with
+    the safe command (status 16)."""
+    entry = backends[name]
+    design = entry[0]
+    state, y, ybar, y_c, params = nominal(design)
+    sl = design.step.state_layout.slices()
+    for segment, value in change.items():
+        if segment in ("x_rm", "W", "V"):  # one entry alone carries the segment's norm
+            state[sl[segment]] = 0.0
+            state[sl["delta_c_hat"]] = 0.0
+        state[sl[segment].start] = np.ravel(value)[0]
+    outs = run_all(entry, state, y, ybar, y_c, params)
+    for backend, (state_next, delta_c, diag) in outs.items():
+        reset = bool(int(diag[-1]) & oracle.STATE_RESET)
+        assert reset != intact, f"{name}: {label} should {'' if intact else 'not '}be used " \
+                                f"({backend}: status {int(diag[-1])})"
+        if reset:
+            np.testing.assert_array_equal(state_next, design.step.initial_state(y))
+            assert delta_c == design.spec.actuator.safe_command
