@@ -204,20 +204,26 @@ def nonzero(d: float) -> float:
     return d if d != 0 else 1.0
 
 
+def _flat(x) -> np.ndarray:
+    """``x`` as a float vector, column-major for a matrix."""
+    x = np.asarray(x, dtype=float)
+    return x if x.ndim == 1 else x.ravel(order="F")
+
+
 def total(x) -> float:
     """``x[0] + x[1] + ...`` left to right (column-major for a matrix)."""
-    flat = np.ravel(np.asarray(x, dtype=float), order="F")
+    flat = _flat(x)
     return float(np.cumsum(flat)[-1]) if flat.size else 0.0
 
 
 def dot(a, b) -> float:
     """``sum a_i b_i`` left to right."""
-    return total(np.ravel(a, order="F") * np.ravel(b, order="F"))
+    return total(_flat(a) * _flat(b))
 
 
 def one_norm(x) -> float:
     """``sum |x_i|`` left to right: NaN or inf when an entry is."""
-    return total(np.abs(np.ravel(x, order="F")))
+    return total(np.abs(_flat(x)))
 
 
 def all_within(values, bound: float) -> bool:
@@ -238,6 +244,7 @@ class Sample:
     delta_c: float = 0.0
     delta_c_hat: float = 0.0
     inverted: bool = True
+    hidden: tuple = ()  # z, sigma_bar and the diagonal of sigma' (28)
 
 
 class OracleStep:
@@ -371,15 +378,15 @@ class OracleStep:
     def hidden(self, v_w: np.ndarray, mu: np.ndarray):
         """``z = V^T mu``, ``sigma_bar = [1; sigma(z)]`` and the diagonal of sigma' (28)."""
         a = self.spec.network.activation_potential
-        z = np.array([dot(v_w[:, j], mu) for j in range(self.n2)])
+        z = v_w.T @ mu
         s = 1.0 / (1.0 + np.exp(-a * z))
         return z, np.concatenate(([1.0], s)), a * s * (1.0 - s)
 
-    def weight_rates(self, v_w, w_w, mu, xi, params):
+    def weight_rates(self, v_w, w_w, mu, xi, hidden, params):
         """The right-hand sides of the weight laws (27)."""
         p = self.p
         gamma_v, gamma_w, k = params[p["gamma_v"]], params[p["gamma_w"]], params[p["k"]]
-        z, sigma_bar, ds = self.hidden(v_w, mu)
+        z, sigma_bar, ds = hidden
         v_dot = -gamma_v * (np.outer(mu * xi, w_w[1:] * ds) + k * (v_w - self.v0))
         w_dot = -gamma_w * ((sigma_bar - np.concatenate(([0.0], ds * z))) * xi
                             + k * (w_w - self.w0))
@@ -400,14 +407,14 @@ class OracleStep:
         norm = np.sqrt(dot(x, x))
         return x * (bound / nonzero(norm) if norm > bound else 1.0)
 
-    def weights(self, x: dict, mu, params) -> tuple[np.ndarray, np.ndarray]:
+    def weights(self, x: dict, mu, hidden, params) -> tuple[np.ndarray, np.ndarray]:
         """(V, W) after one Euler step of (27) (frozen with the network off), each projected
         onto its norm bound."""
         p, lin = self.p, self.lin
         v_w = x["V"].reshape((self.n_mu, self.n2), order="F")
         w_w = x["W"]
         xi = float(np.ravel((x["E_hat"] @ lin.p) @ lin.bbar)[0])
-        v_dot, w_dot = self.weight_rates(v_w, w_w, mu, xi, params)
+        v_dot, w_dot = self.weight_rates(v_w, w_w, mu, xi, hidden, params)
         v_bound, w_bound = params[p["v_norm_bound"]], params[p["w_norm_bound"]]
         if self.spec.adaptation.projection == "smooth":
             v_dot = self.projection(v_w, v_dot, v_bound)
@@ -433,8 +440,8 @@ class OracleStep:
         s.e = x_rm[0] - y
         s.v_dc = dot(comp.c_c, x["eta"]) + float(comp.d_c[0, 0]) * s.e
         mu = self.network_input(y, ybar, x)
-        _, sigma_bar, _ = self.hidden(x["V"].reshape((self.n_mu, self.n2), order="F"), mu)
-        s.v_ad = params[p["nn_enabled"]] * dot(x["W"], sigma_bar)
+        s.hidden = self.hidden(x["V"].reshape((self.n_mu, self.n2), order="F"), mu)
+        s.v_ad = params[p["nn_enabled"]] * dot(x["W"], s.hidden[1])
         s.v = s.v_rm + s.v_dc - s.v_ad
         theta, prev = params[self.theta], x["delta_c_hat"][0]
         limit = params[p["magnitude_limit"]]
@@ -452,7 +459,7 @@ class OracleStep:
         the delay lines and the actuator estimate."""
         lin = self.lin
         rm, comp = lin.reference_model.discrete, lin.compensator.discrete
-        v_next, w_next = self.weights(x, mu, params)
+        v_next, w_next = self.weights(x, mu, s.hidden, params)
 
         def shift(line, sample):
             sample = np.atleast_1d(np.asarray(sample, dtype=float))
