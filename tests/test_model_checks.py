@@ -14,7 +14,16 @@ from nacgen.errors import DesignCheckError, NacgenError
 from nacgen.plant import checks
 from nacgen.plant.model import ApproximateModel, Plant, Signal
 from nacgen.validation import hedging_check
-from tests.helpers import R50, assert_one_line_error, design_path, run_cli, write_design
+from tests.helpers import (
+    R50,
+    assert_matches_symbolic,
+    assert_one_line_error,
+    design_path,
+    fresh_compiled,
+    run_cli,
+    variant,
+    write_design,
+)
 
 MODULE = '''
 import math
@@ -108,17 +117,14 @@ def test_best_candidate_never_picks_nan():
     assert float(ca.evalf(best)) == 0.5
 
 
-def test_ybar_samples_in_the_network_input(tmp_path, r50):
-    """network.ybar_samples = 2: q(k) and q(k - d) join mu; compiled = symbolic."""
-    path = write_design(tmp_path, extra="", source=R50)
-    path.write_text(path.read_text().replace("seed = 1", "seed = 1\nybar_samples = 2\n"
-                                                         "ybar_scale = 0.5"))
-    design = pipeline.prepare(path)
+def test_ybar_samples_in_the_network_input(r50):
+    """network.ybar_samples = 2: q(k) and q(k - d) join mu; compiled = symbolic
+    (the variant of helpers.VARIANTS, which test_oracle.py compares with the oracle)."""
+    design = variant("r50_pitch-ybar2")
+    assert (design.spec.network.ybar_samples, design.spec.network.ybar_scale) == (2, 0.5)
     assert design.step.v0.shape[0] == r50.step.v0.shape[0] + 2
     assert "ybar_hist" in design.step.state_layout.names
-    pipeline.generate(design)
-    controller = pipeline.backend(design, "compiled")
-    from tests.helpers import assert_matches_symbolic
+    controller = fresh_compiled("r50_pitch-ybar2")
     assert_matches_symbolic(design.step, controller, 100)
     _, summary = pipeline.simulate(design, design.scenario("nominal", duration=5.0), controller)
     assert summary["healthy"]
