@@ -25,10 +25,15 @@ about 1e-12 relative, and the guard's comparisons agree exactly at their bounds.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import casadi as ca
 import numpy as np
+
+if TYPE_CHECKING:  # for annotations only: the oracle runs without importing nacgen
+    from nacgen.design.spec import DesignSpec
+    from nacgen.pipeline import PreparedDesign
+    from nacgen.plant.model import ApproximateModel
 
 #: Inputs y, ybar, y_c beyond this magnitude are rejected (README, guard).
 INPUT_BOUND = 1e6
@@ -104,18 +109,18 @@ def parameter_range(name: str, estimates: tuple[str, ...]) -> Range:
                       "tests/oracle.py RANGES (and its check to nacgen/controller/guard.py)")
 
 
-def delay_samples(spec) -> int:
+def delay_samples(spec: DesignSpec) -> int:
     """Spacing d of the delay lines in samples."""
     return int(round(spec.network.sample_spacing / spec.sample_time))
 
 
-def network_input_size(spec, n_ybar: int) -> int:
+def network_input_size(spec: DesignSpec, n_ybar: int) -> int:
     """Length of mu (25): bias, n1 - r samples of v, n1 of y, and the ybar samples."""
     net = spec.network
     return 1 + (net.n1 - spec.relative_degree) + net.n1 + net.ybar_samples * n_ybar
 
 
-def state_segments(spec, n_ybar: int) -> tuple[tuple[str, int], ...]:
+def state_segments(spec: DesignSpec, n_ybar: int) -> tuple[tuple[str, int], ...]:
     """The documented state layout: ``(name, size)`` of each segment, in order.
 
     The v line holds v(k-1) ... v(k-1-(n1-r-1)d), the y line y(k-1) ... y(k-(n1-1)d),
@@ -133,12 +138,12 @@ def state_segments(spec, n_ybar: int) -> tuple[tuple[str, int], ...]:
     return (*segments, ("delta_c_hat", 1))
 
 
-def parameter_names(model) -> tuple[str, ...]:
+def parameter_names(model: ApproximateModel) -> tuple[str, ...]:
     """The documented parameter layout: the base parameters, then the model's estimates."""
     return (*BASE_PARAMETERS, *model.parameter_names)
 
 
-def slices(segments) -> dict[str, slice]:
+def slices(segments: tuple[tuple[str, int], ...]) -> dict[str, slice]:
     """Segment name -> slice of the flat vector."""
     out, start = {}, 0
     for name, n in segments:
@@ -152,7 +157,7 @@ def canonical(x: np.ndarray) -> np.ndarray:
     return np.array([float(f"{v:.12g}") for v in np.ravel(x)]).reshape(np.shape(x))
 
 
-def initial_weights(spec, n_ybar: int) -> tuple[np.ndarray, np.ndarray]:
+def initial_weights(spec: DesignSpec, n_ybar: int) -> tuple[np.ndarray, np.ndarray]:
     """``(V0, W0)``: ``init_scale`` times standard normals of the design's seed, W0 = 0."""
     n_mu, n2 = network_input_size(spec, n_ybar), spec.network.n2
     rng = np.random.default_rng(spec.network.seed)
@@ -174,7 +179,7 @@ class ModelEvaluator(Protocol):
 class CasadiModel:
     """The user's approximate model, evaluated by a CasADi Function of the model alone."""
 
-    def __init__(self, model):
+    def __init__(self, model: ApproximateModel):
         r = int(model.derivatives.numel())
         last = model.derivatives[r - 1]
         slope = ca.jacobian(last, model.u)
@@ -182,14 +187,15 @@ class CasadiModel:
         self._fn = ca.Function("oracle_model", [model.y, model.ybar, model.u,
                                                 model.parameters], [model.derivatives, slope])
 
-    def _eval(self, y, ybar, u, theta):
+    def _eval(self, y: float, ybar: np.ndarray, u: float, theta: np.ndarray) -> list:
         return self._fn(y, ca.DM(np.reshape(ybar, (-1, 1))), u, theta)
 
-    def derivatives(self, y, ybar, u, theta) -> np.ndarray:
+    def derivatives(self, y: float, ybar: np.ndarray, u: float, theta: np.ndarray
+                    ) -> np.ndarray:
         """``[y', ..., y^(r)]``."""
         return np.array(self._eval(y, ybar, u, theta)[0], dtype=float).ravel()
 
-    def slope(self, y, ybar, u, theta) -> float:
+    def slope(self, y: float, ybar: np.ndarray, u: float, theta: np.ndarray) -> float:
         """``d y^(r) / d u``."""
         return float(self._eval(y, ybar, u, theta)[1])
 
@@ -204,29 +210,29 @@ def nonzero(d: float) -> float:
     return d if d != 0 else 1.0
 
 
-def _flat(x) -> np.ndarray:
+def _flat(x: np.ndarray | list) -> np.ndarray:
     """``x`` as a float vector, column-major for a matrix."""
     x = np.asarray(x, dtype=float)
     return x if x.ndim == 1 else x.ravel(order="F")
 
 
-def total(x) -> float:
+def total(x: np.ndarray | list) -> float:
     """``x[0] + x[1] + ...`` left to right (column-major for a matrix)."""
     flat = _flat(x)
     return float(np.cumsum(flat)[-1]) if flat.size else 0.0
 
 
-def dot(a, b) -> float:
+def dot(a: np.ndarray, b: np.ndarray) -> float:
     """``sum a_i b_i`` left to right."""
     return total(_flat(a) * _flat(b))
 
 
-def one_norm(x) -> float:
+def one_norm(x: np.ndarray) -> float:
     """``sum |x_i|`` left to right: NaN or inf when an entry is."""
     return total(np.abs(_flat(x)))
 
 
-def all_within(values, bound: float) -> bool:
+def all_within(values: np.ndarray, bound: float) -> bool:
     """Every entry finite and within +-bound."""
     return bool(np.all(np.abs(np.asarray(values, dtype=float)) <= bound))
 
@@ -265,7 +271,7 @@ class OracleStep:
 
     name = "oracle"
 
-    def __init__(self, prepared, model: ModelEvaluator | None = None):
+    def __init__(self, prepared: PreparedDesign, model: ModelEvaluator | None = None):
         spec, lin = prepared.spec, prepared.linear
         self.spec, self.lin = spec, lin
         self.model = model if model is not None else CasadiModel(prepared.model)
@@ -311,7 +317,7 @@ class OracleStep:
 
     # -- the model and the inversion (3)/(34) --------------------------------------------
 
-    def g(self, y: float, ybar, u: float, theta) -> float:
+    def g(self, y: float, ybar: np.ndarray, u: float, theta: np.ndarray) -> float:
         """The pseudo-control map (3): ``(y^(r) + a_{r-1} y^(r-1) + ... + a_0 y) / b0``."""
         deriv = self.model.derivatives(y, ybar, u, theta)
         a, r = self.lin.a, self.r
@@ -320,11 +326,12 @@ class OracleStep:
             acc = acc + a[i] * deriv[i - 1]
         return acc / self.lin.b0
 
-    def g_slope(self, y: float, ybar, u: float, theta) -> float:
+    def g_slope(self, y: float, ybar: np.ndarray, u: float, theta: np.ndarray) -> float:
         """``d g / d u``."""
         return self.model.slope(y, ybar, u, theta) / self.lin.b0
 
-    def invert(self, y, ybar, v, theta, prev, limit) -> tuple[float, bool]:
+    def invert(self, y: float, ybar: np.ndarray, v: float, theta: np.ndarray, prev: float,
+               limit: float) -> tuple[float, bool]:
         """delta_c of (34) and whether the inversion succeeded."""
         if self.affine:
             gain = self.g_slope(y, ybar, 0.0, theta)
@@ -337,7 +344,8 @@ class OracleStep:
             return prev, False
         return self.best(y, ybar, v, theta, [prev, -limit, limit, clamp(u, -limit, limit)]), False
 
-    def newton(self, y, ybar, v, theta, u0) -> tuple[float, bool]:
+    def newton(self, y: float, ybar: np.ndarray, v: float, theta: np.ndarray, u0: float
+               ) -> tuple[float, bool]:
         """``inversion.newton_iterations`` Newton steps on ``g(u) = v`` from u0, and whether
         ``|g(u) - v| <= tolerance (1 + |v|)`` at the last iterate."""
         u = u0
@@ -346,7 +354,8 @@ class OracleStep:
         residual = self.g(y, ybar, u, theta) - v
         return u, bool(abs(residual) <= self.spec.inversion.tolerance * (1.0 + abs(v)))
 
-    def best(self, y, ybar, v, theta, candidates: list[float]) -> float:
+    def best(self, y: float, ybar: np.ndarray, v: float, theta: np.ndarray,
+             candidates: list[float]) -> float:
         """The first candidate whose pseudo-control is nearest to v (NaN never wins)."""
         best, best_error = candidates[0], abs(self.g(y, ybar, candidates[0], theta) - v)
         for u in candidates[1:]:
@@ -357,12 +366,13 @@ class OracleStep:
 
     # -- the parts of one sample ---------------------------------------------------------
 
-    def network_input(self, y: float, ybar, x: dict) -> np.ndarray:
+    def network_input(self, y: float, ybar: np.ndarray, x: dict) -> np.ndarray:
         """mu of (25): ``[1, v(k-1), v(k-1-d), ..., y(k), y(k-d), ..., ybar(k), ...]``
         normalised, with ``v(k-1)`` where (25) has v(t)."""
         net, r, d = self.spec.network, self.r, self.d
 
-        def ago(line, j, n=1):  # the sample j steps back of a line whose entry 0 is 1 back
+        def ago(line: np.ndarray, j: int, n: int = 1) -> np.ndarray:
+            """The sample j steps back (n entries each) of a line whose first is 1 back."""
             return line[(j - 1) * n:j * n]
 
         v_samples = [ago(x["v_hist"], 1 + i * d)[0] / net.v_scale for i in range(net.n1 - r)]
@@ -375,14 +385,15 @@ class OracleStep:
             parts += [np.concatenate(blocks) / net.ybar_scale]
         return np.concatenate(parts)
 
-    def hidden(self, v_w: np.ndarray, mu: np.ndarray):
+    def hidden(self, v_w: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``z = V^T mu``, ``sigma_bar = [1; sigma(z)]`` and the diagonal of sigma' (28)."""
         a = self.spec.network.activation_potential
         z = v_w.T @ mu
         s = 1.0 / (1.0 + np.exp(-a * z))
         return z, np.concatenate(([1.0], s)), a * s * (1.0 - s)
 
-    def weight_rates(self, v_w, w_w, mu, xi, hidden, params):
+    def weight_rates(self, v_w: np.ndarray, w_w: np.ndarray, mu: np.ndarray, xi: float,
+                     hidden: tuple, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The right-hand sides of the weight laws (27)."""
         p = self.p
         gamma_v, gamma_w, k = params[p["gamma_v"]], params[p["gamma_w"]], params[p["k"]]
@@ -407,7 +418,8 @@ class OracleStep:
         norm = np.sqrt(dot(x, x))
         return x * (bound / nonzero(norm) if norm > bound else 1.0)
 
-    def weights(self, x: dict, mu, hidden, params) -> tuple[np.ndarray, np.ndarray]:
+    def weights(self, x: dict, mu: np.ndarray, hidden: tuple, params: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
         """(V, W) after one Euler step of (27) (frozen with the network off), each projected
         onto its norm bound."""
         p, lin = self.p, self.lin
@@ -423,14 +435,15 @@ class OracleStep:
         return (self.onto_ball(v_w + gate * v_dot, v_bound),
                 self.onto_ball(w_w + gate * w_dot, w_bound))
 
-    def actuator_estimate(self, delta_c: float, prev: float, params) -> float:
+    def actuator_estimate(self, delta_c: float, prev: float, params: np.ndarray) -> float:
         """delta_c_hat: delta_c after the rate limit (from the last estimate), then the
         magnitude limit."""
         step_max = params[self.p["rate_limit"]] * self.spec.sample_time
         limit = params[self.p["magnitude_limit"]]
         return clamp(clamp(delta_c, prev - step_max, prev + step_max), -limit, limit)
 
-    def control(self, x: dict, y: float, ybar, y_c: float, params) -> tuple[Sample, np.ndarray]:
+    def control(self, x: dict, y: float, ybar: np.ndarray, y_c: float, params: np.ndarray
+                ) -> tuple[Sample, np.ndarray]:
         """(11)-(35) up to the hedge: the sample's quantities and mu."""
         lin, p, s = self.lin, self.p, Sample()
         rm, comp = lin.reference_model, lin.compensator
@@ -454,14 +467,15 @@ class OracleStep:
                                                 - self.g(y, ybar, hedged, theta))
         return s, mu
 
-    def update(self, x: dict, s: Sample, mu, y: float, ybar, y_c: float, params) -> np.ndarray:
+    def update(self, x: dict, s: Sample, mu: np.ndarray, y: float, ybar: np.ndarray,
+               y_c: float, params: np.ndarray) -> np.ndarray:
         """The next state: linear parts advanced by their discrete matrices, the weights,
         the delay lines and the actuator estimate."""
         lin = self.lin
         rm, comp = lin.reference_model.discrete, lin.compensator.discrete
         v_next, w_next = self.weights(x, mu, s.hidden, params)
 
-        def shift(line, sample):
+        def shift(line: np.ndarray, sample) -> np.ndarray:
             sample = np.atleast_1d(np.asarray(sample, dtype=float))
             return np.concatenate((sample, line[:line.size - sample.size])) if line.size \
                 else line
@@ -480,12 +494,12 @@ class OracleStep:
 
     # -- the guard -----------------------------------------------------------------------
 
-    def params_ok(self, params) -> bool:
+    def params_ok(self, params: np.ndarray) -> bool:
         """Every runtime parameter finite, within 1e12 and in its documented range."""
         return all_within(params, PARAM_BOUND) and all(
             rng.accepts(value) for rng, value in zip(self.ranges, params, strict=True))
 
-    def intact(self, x: dict, params, params_ok: bool) -> bool:
+    def intact(self, x: dict, params: np.ndarray, params_ok: bool) -> bool:
         """Whether the incoming state may be used (its documented ranges)."""
         linear = np.concatenate([x[n] for n in ("x_rm", "eta", "E_hat", "v_hist",
                                                 "delta_c_hat")])
@@ -503,7 +517,8 @@ class OracleStep:
 
     # -- one sample ----------------------------------------------------------------------
 
-    def step(self, state, y, ybar, y_c, params):
+    def step(self, state: np.ndarray, y: float, ybar: np.ndarray, y_c: float,
+             params: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """One controller sample; the inputs and outputs of the generated step."""
         state = np.asarray(state, dtype=float).ravel()
         params = np.asarray(params, dtype=float).ravel()
@@ -511,7 +526,9 @@ class OracleStep:
         with np.errstate(all="ignore"):  # rejected inputs overflow; the guard decides
             return self._step(state, np.float64(y), ybar, np.float64(y_c), params)
 
-    def _step(self, state, y, ybar, y_c, params):
+    def _step(self, state: np.ndarray, y: float, ybar: np.ndarray, y_c: float,
+              params: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """:meth:`step` on checked arrays."""
         x = self.split(state)
         s, mu = self.control(x, y, ybar, y_c, params)
         state_next = self.update(x, s, mu, y, ybar, y_c, params)

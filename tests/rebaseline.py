@@ -32,6 +32,8 @@ import numpy as np
 from nacgen import pipeline
 from nacgen.controller.step import DIAGNOSTICS
 from nacgen.fileio import write_file
+from nacgen.native.drivers import CompiledDrivers
+from nacgen.simulation.history import History
 from nacgen.validation import runs as campaign_runs
 from nacgen.validation import validate
 from tests.helpers import DESIGNS, ROOT, prepared
@@ -60,7 +62,7 @@ def run_key(scenario: str, nn: bool) -> str:
     return f"{scenario} NN {'on' if nn else 'off'}"
 
 
-def campaign(design, drivers) -> list[tuple]:
+def campaign(design: pipeline.PreparedDesign, drivers: CompiledDrivers) -> list[tuple]:
     """Every run of the design's validation campaign in the C closed loop:
     ``(scenario, history, summary)`` in ``summary.json``'s order."""
     plan = campaign_runs(design.scenarios)
@@ -68,14 +70,14 @@ def campaign(design, drivers) -> list[tuple]:
     return [(s, h, summary) for s, (h, summary) in zip(plan, results, strict=True)]
 
 
-def histories(history, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+def histories(history: History, names: tuple[str, ...]) -> dict[str, np.ndarray]:
     """The sampled signals of a run by name: :data:`SIGNALS` and every diagnostic."""
     out = {name: np.asarray(getattr(history, name), dtype=float) for name in SIGNALS}
     out.update({name: history.diag[:, i] for i, name in enumerate(names)})
     return out
 
 
-def record(design, runs: list[tuple]) -> dict:
+def record(design: pipeline.PreparedDesign, runs: list[tuple]) -> dict:
     """The baseline of one design: per run its metrics, sampled histories and their scale."""
     entries = []
     for scenario, history, summary in runs:
@@ -135,7 +137,7 @@ def metric_changes(old: dict, new: dict) -> list[str]:
             or not close(new[k], old[k])]
 
 
-def _relative(new, old) -> str:
+def _relative(new: object, old: object) -> str:
     if isinstance(new, bool) or not isinstance(new, int | float) or not old:
         return ""
     return f" ({(new - old) / abs(old):+.3g})"

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
+from nacgen.pipeline import PreparedDesign
 from tests import oracle
 from tests.helpers import DESIGNS, assert_close, prepared
 from tests.oracle import OracleError, OracleStep, Range
@@ -75,12 +76,12 @@ def input_cases(name: str) -> list:
             for what, i in where for label, value, accepted in boundary_values(INPUT)]
 
 
-def _bits(x) -> list[int]:
+def _bits(x: np.ndarray) -> list[int]:
     return [struct.unpack("<Q", struct.pack("<d", v))[0] for v in np.ravel(x)]
 
 
 @pytest.fixture(scope="module")
-def backends(fresh):
+def backends(fresh) -> dict:
     """Per committed design: its prepared design, oracle, symbolic and compiled step."""
     out = {}
     for name in DESIGNS:
@@ -90,7 +91,7 @@ def backends(fresh):
     return out
 
 
-def nominal(design) -> tuple:
+def nominal(design: PreparedDesign) -> tuple:
     """An ordinary sample: the state at rest at y = 0.01 with some weight and an actuator
     estimate inside the limit, and moderate measurements and command."""
     step = design.step
@@ -102,7 +103,8 @@ def nominal(design) -> tuple:
     return state, 0.01, np.full(n_ybar, 0.02), 0.1, step.params()
 
 
-def run_all(entry, state, y, ybar, y_c, params) -> dict:
+def run_all(entry: tuple, state: np.ndarray, y: float, ybar: np.ndarray, y_c: float,
+            params: np.ndarray) -> dict:
     """The outputs of the oracle, the symbolic and the compiled step; the step's agree with
     the oracle's (NaN where NaN) to 1e-12 relative to each entry and to the inputs' size
     (an input at 1e6 makes the reference model's update cancel terms of that size)."""
@@ -120,7 +122,7 @@ def run_all(entry, state, y, ybar, y_c, params) -> dict:
     return outs
 
 
-def assert_accepted_or_held(outs: dict, state, accepted: bool, what: str) -> None:
+def assert_accepted_or_held(outs: dict, state: np.ndarray, accepted: bool, what: str) -> None:
     """An accepted input: no INPUT_REJECTED bit. A rejected one: the bit, the state held
     bit for bit, delta_c held at the actuator estimate, the update's diagnostics 0."""
     for backend, (state_next, delta_c, diag) in outs.items():

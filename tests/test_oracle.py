@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from nacgen.pipeline import PreparedDesign
 from tests import oracle
 from tests.helpers import DESIGNS, VARIANTS, fresh_compiled, random_inputs, variant
 from tests.oracle import OracleStep
@@ -40,7 +41,8 @@ def case(request):
 class Cases:
     """Inputs of the step, one column per sample, and the kind of each sample."""
 
-    def __init__(self, states, y, ybar, y_c, params, kinds):
+    def __init__(self, states: np.ndarray, y: np.ndarray, ybar: np.ndarray, y_c: np.ndarray,
+                 params: np.ndarray, kinds: list[str]):
         self.states, self.y, self.ybar, self.y_c, self.params = states, y, ybar, y_c, params
         self.kinds = kinds
 
@@ -49,12 +51,13 @@ class Cases:
         """Number of samples."""
         return self.y.size
 
-    def column(self, i: int):
+    def column(self, i: int) -> tuple:
         """The inputs of sample i: ``(state, y, ybar, y_c, params)``."""
         return (self.states[:, i], self.y[i], self.ybar[:, i], self.y_c[i],
                 self.params[:, i])
 
-    def add(self, kind: str, state, y, ybar, y_c, params) -> None:
+    def add(self, kind: str, state: np.ndarray, y: float, ybar: np.ndarray, y_c: float,
+            params: np.ndarray) -> None:
         """Append one sample."""
         self.states = np.column_stack([self.states, state])
         self.y, self.y_c = np.append(self.y, y), np.append(self.y_c, y_c)
@@ -63,7 +66,7 @@ class Cases:
         self.kinds.append(kind)
 
     @classmethod
-    def of(cls, design, ref: OracleStep, seed: int = 3) -> Cases:
+    def of(cls, design: PreparedDesign, ref: OracleStep, seed: int = 3) -> Cases:
         """The inputs of every kind for ``design``."""
         step = design.step
         states, y, ybar, y_c, params = random_inputs(step, N_RANDOM, seed)
@@ -102,7 +105,8 @@ def _root(ref: OracleStep, base: list) -> float:
     return u
 
 
-def _perturbed(i: int, state, params, ref: OracleStep, rng):
+def _perturbed(i: int, state: np.ndarray, params: np.ndarray, ref: OracleStep,
+               rng: np.random.Generator) -> tuple[str, np.ndarray, np.ndarray]:
     """A random sample turned into one of the edge kinds (by ``i``)."""
     sl, pl = ref.sl, ref.p
     limit = params[pl["magnitude_limit"]]
@@ -129,12 +133,12 @@ def _perturbed(i: int, state, params, ref: OracleStep, rng):
     return kind, state, params
 
 
-def _nan_measurement(base, ref):
+def _nan_measurement(base: list, ref: OracleStep) -> list:
     base[1] = np.nan
     return base
 
 
-def _diverging_update(base, ref):
+def _diverging_update(base: list, ref: OracleStep) -> list:
     state, params = base[0].copy(), base[4].copy()
     state[ref.sl["E_hat"]] = 1e10
     for name in ("gamma_v", "gamma_w", "v_norm_bound", "w_norm_bound"):
@@ -143,7 +147,7 @@ def _diverging_update(base, ref):
     return [state, base[1], base[2], base[3], params]
 
 
-def _corrupt_weight(base, ref):
+def _corrupt_weight(base: list, ref: OracleStep) -> list:
     state = base[0].copy()
     state[ref.sl["W"].start] = np.nan
     return [state, *base[1:]]
@@ -165,7 +169,8 @@ ORDER = ("v_rm", "e", "v_dc", "v_ad", "v", "delta_c", "delta_c_hat", "v_h", "x_r
          "E_hat", "V", "W", "v_hist", "y_hist", "ybar_hist", "status")
 
 
-def mismatches(ref: OracleStep, cases: Cases, expected, actual, what: str) -> list[str]:
+def mismatches(ref: OracleStep, cases: Cases, expected: list, actual: list, what: str
+               ) -> list[str]:
     """One line per named output that differs beyond the tolerance, the earliest first."""
     lines = []
     for output, names, exp, act in zip(("state_next", "delta_c", "diag"), _names(ref),
