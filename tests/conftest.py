@@ -58,6 +58,6 @@ def prepared_designs():
 
 
 @pytest.fixture(params=sorted(DESIGNS))
-def design(request, prepared_designs):
-    """Each committed design in turn."""
-    return prepared_designs[request.param]
+def design(request):
+    """Each committed design in turn (one that cannot be prepared fails only its own tests)."""
+    return prepared(request.param)

@@ -10,8 +10,10 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.controller.status import Status
+from nacgen.design import linear
+from nacgen.design.spec import load_design
 from nacgen.validation import all_finite, validate
-from tests.helpers import DESIGNS, ROOT, random_inputs, write_design
+from tests.helpers import DESIGNS, ROOT, design_path, random_inputs, write_design
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +30,22 @@ def test_relative_degree_and_sizes(design):
     assert lin.k.shape == (2 * r - 1, r)
     assert np.max(np.linalg.eigvals(lin.abar).real) < 0
     assert design.spec.network.n1 >= design.plant.n
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_error_dynamics_have_the_requested_poles(name):
+    """Abar (18) of the compensator (17) has the feedback and reduced-observer poles of the
+    design file (the design stage itself, so a wrong sign shows here by name even though
+    the Hurwitz check then refuses the design everywhere else)."""
+    spec = load_design(design_path(name))
+    a_g = np.asarray(spec.target.a, dtype=float)
+    comp = linear.compensator(spec, a_g)
+    abar, _ = linear.error_dynamics(spec.relative_degree, spec.target.b0, a_g, comp)
+    wanted = np.sort_complex(np.array([*spec.compensator.feedback_poles,
+                                       *spec.compensator.observer_poles]))
+    got = np.sort_complex(np.linalg.eigvals(abar))
+    np.testing.assert_allclose(got, wanted, rtol=1e-6,
+                               err_msg=f"{name}: eigenvalues of Abar (18), the poles asked for")
 
 
 def test_network_helps_in_nominal(design, fresh):

@@ -45,6 +45,15 @@ def boundary_values(rng: Range) -> list[tuple[str, float, bool]]:
                   ("-inf", -math.inf, False)]
 
 
+def guarded(cases_of, name: str, arity: int) -> list:
+    """``cases_of(name)``; when the design cannot even be prepared, one case of ``arity``
+    parameters whose test raises that error (a collection error would stop every test)."""
+    try:
+        return cases_of(name)
+    except Exception:  # noqa: BLE001 - re-raised by the test, with the design's message
+        return [pytest.param(name, *[None] * (arity - 1), id=f"{name}-cannot-prepare")]
+
+
 def parameter_cases(name: str) -> list:
     """``pytest.param(design, parameter, label, value, accepted)`` for every runtime
     parameter of the committed design ``name`` (one failing case for a parameter without a
@@ -81,14 +90,18 @@ def _bits(x: np.ndarray) -> list[int]:
 
 
 @pytest.fixture(scope="module")
-def backends(fresh) -> dict:
-    """Per committed design: its prepared design, oracle, symbolic and compiled step."""
-    out = {}
-    for name in DESIGNS:
-        design = prepared(name)
-        out[name] = (design, OracleStep(design), pipeline.backend(design, "symbolic"),
-                     fresh.compiled(design))
-    return out
+def backends(fresh):
+    """Per committed design (by name, built on first use): its prepared design, oracle,
+    symbolic and compiled step."""
+    built = {}
+
+    def entry(name: str) -> tuple:
+        if name not in built:
+            design = prepared(name)
+            built[name] = (design, OracleStep(design), pipeline.backend(design, "symbolic"),
+                           fresh.compiled(design))
+        return built[name]
+    return entry
 
 
 def nominal(design: PreparedDesign) -> tuple:
@@ -146,9 +159,9 @@ def test_every_runtime_parameter_has_a_documented_range(name):
 
 
 @pytest.mark.parametrize("name,parameter,label,value,accepted",
-                         [c for n in sorted(DESIGNS) for c in parameter_cases(n)])
+                         [c for n in sorted(DESIGNS) for c in guarded(parameter_cases, n, 5)])
 def test_runtime_parameter_range(backends, name, parameter, label, value, accepted):
-    entry = backends[name]
+    entry = backends(name)
     design = entry[0]
     rule = oracle.parameter_range(parameter, tuple(design.model.parameter_names)).rule
     state, y, ybar, y_c, params = nominal(design)
@@ -159,9 +172,9 @@ def test_runtime_parameter_range(backends, name, parameter, label, value, accept
 
 
 @pytest.mark.parametrize("name,where,index,label,value,accepted",
-                         [c for n in sorted(DESIGNS) for c in input_cases(n)])
+                         [c for n in sorted(DESIGNS) for c in guarded(input_cases, n, 6)])
 def test_input_range(backends, name, where, index, label, value, accepted):
-    entry = backends[name]
+    entry = backends(name)
     state, y, ybar, y_c, params = nominal(entry[0])
     ybar = ybar.copy()
     if where == "y":
@@ -206,11 +219,11 @@ def state_cases(name: str) -> list:
 
 
 @pytest.mark.parametrize("name,label,change,intact",
-                         [c for n in sorted(DESIGNS) for c in state_cases(n)])
+                         [c for n in sorted(DESIGNS) for c in guarded(state_cases, n, 4)])
 def test_state_integrity_bound(backends, name, label, change, intact):
     """A state within its integrity bounds is used; beyond them it is reset from y with
     the safe command (status 16)."""
-    entry = backends[name]
+    entry = backends(name)
     design = entry[0]
     state, y, ybar, y_c, params = nominal(design)
     sl = design.step.state_layout.slices()
