@@ -36,19 +36,24 @@ def run_ids(name: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def fresh_baselines(fresh):
-    """Per committed design: the baseline the current sources give (fresh C closed loop)."""
-    out = {}
-    for name in DESIGNS:
-        design = prepared(name)
-        out[name] = rebaseline.record(design, rebaseline.campaign(design, fresh.drivers(design)))
-    return out
+    """Per committed design (by name, run on first use): the baseline the current sources
+    give, in the C closed loop of a fresh generation."""
+    done = {}
+
+    def baseline(name: str) -> dict:
+        if name not in done:
+            design = prepared(name)
+            done[name] = rebaseline.record(design, rebaseline.campaign(design,
+                                                                       fresh.drivers(design)))
+        return done[name]
+    return baseline
 
 
 @pytest.mark.parametrize("name", sorted(DESIGNS))
 def test_the_baseline_holds_every_run_of_the_campaign(fresh_baselines, name):
     baseline = rebaseline.load(name)
     assert baseline is not None, f"tests/baselines/{name}.json is missing: {HINT}"
-    runs = [run_key(r["scenario"], r["nn"]) for r in fresh_baselines[name]["runs"]]
+    runs = [run_key(r["scenario"], r["nn"]) for r in fresh_baselines(name)["runs"]]
     assert [run_key(r["scenario"], r["nn"]) for r in baseline["runs"]] == runs, \
         f"{name}: the campaign's runs are not the baseline's: {HINT}"
 
@@ -60,7 +65,7 @@ def test_closed_loop_run_matches_its_baseline(fresh_baselines, name, run):
     """Metrics and sampled histories of one run within 1e-9 of the baseline."""
     baseline = rebaseline.load(name)
     assert baseline is not None, f"tests/baselines/{name}.json is missing: {HINT}"
-    new = fresh_baselines[name]
+    new = fresh_baselines(name)
     pick = [r for r in new["runs"] if run_key(r["scenario"], r["nn"]) == run]
     old = [r for r in baseline["runs"] if run_key(r["scenario"], r["nn"]) == run]
     assert pick and old, f"{name} {run}: not in both the campaign and the baseline: {HINT}"
