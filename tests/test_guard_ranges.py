@@ -20,7 +20,7 @@ import pytest
 from nacgen import pipeline
 from nacgen.pipeline import PreparedDesign
 from tests import oracle
-from tests.helpers import DESIGNS, assert_close, prepared
+from tests.helpers import DESIGNS, prepared
 from tests.oracle import OracleError, OracleStep, Range
 
 #: The documented range of each input (README: |y|, |ybar|, |y_c| <= 1e6).
@@ -118,21 +118,32 @@ def nominal(design: PreparedDesign) -> tuple:
 
 def run_all(entry: tuple, state: np.ndarray, y: float, ybar: np.ndarray, y_c: float,
             params: np.ndarray) -> dict:
-    """The outputs of the oracle, the symbolic and the compiled step; the step's agree with
-    the oracle's (NaN where NaN) to 1e-12 relative to each entry and to the inputs' size
-    (an input at 1e6 makes the reference model's update cancel terms of that size)."""
-    design, ref, symbolic, compiled = entry
-    expected = ref.step(state, y, ybar, y_c, params)
-    outs = {"symbolic": symbolic.step(state, y, ybar, y_c, params),
+    """The outputs of the symbolic and the compiled step, by backend name."""
+    _, _, symbolic, compiled = entry
+    return {"symbolic": symbolic.step(state, y, ybar, y_c, params),
             "compiled": compiled.step(state, y, ybar, y_c, params)}
+
+
+def assert_as_the_oracle(entry: tuple, outs: dict, state: np.ndarray, y: float,
+                         ybar: np.ndarray, y_c: float, params: np.ndarray) -> None:
+    """Every output as the oracle's (NaN where NaN) to 1e-12 relative to each entry and to
+    the inputs' size (an input at 1e6 makes the reference model's update cancel terms of
+    that size)."""
+    design, ref, _, _ = entry
+    expected = ref.step(state, y, ybar, y_c, params)
     sizes = np.abs(np.concatenate(([1.0, y, y_c], ybar)))
-    scale = float(np.max(sizes[np.isfinite(sizes)]))
+    atol = 1e-14 * float(np.max(sizes[np.isfinite(sizes)]))
+    names = ([n for n, size in ref.segments for _ in range(size)], ["delta_c"],
+             list(oracle.DIAGNOSTICS))
     for backend, out in outs.items():
-        for got, want, what in zip(out, expected, ("state_next", "delta_c", "diag"),
-                                   strict=True):
-            assert_close(got, want, f"{design.spec.name} {backend} {what} against the oracle",
-                         atol=1e-14 * scale)
-    return outs
+        for got, want, what, entries in zip(out, expected, ("state_next", "delta_c", "diag"),
+                                            names, strict=True):
+            got, want = np.atleast_1d(got), np.atleast_1d(want)
+            bad = ~(np.isnan(got) & np.isnan(want)) & ~(np.abs(got - want)
+                                                         <= 1e-12 * np.abs(want) + atol)
+            differ = sorted({entries[i] for i in np.flatnonzero(bad)})
+            assert not differ, (f"{design.spec.name} {backend}: {what}[{', '.join(differ)}] "
+                                "differs from the oracle")
 
 
 def assert_accepted_or_held(outs: dict, state: np.ndarray, accepted: bool, what: str) -> None:
@@ -169,6 +180,7 @@ def test_runtime_parameter_range(backends, name, parameter, label, value, accept
     outs = run_all(entry, state, y, ybar, y_c, params)
     assert_accepted_or_held(outs, state, accepted,
                             f"{name}: {parameter} = {value!r} ({label}; {rule})")
+    assert_as_the_oracle(entry, outs, state, y, ybar, y_c, params)
 
 
 @pytest.mark.parametrize("name,where,index,label,value,accepted",
@@ -186,6 +198,7 @@ def test_input_range(backends, name, where, index, label, value, accepted):
     outs = run_all(entry, state, y, ybar, y_c, params)
     assert_accepted_or_held(outs, state, accepted, f"{name}: {where}[{index}] = {value!r} "
                             f"({label}; {INPUT.rule})")
+    assert_as_the_oracle(entry, outs, state, y, ybar, y_c, params)
 
 
 def state_cases(name: str) -> list:
@@ -240,3 +253,4 @@ def test_state_integrity_bound(backends, name, label, change, intact):
         if reset:
             np.testing.assert_array_equal(state_next, design.step.initial_state(y))
             assert delta_c == design.spec.actuator.safe_command
+    assert_as_the_oracle(entry, outs, state, y, ybar, y_c, params)
