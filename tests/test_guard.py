@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nacgen.controller.guard import COMMAND_BOUND, INPUT_BOUND, PARAM_BOUND
+from nacgen.controller.guard import COMMAND_BOUND, INPUT_BOUND, INTEGRITY_SLACK, PARAM_BOUND
 from nacgen.controller.status import Status
 from nacgen.controller.step import DIAGNOSTICS
 
@@ -107,11 +107,14 @@ def test_diverging_update_is_rejected(r50, compiled):
 
 
 @pytest.mark.parametrize("segment,value", [("E_hat", math.nan), ("x_rm", math.inf),
-                                           ("V", 1e13), ("W", 11.0), ("delta_c_hat", math.nan),
+                                           ("V", 1e13), ("W", "beyond"),
+                                           ("delta_c_hat", math.nan),
                                            ("delta_c_hat", 0.71), ("y_hist", 2e7)])
 def test_corrupt_state_is_reset_from_y(r50, compiled, symbolic, segment, value):
     """A non-finite or out-of-range state entry: the state at rest at y, the safe command."""
     state = _state(r50)
+    if value == "beyond":  # one weight beyond the guard's integrity slack on the design's bound
+        value = 1.1 * INTEGRITY_SLACK * r50.spec.adaptation.w_norm_bound
     state[r50.step.state_layout.slices()[segment].start] = value
     for backend in (compiled, symbolic):
         state_next, delta_c, diag = backend.step(state, 0.04, [0.02], 0.1, r50.step.params())

@@ -54,9 +54,10 @@ def test_a_healthy_run_says_so(r50, r50_drivers):
 
 def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed(fresh):
     design = fresh.design_file("r50_pitch")
-    result = run_cli("simulate", design, "--scenario", "limits-unhedged", "--json")
+    faster = ("--set", "gamma_w=1", "--set", "gamma_v=1", "--set", "k=1")  # less leakage
+    result = run_cli("simulate", design, "--scenario", "limits-unhedged", "--json", *faster)
     assert result.returncode == 1
     assert "unhealthy run (limits-unhedged): weights at their norm bound" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
-    assert run_cli("simulate", design, "--scenario", "limits-unhedged", "--json",
+    assert run_cli("simulate", design, "--scenario", "limits-unhedged", "--json", *faster,
                    "--allow-unhealthy").returncode == 0

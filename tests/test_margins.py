@@ -336,7 +336,9 @@ def test_margin_json_with_the_network(r50_nn_json):
     assert s["resolution_s"] == pytest.approx(0.001)
     assert s["total_delay_s"] == pytest.approx(s["delay_margin_s"] + 0.03)
     assert 0 < s["delay_margin_s"] < s["delay_range_s"][1]
-    assert s["gain_margin_low"] < 1 < s["gain_margin_high"]
+    # null: stable down to the smallest factor scanned
+    assert (s["gain_margin_low"] is None or s["gain_margin_low"] < 1) and \
+        s["gain_margin_high"] > 1
     assert s["failures"]["delay"]["at"] - s["delay_margin_s"] <= s["resolution_s"]
     curve = s["delay_curve"]
     assert curve[0][0] == pytest.approx(0.01) and not curve[-1][2]

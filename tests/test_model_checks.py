@@ -134,7 +134,8 @@ def test_hedging_check_warns_for_a_design_that_relies_on_the_hedge(r50, r50_driv
     runner = pipeline.c_runner(r50, r50_drivers)
     assert hedging_check(r50, runner) is None
     tight = replace(r50, scenarios={**r50.scenarios, "nominal": replace(
-        r50.scenario("nominal"), actuator=(0.05, 0.5), params={"gamma_w": 1.0})})
+        r50.scenario("nominal"), actuator=(0.05, 0.5),
+        params={"gamma_w": 1.0, "gamma_v": 1.0, "k": 1.0})})  # faster, less leakage
     note = hedging_check(tight, runner)
     assert note is not None and "relies on the hedge" in note
 

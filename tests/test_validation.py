@@ -61,11 +61,19 @@ def test_headline_scenario_does_not_regress(headline_runs, committed, name):
 
 
 def test_committed_summary_meets_the_bars(committed):
-    assert committed[("nominal", True)]["rms_error"] <= 0.5
-    assert (committed[("nominal", False)]["rms_error"]
-            >= 5 * committed[("nominal", True)]["rms_error"])
+    """R-50's design-quality statements of the README (issue 12's targets it meets; the
+    nominal 0.3 deg it does not: k buys the long runs, design/README.md)."""
+    nominal = committed[("nominal", True)]
+    assert nominal["rms_error"] <= 0.8
+    assert committed[("nominal", False)]["rms_error"] >= 5 * nominal["rms_error"]
     for name in HEADLINE[1:6]:
-        assert committed[(name, True)]["rms_error"] <= 1.0, name
+        assert committed[(name, True)]["rms_error"] <= 1.1, name
+    for name in ("noise-1", "noise-2"):  # at most 1.5x the noiseless nominal, unhedged ref.
+        assert (committed[(name, True)]["rms_ideal_error"]
+                <= 1.5 * nominal["rms_ideal_error"]), name
+    assert committed[("nominal-long-600s", True)]["late_early_ratio"] <= 1.2
+    assert all(r["healthy"] for (name, nn), r in committed.items()
+               if nn and name != "limits-unhedged")
     assert committed[("limits-hedged", True)]["rms_error"] <= 1.0
     assert (committed[("limits-unhedged", True)]["rms_error"]
             > 3 * committed[("limits-hedged", True)]["rms_error"])
@@ -74,9 +82,10 @@ def test_committed_summary_meets_the_bars(committed):
 
 def test_weight_bound_holds_whatever_the_gains(r50, compiled):
     """With gains 100x the design's the weights would diverge; the norm bound holds them."""
-    bound_v = r50.spec.adaptation.v_norm_bound
-    bound_w = r50.spec.adaptation.w_norm_bound
-    scenario = replace(r50.scenario("limits-unhedged"), params={"gamma_w": 15.0, "gamma_v": 30.0})
+    bound_v = bound_w = 5.0  # below what these gains reach, whatever the design's own bounds
+    scenario = replace(r50.scenario("limits-unhedged"), params={
+        "gamma_w": 15.0, "gamma_v": 30.0, "k": 2.0, "w_norm_bound": bound_w,
+        "v_norm_bound": bound_v})
     history, summary = pipeline.simulate(r50, scenario, compiled)
     assert summary["finite"]
     assert np.max(history.w_norm) <= bound_w * (1 + 1e-12)
@@ -93,7 +102,8 @@ def test_weight_bound_one_step(r50, compiled):
     step = r50.step
     sl = step.state_layout.slices()
     state = step.initial_state()
-    state[sl["W"]] = 3.0  # ||W|| = 3 sqrt(11), outside the ball of radius 5
+    bound = step.params()[step.param_layout.slices()["w_norm_bound"]][0]
+    n_w = sl["W"].stop - sl["W"].start
+    state[sl["W"]] = 2.0 * bound / np.sqrt(n_w)  # ||W|| = twice the bound
     state_next, _, _ = compiled.step(state, 0.0, [0.0], 0.0, step.params())
-    assert np.linalg.norm(state_next[sl["W"]]) == pytest.approx(step.params()[
-        step.param_layout.slices()["w_norm_bound"]][0], rel=1e-14)
+    assert np.linalg.norm(state_next[sl["W"]]) == pytest.approx(bound, rel=1e-14)
