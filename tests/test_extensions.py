@@ -17,8 +17,14 @@ from nacgen.controller.step import DIAGNOSTICS
 from nacgen.design import linear
 from nacgen.design.spec import load_design, structural_dict
 from nacgen.errors import DesignFileError
-from tests.helpers import (DESIGNS, R50, assert_matches_symbolic, design_path, fresh_compiled,
-                           variant)
+from tests.helpers import (
+    DESIGNS,
+    R50,
+    assert_matches_symbolic,
+    design_path,
+    fresh_compiled,
+    variant,
+)
 
 
 @pytest.fixture(scope="module", params=sorted(DESIGNS))

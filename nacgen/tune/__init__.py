@@ -92,8 +92,8 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     Raises
     ------
     NacgenError
-        A bad budget, a design that does not prepare, a target matching no scenario, an unreachable scheduler, or a
-        starting design that cannot be evaluated.
+        A bad budget, a design that does not prepare, a target matching no scenario, an
+        unreachable scheduler, or a starting design that cannot be evaluated.
     """
     if budget < 1:
         raise NacgenError(f"--budget must be >= 1, got {budget}")
