@@ -12,7 +12,7 @@ optimiser (:mod:`nacgen.tune.search`) works on the unit cube. Kinds:
 
 A design's ``[tune]`` section names the parameters and may narrow their ranges; without it
 :func:`default_parameters` applies (gains, pole speeds, the hidden layer, the options of
-docs/extensions.md that do not change the state's size).
+docs/extensions.md, the network's input window n1 and its sample spacing d).
 """
 
 from __future__ import annotations
@@ -147,7 +147,10 @@ def default_parameters(spec: DesignSpec) -> tuple[Parameter, ...]:
                      choices=(0.0, 3 * spec.sample_time, 6 * spec.sample_time)),
            Parameter("compensator.feedback_poles", "scale", 0.5, 2.0),
            Parameter("observer.poles", "scale", 0.5, 2.0),
-           Parameter("network.n2", "int", max(2, net.n2 // 2), 2 * net.n2)]
+           Parameter("network.n2", "int", max(2, net.n2 // 2), 2 * net.n2),
+           Parameter("network.n1", "int", net.n1, 2 * net.n1),  # never below n (the start's)
+           Parameter("network.sample_spacing", "choice", choices=tuple(sorted(
+               {spec.sample_time, net.sample_spacing, 2 * net.sample_spacing})))]
     if spec.relative_degree > 1:
         out.append(Parameter("compensator.observer_poles", "scale", 0.5, 2.0))
     return tuple(out)
