@@ -137,6 +137,25 @@ def variant(name: str) -> pipeline.PreparedDesign:
                                  design_path(base).resolve())
 
 
+def replace_keys(text: str, changes: dict[str, str]) -> str:
+    """``text`` (a design file) with the first line ``key = ...`` of each key replaced.
+
+    Raises
+    ------
+    KeyError
+        A key that no line sets.
+    """
+    lines = text.splitlines()
+    for key, value in changes.items():
+        for i, line in enumerate(lines):
+            if line.split("=")[0].strip() == key:
+                lines[i] = f"{key} = {value}"
+                break
+        else:
+            raise KeyError(key)
+    return "\n".join(lines) + "\n"
+
+
 def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: str = "",
                  source: Path = R50) -> Path:
     """A copy of a design file with lines ``key = ...`` replaced (first match).
@@ -144,14 +163,7 @@ def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: s
     File references of the copy (``"x.py:plant"``) point back at the original's folder.
     """
     lines = source.read_text().splitlines()
-    for key, value in (replace or {}).items():
-        for i, line in enumerate(lines):
-            if line.split("=")[0].strip() == key:
-                lines[i] = f"{key} = {value}"
-                break
-        else:
-            raise KeyError(key)
-    text = "\n".join(lines) + "\n" + extra
+    text = replace_keys(source.read_text(), replace or {}) + extra
     for line in lines:
         key, _, value = line.partition("=")
         ref = value.split("#")[0].strip().strip('"').strip("'")

@@ -11,7 +11,7 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.simulation import plot
-from tests.helpers import run_cli
+from tests.helpers import replace_keys, run_cli
 
 #: Wing rock (a classic adaptive-control benchmark): roll angle phi, roll rate p,
 #: p' = W.[phi, p, |phi| p, |p| p, phi^3] + L_d delta, open-loop unstable (a limit cycle).
@@ -59,15 +59,7 @@ DESIGN_CHANGES = {
 
 
 def _edit(text: str, changes: dict[str, str]) -> str:
-    lines = text.splitlines()
-    for key, value in changes.items():
-        for i, line in enumerate(lines):
-            if line.split("=")[0].strip() == key:
-                lines[i] = f"{key} = {value}"
-                break
-        else:
-            raise KeyError(key)
-    text = "\n".join(lines) + "\n"
+    text = replace_keys(text, changes)
     return re.sub(r"\[observer\]\s*#?[^\n]*\npoles = \[[^\]]*\]",
                   "[observer]\npoles = [-10.0, -12.0, -14.0]", text)
 

@@ -9,7 +9,7 @@ import numpy as np
 from nacgen.controller.guard import parameter_violation
 from nacgen.controller.inversion import is_affine
 from nacgen.controller.status import UNHEALTHY, Status
-from nacgen.controller.step import ControllerStep
+from nacgen.controller.step import STATUS_INDEX, ControllerStep
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
@@ -51,7 +51,7 @@ def check_first_sample(step: ControllerStep, y0: float, n_ybar: int) -> None:
     """
     out = step.function(step.initial_state(y0), y0, np.zeros(n_ybar), y0, step.default_params)
     state, delta_c, diag = (np.array(o, dtype=float).ravel() for o in out)
-    status = int(diag[-1]) if np.isfinite(diag[-1]) else -1
+    status = int(diag[STATUS_INDEX]) if np.isfinite(diag[STATUS_INDEX]) else -1
     bad = [bit.key for bit in Status if status >= 0 and status & bit & UNHEALTHY]
     if status < 0 or bad or not (np.all(np.isfinite(state)) and np.isfinite(delta_c[0])
                                  and np.all(np.isfinite(diag))):

@@ -92,22 +92,24 @@ def norm_bound(x, bound):
     return x * ca.if_else(norm > bound, bound / safe_divisor(norm), 1.0)
 
 
-def smooth_projection(theta, rate, bound, epsilon: float):
-    """The projection operator ``Proj(theta, rate)`` on ``||theta||_F <= bound`` (an extension
-    of (27), docs/extensions.md; Pomet and Praly 1992, Lavretsky and Wise 2013, Def. 11.3).
+def smooth_projection(weights, rate, bound, epsilon: float):
+    """The projection operator ``Proj(weights, rate)`` on ``||weights||_F <= bound`` (an
+    extension of (27), docs/extensions.md; Pomet and Praly 1992, Lavretsky and Wise 2013,
+    Def. 11.3).
 
-    With ``f = ((1 + eps) ||theta||^2 - bound^2) / (eps bound^2)`` (0 on the inner sphere of
+    With ``f = ((1 + eps) ||weights||^2 - bound^2) / (eps bound^2)`` (0 on the inner sphere of
     radius ``bound / sqrt(1 + eps)``, 1 on the bound) the outward part of ``rate`` along
-    ``theta`` is removed in proportion to f: ``rate - theta (theta . rate) / ||theta||^2 f``
-    where ``f > 0`` and ``theta . rate > 0``; elsewhere ``rate`` itself. Inside the inner
-    sphere the law is the paper's; a weight on the bound stops growing continuously.
+    ``weights`` is removed in proportion to f:
+    ``rate - weights (weights . rate) / ||weights||^2 f`` where ``f > 0`` and
+    ``weights . rate > 0``; elsewhere ``rate`` itself. Inside the inner sphere the law is
+    the paper's; a weight on the bound stops growing continuously.
     """
-    norm2 = ca.sumsqr(theta)
+    norm2 = ca.sumsqr(weights)
     bound2 = bound * bound
     f = ((1.0 + epsilon) * norm2 - bound2) / safe_divisor(epsilon * bound2)
-    outward = ca.dot(theta, rate)
+    outward = ca.dot(weights, rate)
     active = ca.logic_and(f > 0, outward > 0)
-    return rate - ca.if_else(active, f * outward / safe_divisor(norm2), 0.0) * theta
+    return rate - ca.if_else(active, f * outward / safe_divisor(norm2), 0.0) * weights
 
 
 def weight_update(v_w, w_w, v_dot, w_dot, gate, v_bound, w_bound):

@@ -60,7 +60,7 @@ from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
 #: Options of the step's Function: common-subexpression elimination (the same values,
-#: computed once; 4036 -> 3587 operations on R-50).
+#: computed once; 4036 -> 3587 operations on the committed r = 3 design).
 FUNCTION_OPTIONS = {"cse": True}
 #: Runtime parameters besides the model's own estimates, in order.
 BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
@@ -68,6 +68,8 @@ BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_no
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
                "status")
+#: Where the status word sits in the diagnostics vector.
+STATUS_INDEX = DIAGNOSTICS.index("status")
 
 
 @dataclass(frozen=True)

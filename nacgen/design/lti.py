@@ -5,7 +5,7 @@
     from nacgen import pipeline
     from nacgen.design import lti
 
-    lin = pipeline.prepare("design/r50_pitch.toml").linear
+    lin = pipeline.prepare("design/my_plant.toml").linear
     lti.reference_model(lin)                  # (30): inputs [y_c, v_h], outputs x_rm
     lti.compensator(lin, discrete=True)       # (17) as the step advances it (ZOH at T_s)
     lti.observer(lin)                         # (19): inputs z = [e, eta], outputs E_hat

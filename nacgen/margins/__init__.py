@@ -6,7 +6,7 @@ and, with the network off, of the linear loop by python-control.
     from nacgen import pipeline
     from nacgen.margins import margins
 
-    result = margins(pipeline.prepare("design/r50_pitch.toml"), nn=False)
+    result = margins(pipeline.prepare("design/my_plant.toml"), nn=False)
     result.delay, result.gain_low, result.gain_high    # (last passing, first failing)
     result.linear.delay_margin_s                       # PM / crossover of the linear loop
 

@@ -18,14 +18,14 @@ run holds the command long enough (:mod:`nacgen.margins.search`).
 
 Why rule 2 alone is not enough: it is a performance limit, not a test of
 stability. A loop just past its stability margin grows slowly, and a run of finite
-length ends before its error has reached any fixed multiple: on R-50 with the
-network off the 3x rule alone puts the delay margin 15 ms beyond the loop's
+length ends before its error has reached any fixed multiple: on the committed r = 3
+design with the network off the 3x rule alone puts the delay margin 15 ms beyond the loop's
 instability in 60 s runs (7 ms in 120 s runs). Rule 3 decides "diverges" within
 a finite run: the increments of e decay in a stable loop and grow in an unstable
-one, whatever the size of e (the network-off R-50 loop settles with an offset as
+one, whatever the size of e (the committed r = 3 loop without the network settles with an offset as
 large as the command, so a test on |e| itself would fail a stable run). Rule 4
 catches what rule 3 cannot: saturation turns an instability into a bounded limit
-cycle of constant amplitude (R-50 at 3x the gain), and a loop that can hold the
+cycle of constant amplitude (the r = 3 design at 3x the gain), and a loop that can hold the
 command only with the actuator at its limit has no authority left either.
 """
 

@@ -23,7 +23,7 @@ The crossovers are found on the state-space frequency response and refined by
 root finding; :func:`control.stability_margins` runs on an FRD of the same
 response as a cross-check. It is not given the state-space loop itself: it
 would convert it to a transfer function (degree-11 polynomials with poles
-clustered near z = 1 for R-50), whose crossovers come out spurious or shifted.
+clustered near z = 1 for the committed r = 3 design), whose crossovers come out spurious or shifted.
 
 For a nonlinear plant or a model not affine in u the result is the margin of
 the linearisation at the origin (``exact`` False).
@@ -119,8 +119,8 @@ def controller_ss(prepared, run: RunSetup) -> ct.StateSpace:
     """The discrete controller with the network off, as a ``control.StateSpace``.
 
     dt = T_s, inputs ``[y, ybar..., y_c]``, output ``delta_c``, on the states that
-    move with the inputs and reach delta_c (R-50: 144 -> 5, the reference model
-    and the compensator). A NaN Jacobian entry may only sit on a dropped state
+    move with the inputs and reach delta_c (the committed r = 3 design: 144 -> 5, the
+    reference model and the compensator). A NaN Jacobian entry may only sit on a dropped state
     (e.g. d||W||/dW at W = 0 in the norm projection): it is zeroed, and the kept
     block must be finite.
 

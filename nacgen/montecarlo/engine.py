@@ -5,7 +5,7 @@
     from nacgen import pipeline
     from nacgen.montecarlo import ClusterOptions, campaign_spec, run_campaign
 
-    prepared = pipeline.prepare("design/r50_pitch.toml")
+    prepared = pipeline.prepare("design/my_plant.toml")
     spec = campaign_spec(prepared, n_runs=10_000, seed=1)
     result = run_campaign(spec, prepared, "montecarlo-out", cluster=ClusterOptions(workers=2))
     result.summary["healthy_fraction"], result.record()["runs_per_s"]

@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from nacgen.controller.status import holds
+from nacgen.controller.step import STATUS_INDEX
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.arrays import as_input, as_scalar
 from nacgen.native.library import build, check_identity, record_fingerprint
@@ -44,7 +45,7 @@ class SymbolicStep:
         """One sample: ``(state_next, delta_c, diag)``."""
         out = self.function.call([state, y, ybar, y_c, params])
         diag = np.array(out[2]).ravel()
-        state_next = (np.array(state, dtype=float).ravel().copy() if holds(diag[-1])
+        state_next = (np.array(state, dtype=float).ravel().copy() if holds(diag[STATUS_INDEX])
                       else np.array(out[0]).ravel())
         return state_next, float(out[1]), diag
 

@@ -4,11 +4,12 @@ For the true plant linearised at rest, ``x' = A x + B u``, ``y = C x`` of relati
 r (``C A^(r-1) B != 0``), the output follows the reference model's response y_d exactly
 when ``u = (y_d^(r) - C A^r x) / (C A^(r-1) B)``: the plant's zero dynamics driven by the
 reference (the causal inverse). A zero of the plant in the right half plane makes that
-input grow like ``exp(z t)`` even for a constant command: R-50's theta has a zero at
-+0.0139 rad/s, so holding theta exactly for 120 s needs about 0.55 rad of cyclic per degree,
-while its DC gain alone would allow 2.7 deg within the 0.35 rad limit. A hold is
-*feasible* when this input stays within the actuator's magnitude and rate limits over the
-hold; :func:`hold_limits` gives the largest such amplitude and the DC bound.
+input grow like ``exp(z t)`` even for a constant command: the committed helicopter
+design's output has a zero at +0.0139 rad/s, so holding it exactly for 120 s needs about
+0.55 rad of cyclic per degree, while its DC gain alone would allow 2.7 deg within the
+0.35 rad limit. A hold is *feasible* when this input stays within the actuator's magnitude
+and rate limits over the hold; :func:`hold_limits` gives the largest such amplitude and the DC
+bound.
 
 The input delay only shifts that input in time and is left out; the linearisation is at the
 origin with the plant's nominal parameters (a first-order sizing for a nonlinear plant).

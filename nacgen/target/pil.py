@@ -13,7 +13,7 @@ Why the target and the host need not agree to the bit: the step's only operation
 is not correctly rounded IEEE arithmetic is the C library's ``exp`` (``sqrt`` is
 correctly rounded on both sides). newlib's Cortex-M4F ``expf``/``exp`` (fdlibm) and
 glibc's differ by one unit in the last place on some arguments (a trace of every call
-during the prototyping of this module found the first on R-50 nominal at
+during the prototyping of this module found the first on the committed r = 3 design's nominal run at
 ``expf(-0.15067841)``: newlib 0.86012423, glibc 0.86012429, the nearest float), and the
 adaptive weights carry that bit to every later sample. The bound
 (:data:`PIL_BOUND`) is in float or double epsilons of each output's range over the
@@ -42,9 +42,10 @@ from nacgen.native.loader import REAL_DTYPES
 
 #: The target's outputs may differ from the host's by this many epsilons (of the
 #: precision) of each output's range over the run (eps * max |host value| of that
-#: entry). Measured on R-50 nominal on the Cortex-M4F: at most 1.7 (float) and 1.4
-#: (double); 0 on the Cortex-M7 and in the bit-exact mode. The module docstring says
-#: why it is not 0; ten times the measured leaves room for other scenarios.
+#: entry). Measured on the committed r = 3 design's nominal run on the Cortex-M4F: at
+#: most 1.7 (float) and 1.4 (double); 0 on the Cortex-M7 and in the bit-exact mode. The
+#: module docstring says why it is not 0; ten times the measured leaves room for other
+#: scenarios.
 PIL_BOUND = 16.0
 #: The outputs compared.
 OUTPUTS = ("delta_c", "diag", "state")

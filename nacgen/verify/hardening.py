@@ -45,7 +45,8 @@ SANITIZER_RUNTIMES = ("libasan.so", "libubsan.so")
 #: Text by which the sanitizers report an error on stderr.
 SANITIZER_MARKERS = ("runtime error", "AddressSanitizer", "UndefinedBehaviorSanitizer",
                      "LeakSanitizer")
-#: Functions of the heap, forbidden in generated code.
+
+
 @dataclass(frozen=True)
 class DesignSources:
     """The generated C of one design.
