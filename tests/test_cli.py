@@ -9,6 +9,8 @@ import shutil
 
 import pytest
 
+from nacgen import pipeline
+from nacgen.errors import NacgenError
 from tests.helpers import R50, assert_one_line_error, run_cli, run_cli_process, write_design
 
 
@@ -19,11 +21,17 @@ def test_entry_point_runs_in_a_process(fresh):
     assert json.loads(proc.stdout)["steps"] == 50
 
 
-@pytest.mark.parametrize("name", ["r50_pitch", "pendulum", "roll_rate"])
-def test_check_passes_on_committed_tree(name):
-    result = run_cli("check", R50.parent / f"{name}.toml")
+def test_check_passes_on_committed_tree():
+    """The command's success path (whether every design's files are current is
+    test_codegen.py::test_committed_files_are_current, with a diff)."""
+    result = run_cli("check", R50)
     assert result.returncode == 0, result.stderr
     assert "up to date" in result.stdout
+
+
+def test_an_unknown_backend_is_a_clear_error(r50):
+    with pytest.raises(NacgenError, match="unknown backend 'fast'"):
+        pipeline.backend(r50, "fast")
 
 
 def test_check_fails_naming_altered_file(r50, fresh, tmp_path):
