@@ -152,10 +152,11 @@ def test_plot_and_demo_into_an_unwritable_place(fresh, tmp_path):
 
 
 def test_disk_full_in_the_build_folder_is_reported(fresh, tmp_path, monkeypatch):
-    """A compiler that runs out of space: its message, not a FileNotFoundError."""
+    """A compiler that runs out of space: its cause, not collect2's generic line nor a
+    FileNotFoundError (the output of GCC's link on a full tmpfs)."""
     fake = tmp_path / "cc"
-    fake.write_text("#!/bin/sh\necho 'fatal error: cannot write: No space left on device' >&2\n"
-                    "exit 1\n")
+    fake.write_text("#!/bin/sh\necho '/usr/bin/ld: final link failed: No space left on device'"
+                    " >&2\necho 'collect2: error: ld returned 1 exit status' >&2\nexit 1\n")
     fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
     monkeypatch.setenv("CC", str(fake))
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path / "cache"))

@@ -53,11 +53,19 @@ def available_compilers(names: Sequence[str] = ("gcc", "clang")) -> tuple[str, .
     return tuple(n for n in names if shutil.which(n) is not None)
 
 
+#: Causes outside the code that a tool reports in a line of its own (the linker's "final
+#: link failed: No space left on device" comes before collect2's generic "error:" line).
+SYSTEM_CAUSES = ("No space left on device", "Disk quota exceeded", "Read-only file system",
+                 "Permission denied", "Cannot allocate memory")
+
+
 def first_line(text: str, prefer: str = "error:") -> str:
-    """The first line of ``text`` containing ``prefer``, else its first non-empty line."""
+    """The first line of ``text`` naming a system cause (:data:`SYSTEM_CAUSES`), else the
+    first containing ``prefer``, else its first non-empty line."""
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    system = [ln for ln in lines if any(cause in ln for cause in SYSTEM_CAUSES)]
     preferred = [ln for ln in lines if prefer in ln]
-    return (preferred or lines or [""])[0]
+    return (system or preferred or lines or [""])[0]
 
 
 def run_checked(cmd: Sequence[str], what: str, env: dict[str, str] | None = None,
