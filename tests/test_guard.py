@@ -12,12 +12,20 @@ re-initialised from y and the safe command is output (bit 16).
 import math
 import struct
 
+import casadi as ca
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nacgen.controller.guard import COMMAND_BOUND, INPUT_BOUND, INTEGRITY_SLACK, PARAM_BOUND
+from nacgen.controller.guard import (
+    COMMAND_BOUND,
+    INPUT_BOUND,
+    INTEGRITY_SLACK,
+    PARAM_BOUND,
+    STATE_BOUND,
+    update_ok,
+)
 from nacgen.controller.status import Status
 from nacgen.controller.step import DIAGNOSTICS
 
@@ -215,3 +223,19 @@ def test_garbage_states_give_finite_bounded_outputs(r50, compiled, data):
         assert _bits(state_next) == _bits(state)
     else:
         assert np.all(np.isfinite(state_next)) and abs(delta_c) <= COMMAND_BOUND
+
+
+def test_the_update_bounds_hold_at_their_edge():
+    """update_ok: a next state of 1-norm exactly STATE_BOUND and a command of exactly
+    COMMAND_BOUND pass; one ulp beyond, NaN or inf does not (``<=``, not ``<``)."""
+    x, u = ca.SX.sym("x", 3), ca.SX.sym("u")
+    ok = ca.Function("update_ok", [x, u], [update_ok(x, u)])
+    beyond_state, beyond_command = (np.nextafter(b, np.inf) for b in (STATE_BOUND, COMMAND_BOUND))
+    half = STATE_BOUND / 2
+    assert float(ok([half, -half, 0.0], COMMAND_BOUND)) == 1.0
+    assert float(ok([half, -half, 0.0], -COMMAND_BOUND)) == 1.0
+    assert float(ok([beyond_state, 0.0, 0.0], 0.0)) == 0.0
+    assert float(ok([0.0, 0.0, 0.0], beyond_command)) == 0.0
+    for bad in (math.nan, math.inf):
+        assert float(ok([bad, 0.0, 0.0], 0.0)) == 0.0
+        assert float(ok([0.0, 0.0, 0.0], bad)) == 0.0
