@@ -3,10 +3,12 @@ own (r = 2, only the roll angle measured, output in radians), generation into a 
 outside the repository, simulate, validate, a gain overridden with ``--set``; the results,
 the units in summary.md and the figures' labels are the plant's own."""
 
+import dataclasses
 import json
 import math
 import re
 
+import numpy as np
 import pytest
 
 from nacgen import pipeline
@@ -159,3 +161,21 @@ def test_the_run_starts_from_the_scenarios_plant_state(user_project):
     history, = pipeline.c_runner(design).run([design.scenario("nominal")])
     assert history.y[0] == 0.2  # phi(0) = 0.2 rad
     assert history.diagnostic("y_rm")[0] == 0.2  # the controller starts at rest there
+
+
+def test_a_run_that_blows_up_keeps_its_axes_readable(user_project):
+    """A diverging run (y to 1e300) is drawn on +-100x the command's span, and says so."""
+    _, design_path = user_project
+    run_cli("generate", design_path)
+    design = pipeline.prepare(design_path)
+    history, = pipeline.c_runner(design).run([design.scenario("nominal")])
+    blown = dataclasses.replace(history, y=history.y * np.geomspace(1.0, 1e300, history.y.size))
+    figure = plot.runs_figure({"NN on": blown}, design.output, design.plant.input_signal)
+    top = figure.axes[0].get_ylim()[1]
+    span = np.max(np.abs(design.output.shown(history.y_c)))
+    assert top == pytest.approx(plot.READABLE * span)
+    assert any(t.startswith("clipped: |y| reaches") for t in plot.figure_texts(figure))
+    plot.close(figure)
+    calm = plot.runs_figure({"NN on": history}, design.output, design.plant.input_signal)
+    assert not any("clipped" in t for t in plot.figure_texts(calm))
+    plot.close(calm)

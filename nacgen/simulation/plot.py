@@ -36,6 +36,25 @@ def _finite(x: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(x), x, np.nan)
 
 
+#: An axis shows at most this many times its reference span (the command's, the applied
+#: input's); a run that blows up beyond it is clipped and says how far it went.
+READABLE = 100.0
+
+
+def _keep_readable(ax, reference: np.ndarray, values: list[np.ndarray], what: str) -> None:
+    """Limit ``ax`` to +-READABLE x max|reference| when ``values`` go beyond it, and say so
+    (a diverging run would otherwise stretch the axis to 1e300 and flatten every curve)."""
+    ref = np.asarray(reference, dtype=float)
+    span = float(np.max(np.abs(ref[np.isfinite(ref)]), initial=0.0)) or 1.0
+    data = np.concatenate([np.asarray(v, dtype=float).ravel() for v in values])
+    data = data[np.isfinite(data)]
+    peak = float(np.max(np.abs(data), initial=0.0))
+    if peak > READABLE * span:
+        ax.set_ylim(-READABLE * span, READABLE * span)
+        ax.annotate(f"clipped: |{what}| reaches {peak:.3g}", (0.01, 0.05),
+                    xycoords="axes fraction", fontsize=8, color="firebrick")
+
+
 def _first_non_finite(h: History) -> float | None:
     bad = ~(np.isfinite(h.y) & np.isfinite(h.delta_c) & np.all(np.isfinite(h.diag), axis=1))
     return float(h.t[np.argmax(bad)]) if bad.any() else None
@@ -114,6 +133,13 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
                              xycoords=("data", "axes fraction"), color=color, fontsize=8)
     first = next(iter(runs.values()))
     axes[0].plot(first.t, _finite(output.shown(first.y_c)), color="k", lw=0.8, label="y_c")
+    command = output.shown(first.y_c)
+    _keep_readable(axes[0], command, [output.shown(h.y) for h in runs.values()], "y")
+    _keep_readable(axes[1], command, [output.shown(h.diagnostic("y_rm") - h.y)
+                                      for h in runs.values()], "error")
+    applied = np.concatenate([input_.shown(h.delta_applied) for h in runs.values()])
+    _keep_readable(axes[2], applied, [input_.shown(h.delta_c) for h in runs.values()],
+                   input_.name)
     axes[0].set_ylabel(output.label)
     axes[1].set_ylabel(f"error, {output.unit}" if output.unit else "error")
     axes[2].set_ylabel(input_.label)
