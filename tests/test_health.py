@@ -1,5 +1,6 @@
 """Health: a run that did nothing cannot read as perfect; y_ideal is the unhedged reference."""
 
+import json
 from dataclasses import replace
 
 import control as ct
@@ -8,7 +9,7 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.simulation.health import ideal_response
-from tests.helpers import run_cli
+from tests.helpers import run_cli, run_cli_process
 
 
 def test_y_ideal_is_the_reference_model_simulated_by_python_control(r50):
@@ -61,3 +62,14 @@ def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed(fresh):
     assert len(result.stderr.strip().splitlines()) == 1
     assert run_cli("simulate", design, "--scenario", "limits-unhedged", "--json", *faster,
                    "--allow-unhealthy").returncode == 0
+
+
+def test_a_run_that_overflows_is_strict_json_and_one_line(fresh):
+    """An absurd true plant (M_q 1000x): exit 1, null for the non-finite numbers, and one
+    line on stderr (no numpy overflow warning above it)."""
+    result = run_cli_process("simulate", fresh.design_file("r50_pitch"), "--set", "M_q=1e3",
+                             "--json")  # a process: numpy's warnings reach its stderr
+    assert result.returncode == 1
+    summary = json.loads(result.stdout, parse_constant=lambda c: pytest.fail(c))
+    assert summary["rms_error"] is None and summary["finite"] is False
+    assert len(result.stderr.strip().splitlines()) == 1, result.stderr

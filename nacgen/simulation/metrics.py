@@ -13,7 +13,10 @@ from nacgen.simulation.history import History
 
 
 def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(x ** 2)))
+    """rms of ``x``; inf or NaN for a run that overflowed, without numpy's warning (the run's
+    ``finite``/``healthy`` say it, in one line)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return float(np.sqrt(np.mean(x ** 2)))
 
 
 #: The output is on the wrong side of a non-zero command when beyond zero by this share of it.
