@@ -31,7 +31,8 @@ from nacgen.simulation.scenarios import Scenario
 
 COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_ideal_error",
            "rms_ideal_error_window", "rms_command_error", "late_early_ratio", "wrong_side_s",
-           "max_abs_delta_c", "max_abs_W", "max_abs_V", "time_at_weight_bound_s", "healthy",
+           "lost_reference", "max_abs_delta_c", "max_abs_W", "max_abs_V",
+           "time_at_weight_bound_s", "healthy",
            "count_input_rejected", "count_update_rejected", "count_actuator_limited",
            "count_inversion_fallback", "count_state_reset")
 #: Columns in the output's unit shown.

@@ -9,6 +9,8 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.simulation.health import ideal_response
+from nacgen.simulation.metrics import lost_reference
+from nacgen.simulation.scenarios import Scale
 from tests.helpers import run_cli, run_cli_process
 
 
@@ -73,3 +75,22 @@ def test_a_run_that_overflows_is_strict_json_and_one_line(fresh):
     summary = json.loads(result.stdout, parse_constant=lambda c: pytest.fail(c))
     assert summary["rms_error"] is None and summary["finite"] is False
     assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_lost_reference_flags_a_run_far_from_its_reference():
+    y_c = np.array([0.0, 1.0, 1.0, 1.0])
+    assert not lost_reference(np.array([0.0, 1.0, 2.0, -1.0]), y_c)  # at most 2x the peak
+    assert lost_reference(np.array([0.0, 1.0, 2.5, 0.0]), y_c)
+    assert not lost_reference(np.array([0.0, 5.0, 5.0, 5.0]), np.zeros(4))  # no command
+    assert not lost_reference(np.array([0.0, np.nan, 5.0, 5.0]), y_c)  # `finite` says it
+
+
+def test_the_saturated_oscillation_of_a_healthy_run_is_flagged(r50, r50_drivers):
+    """R-50 with a true M_q at 0.72x and M_delta at 1.18x, 0.058 s of delay, a slow servo:
+    the Monte Carlo run 5618 kind, healthy by the verdict, +-30 deg through the actuator."""
+    scenario = replace(r50.scenario("nominal"), plant_params={"M_q": Scale(0.7228),
+                                                              "M_delta": Scale(1.178)},
+                       input_delay=0.05767, actuator_bandwidth=44.82)
+    (_, summary), (_, nominal) = pipeline.simulate_many(
+        r50, [scenario, r50.scenario("nominal")], r50_drivers)
+    assert summary["lost_reference"] and not nominal["lost_reference"]

@@ -117,6 +117,10 @@ def markdown(summary: dict[str, Any], design: str, out: str, figures: Sequence[s
              f"- {100 * ci['confidence']:.0f} % Clopper-Pearson interval of the healthy "
              f"fraction: [{ci['lower']:.4f}, {ci['upper']:.4f}]",
              *(f"- {line}" for line in summary["model"]), ""]
+    flags = {k: v for k, v in summary["flag_fractions"].items() if k != "finite"}
+    if flags:
+        lines += ["Flags (share of the runs): " + "; ".join(
+            f"{k} {100 * v:.2f} %" for k, v in flags.items()), ""]
     if summary["unhealthy_reasons"]:
         lines += ["Unhealthy reasons (runs): " + "; ".join(
             f"{k} ({v})" for k, v in summary["unhealthy_reasons"].items()), ""]

@@ -21,6 +21,9 @@ def _rms(x: np.ndarray) -> float:
 
 #: The output is on the wrong side of a non-zero command when beyond zero by this share of it.
 WRONG_SIDE = 0.1
+#: A run has lost its reference when max |y_ideal - y| exceeds this many times the
+#: command's peak |y_c|: on the wrong side of zero, or oscillating wider than the command.
+LOST_FACTOR = 2.0
 #: Runs at least twice this long report ``late_early_ratio`` over their first and last such span.
 DRIFT_SPAN = 100.0
 
@@ -30,6 +33,16 @@ def wrong_side_s(y: np.ndarray, y_c: np.ndarray, dt: float) -> float:
     :data:`WRONG_SIDE` of the command (an infeasible hold must never do that)."""
     wrong = (y_c != 0) & (np.sign(y_c) * y < -WRONG_SIDE * np.abs(y_c))
     return float(np.count_nonzero(wrong)) * dt
+
+
+def lost_reference(e_ideal: np.ndarray, y_c: np.ndarray) -> bool:
+    """Whether ``max |y_ideal - y|`` exceeds :data:`LOST_FACTOR` times ``max |y_c|`` (False
+    without a command, and for a non-finite run, which ``finite`` reports). A flag, not a
+    reason of ``healthy``: a saturated oscillation that never trips the guard or pins the
+    weights shows here."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        peak, worst = float(np.max(np.abs(y_c))), float(np.max(np.abs(e_ideal)))
+    return bool(peak > 0 and worst > LOST_FACTOR * peak)
 
 
 def drift_metrics(e_ideal: np.ndarray, dt: float, window: float) -> dict:
@@ -60,8 +73,8 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
     ``reasons``; ``wrong_side_s`` (:func:`wrong_side_s`), and of :func:`drift_metrics`
     ``rms_ideal_error_window`` over the scenario's last ``window`` s and ``late_early_ratio``.
-    ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``.
-    The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``; ``lost_reference``
+    (:func:`lost_reference`). The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
     ``y_ideal`` may pass the ideal response already computed (by
     :func:`~nacgen.simulation.health.ideal_responses` for a batch: the same numbers).
     """
@@ -86,6 +99,7 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
         "rms_ideal_error_window": None if windowed is None else output.shown(windowed),
         "late_early_ratio": drift["late_early_ratio"],
         "wrong_side_s": wrong_side_s(history.y, history.y_c, dt),
+        "lost_reference": lost_reference(e_ideal, history.y_c),
         "unit": output.unit,
         "max_abs_delta_c": float(np.max(np.abs(history.delta_c))),
         "max_abs_W": history.max_abs_w,
