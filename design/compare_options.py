@@ -14,6 +14,7 @@ import argparse
 from pathlib import Path
 
 from nacgen import pipeline
+from nacgen.design.spec import EXTENSION_DEFAULTS
 from nacgen.tune.evaluate import Candidate
 from nacgen.tune.objective import normalisers
 from nacgen.tune.parallel import evaluator
@@ -39,9 +40,7 @@ def variant(spec, changes: dict):
         section, _, name = key.partition(".")
         current = getattr(getattr(spec, section), name)
         if isinstance(value, (bool, str)) and current == value:
-            default = {"compensator.integral": False, "adaptation.projection": "norm",
-                       "actuator.hedge": "full"}[key]
-            value, off = default, True
+            value, off = EXTENSION_DEFAULTS[(section, name)], True
         spec = set_value(spec, key, value)
     return with_sizes(spec), off
 

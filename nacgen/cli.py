@@ -373,7 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = with_design("simulate", "run one closed-loop scenario")
     p.add_argument("--scenario", help="a scenario of the design's library (default: nominal)")
-    p.add_argument("--backend", default="compiled", choices=("compiled", "symbolic"))
+    p.add_argument("--backend", default="compiled", choices=pipeline.BACKENDS)
     p.add_argument("--no-nn", action="store_true", help="switch the network off")
     p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -38,7 +38,8 @@ from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
-from nacgen.native.backends import CompiledStep, make_backend
+from nacgen.native.backends import BACKENDS as BACKENDS  # noqa: F401  (the CLI's choices)
+from nacgen.native.backends import CompiledStep, check_kind, make_backend
 from nacgen.native.drivers import CompiledDrivers
 from nacgen.plant import checks as plant_checks
 from nacgen.plant.checks import InputMap
@@ -301,8 +302,7 @@ def backend(prepared: PreparedDesign, kind: BackendKind = "compiled",
     GenerationError
         (compiled) The generated files are missing or stale.
     """
-    if kind not in ("compiled", "symbolic"):
-        raise NacgenError(f"unknown backend {kind!r} (compiled or symbolic)")
+    check_kind(kind)  # before the staleness check: an unknown kind is the error
     out = Path(out_dir or generated_dir(prepared))
     precision = precision or prepared.precision
     if kind == "compiled":

@@ -15,7 +15,7 @@ from nacgen import pipeline
 from nacgen.controller import network
 from nacgen.controller.step import DIAGNOSTICS
 from nacgen.design import linear
-from nacgen.design.spec import load_design, structural_dict
+from nacgen.design.spec import EXTENSION_DEFAULTS, load_design, structural_dict
 from nacgen.errors import DesignFileError
 from tests.helpers import (
     DESIGNS,
@@ -33,9 +33,9 @@ def extended(request):
     return variant(f"{request.param}-extensions")
 
 
-#: The design-file keys of the extensions (docs/extensions.md).
-EXTENSION_KEYS = ("integral", "filter_time_constant", "projection", "projection_tolerance",
-                  "hedge")
+#: The design-file keys of the extensions (docs/extensions.md), the tolerance of the smooth
+#: projection with them.
+EXTENSION_KEYS = (*(key for _, key in EXTENSION_DEFAULTS), "projection_tolerance")
 
 
 def test_defaults_are_the_paper_and_leave_the_record_unchanged(design, tmp_path):

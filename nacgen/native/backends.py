@@ -162,6 +162,10 @@ def load_compiled(function: ca.Function, generated_dir: str | Path,
                      record_fingerprint(generated_dir))
 
 
+#: The kinds of controller backend.
+BACKENDS = ("compiled", "symbolic")
+
+
 def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
                  generated_dir: str | Path, precision: str = "double"):
     """``"compiled"`` (of the generated C's ``precision``) or ``"symbolic"`` backend.
@@ -171,8 +175,19 @@ def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
     NacgenError
         An unknown kind.
     """
-    if kind == "symbolic":
+    if check_kind(kind) == "symbolic":
         return SymbolicStep(function)
-    if kind == "compiled":
-        return load_compiled(function, generated_dir, precision)
-    raise NacgenError(f"unknown backend {kind!r} (compiled or symbolic)")
+    return load_compiled(function, generated_dir, precision)
+
+
+def check_kind(kind: str) -> str:
+    """``kind`` when it is one of :data:`BACKENDS`.
+
+    Raises
+    ------
+    NacgenError
+        An unknown kind.
+    """
+    if kind not in BACKENDS:
+        raise NacgenError(f"unknown backend {kind!r} ({' or '.join(BACKENDS)})")
+    return kind
