@@ -24,7 +24,7 @@ from nacgen import pipeline
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
 from nacgen.tune.evaluate import Candidate, evaluate
-from nacgen.tune.objective import FAILED, Evaluation, excluded, normalisers
+from nacgen.tune.objective import FAILED, Evaluation, matches, normalisers
 from nacgen.tune.output import table, tuned_text, write_tuned
 from nacgen.tune.parallel import evaluator
 from nacgen.tune.search import search
@@ -101,7 +101,7 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     prepared = pipeline.prepare(design)
     source = str(design.resolve())
     unmatched = [p for p in prepared.spec.tune.targets
-                 if not any(excluded(name, (p,)) for name in prepared.scenarios)]
+                 if not any(matches(name, (p,)) for name in prepared.scenarios)]
     if unmatched:
         raise NacgenError(f"{design}: tune.targets {', '.join(map(repr, unmatched))} match no "
                           f"scenario (the library: {', '.join(prepared.scenarios)})")

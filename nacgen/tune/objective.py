@@ -59,7 +59,7 @@ class Evaluation:
     errors: dict = field(default_factory=dict)  # scenario -> the error scored (network on)
 
 
-def excluded(name: str, patterns) -> bool:
+def matches(name: str, patterns) -> bool:
     """Whether scenario ``name`` matches one of ``patterns`` (shell-style, ``*`` a prefix)."""
     return any(fnmatch.fnmatchcase(name, p) for p in patterns)
 
@@ -91,7 +91,7 @@ def normalisers(scenarios: dict[str, Scenario], errors: dict[str, float], target
     matches), else ``errors`` (the starting design's error: "no worse than the start")."""
     out = {}
     for name in scenarios:
-        match = next((v for p, v in targets.items() if fnmatch.fnmatchcase(name, p)), None)
+        match = next((v for p, v in targets.items() if matches(name, (p,))), None)
         out[name] = float(match) if match is not None else errors.get(name, 1.0)
     return out
 
@@ -122,7 +122,7 @@ def score(scenarios: dict[str, Scenario], rows: list[dict], tune, norms: dict | 
                                          - RATE_SHARE)
         if row["late_early_ratio"] is not None:
             terms["drift"] += max(0.0, row["late_early_ratio"] - DRIFT_RATIO)
-        if excluded(name, tune.exclude) or not s.expect_healthy:
+        if matches(name, tune.exclude) or not s.expect_healthy:
             continue
         relative = errors[name] / max(norms[name], 1e-12)
         if worst is None or relative > terms["tracking"]:
