@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
+from nacgen.simulation import plot
 from nacgen.simulation.health import ideal_response
 from nacgen.simulation.metrics import lost_reference
 from nacgen.simulation.scenarios import Scale
@@ -94,3 +95,20 @@ def test_the_saturated_oscillation_of_a_healthy_run_is_flagged(r50, r50_drivers)
     (_, summary), (_, nominal) = pipeline.simulate_many(
         r50, [scenario, r50.scenario("nominal")], r50_drivers)
     assert summary["lost_reference"] and not nominal["lost_reference"]
+
+
+def test_the_summary_figure_shows_the_ideal_error_and_marks_unhealthy_runs(r50):
+    """A dead run whose hedged error is 0 shows its ideal error, hatched as unhealthy."""
+    rows = [{"scenario": "nominal", "nn": True, "rms_error": 0.0, "rms_ideal_error": 6.7,
+             "healthy": False},
+            {"scenario": "nominal", "nn": False, "rms_error": 4.0, "rms_ideal_error": 4.0,
+             "healthy": True}]
+    figure = plot.summary_figure(rows, r50.output)
+    ax = figure.axes[0]
+    heights = sorted(p.get_height() for p in ax.patches if np.isfinite(p.get_height()))
+    assert heights == [4.0, 6.7]
+    hatched = [p.get_height() for p in ax.patches if p.get_hatch() == "//"]
+    assert hatched[0] == 6.7
+    texts = plot.figure_texts(figure)
+    assert "rms(y_ideal - theta), deg" in texts and "unhealthy" in texts
+    plot.close(figure)

@@ -156,9 +156,17 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
 
 
 def render_summary(rows: list[dict], output: Signal, title: str = "") -> bytes:
-    """PNG bar chart of rms(y_rm - y) per scenario: NN on vs off (log scale), non-finite marked."""
+    """PNG of :func:`summary_figure`."""
+    return _png(summary_figure(rows, output, title))
+
+
+def summary_figure(rows: list[dict], output: Signal, title: str = ""):
+    """Bar chart of rms(y_ideal - y) per scenario, NN on vs off (log scale): the error
+    against the unhedged reference, which a hedge that moves the reference, a rejected step
+    or a saturated output cannot hide; unhealthy runs hatched, non-finite ones marked."""
     names = list(dict.fromkeys(r["scenario"] for r in rows))
-    value = {(r["scenario"], r["nn"]): r["rms_error"] for r in rows}
+    value = {(r["scenario"], r["nn"]): r["rms_ideal_error"] for r in rows}
+    healthy = {(r["scenario"], r["nn"]): r.get("healthy", True) for r in rows}
     x = np.arange(len(names))
     fig, ax = plt.subplots(figsize=(10, 4.5))
     finite_values = [v for v in value.values() if v is not None and np.isfinite(v) and v > 0]
@@ -166,19 +174,26 @@ def render_summary(rows: list[dict], output: Signal, title: str = "") -> bytes:
     for offset, nn, label in ((-0.2, True, "NN on"), (0.2, False, "NN off")):
         heights = [value.get((n, nn)) for n in names]
         shown = [h if h is not None and np.isfinite(h) else np.nan for h in heights]
-        ax.bar(x + offset, shown, width=0.4, label=label)
+        bars = ax.bar(x + offset, shown, width=0.4, label=label)
+        for bar, n in zip(bars, names, strict=True):
+            if not healthy.get((n, nn), True):
+                bar.set_hatch("//")
+                bar.set_edgecolor("firebrick")
         for xi, h in zip(x, heights, strict=True):
             if h is not None and not np.isfinite(h):
                 ax.annotate("non-finite", (xi + offset, top), ha="center", fontsize=7,
                             rotation=90, color="red")
+    if not all(healthy.values()):
+        ax.bar([np.nan], [np.nan], color="white", edgecolor="firebrick", hatch="//",
+               label="unhealthy")
     ax.set_xticks(x, names, rotation=30, ha="right")
     if finite_values:
         ax.set_yscale("log")
     unit = f", {output.unit}" if output.unit else ""
-    ax.set_ylabel(f"rms(y_rm - {output.name}){unit}")
+    ax.set_ylabel(f"rms(y_ideal - {output.name}){unit}")
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend()
     if title:
         ax.set_title(title)
     fig.tight_layout()
-    return _png(fig)
+    return fig
