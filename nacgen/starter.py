@@ -127,6 +127,13 @@ rate_limit = 100.0
 [inversion]         # Newton iterations when the model is not affine in u
 newton_iterations = 8
 tolerance = 1e-9
+
+# What `nacgen montecarlo` samples (design/README.md, "Monte Carlo"); name your plant's
+# physical parameters under [uncertainty.plant] once plant() declares them.
+[uncertainty]
+scenario = "nominal"
+input_delay = {{ uniform = [0.01, 0.03] }}     # s around the plant's 0.02
+noise_y = {{ uniform = [0.0, 0.01] }}          # in y's model unit
 '''
 
 

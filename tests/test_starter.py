@@ -24,6 +24,11 @@ def test_new_design_runs_through_every_command(tmp_path):
     out = tmp_path / "validation"
     assert run("validate", design, "--out", out, "--duration", "2").returncode == 0
     assert (out / "summary.json").is_file()
+    campaign = tmp_path / "campaign"  # the starter's [uncertainty], in this process
+    proc = run("montecarlo", design, "--runs", "20", "--inline", "--quiet", "--json",
+               "--out", campaign)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["runs"] == 20 and (campaign / "runs.csv").is_file()
 
 
 def test_new_refuses_to_overwrite(tmp_path):
