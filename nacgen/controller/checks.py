@@ -10,16 +10,13 @@ from nacgen.controller.guard import parameter_violation
 from nacgen.controller.inversion import is_affine
 from nacgen.controller.status import UNHEALTHY, Status
 from nacgen.controller.step import STATUS_INDEX, ControllerStep
+from nacgen.design import runtime_parameters
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
 #: Where each base runtime parameter's default comes from in the design file.
-DESIGN_KEYS = {"gamma_v": "adaptation.gamma_v", "gamma_w": "adaptation.gamma_w",
-               "k": "adaptation.k", "v_norm_bound": "adaptation.v_norm_bound",
-               "w_norm_bound": "adaptation.w_norm_bound",
-               "magnitude_limit": "actuator.magnitude_limit",
-               "rate_limit": "actuator.rate_limit"}
+DESIGN_KEYS = runtime_parameters.design_keys()
 
 
 def check_defaults(step: ControllerStep) -> None:

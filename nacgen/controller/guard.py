@@ -21,6 +21,7 @@ import math
 import casadi as ca
 
 from nacgen.controller.status import Status
+from nacgen.design import runtime_parameters
 
 #: Inputs y, ybar, y_c beyond this magnitude are rejected by the guard.
 INPUT_BOUND = 1e6
@@ -35,12 +36,12 @@ COMMAND_BOUND = 1e12
 #: slack lets a bound be lowered at run time without a reset).
 INTEGRITY_SLACK = 2.0
 
-#: Runtime flags, which must lie in [0, 1].
-FLAGS = ("nn_enabled", "hedging_enabled")
+#: Runtime flags, which must lie in [0, 1] (:mod:`nacgen.design.runtime_parameters`).
+FLAGS = runtime_parameters.with_rule("flag")
 #: Runtime gains, which must be >= 0.
-GAINS = ("gamma_v", "gamma_w", "k")
+GAINS = runtime_parameters.with_rule("gain")
 #: Runtime limits and bounds, which must be > 0.
-LIMITS = ("magnitude_limit", "rate_limit", "v_norm_bound", "w_norm_bound")
+LIMITS = runtime_parameters.with_rule("limit")
 
 
 def all_within(x: ca.SX, bound: float) -> ca.SX:

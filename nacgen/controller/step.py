@@ -54,6 +54,7 @@ import numpy as np
 
 from nacgen.controller import guard, inversion, linear_parts, network
 from nacgen.controller.layout import Layout
+from nacgen.design import runtime_parameters
 from nacgen.design.linear import LinearDesign, canonical
 from nacgen.design.spec import LIMITS, DesignSpec
 from nacgen.errors import DesignCheckError
@@ -62,9 +63,9 @@ from nacgen.plant.model import ApproximateModel
 #: Options of the step's Function: common-subexpression elimination (the same values,
 #: computed once; 4036 -> 3587 operations on the committed r = 3 design).
 FUNCTION_OPTIONS = {"cse": True}
-#: Runtime parameters besides the model's own estimates, in order.
-BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
-               "w_norm_bound", "magnitude_limit", "rate_limit")
+#: Runtime parameters besides the model's own estimates, in order
+#: (:mod:`nacgen.design.runtime_parameters`).
+BASE_PARAMS = runtime_parameters.NAMES
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
                "status")
@@ -291,12 +292,5 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
 
 def default_params(spec: DesignSpec, model: ApproximateModel, layout: Layout) -> np.ndarray:
     """The runtime parameters' defaults: the design file's values and the model's nominal."""
-    return layout.join({
-        "nn_enabled": 1.0, "hedging_enabled": 1.0,
-        "gamma_v": spec.adaptation.gamma_v, "gamma_w": spec.adaptation.gamma_w,
-        "k": spec.adaptation.k, "v_norm_bound": spec.adaptation.v_norm_bound,
-        "w_norm_bound": spec.adaptation.w_norm_bound,
-        "magnitude_limit": spec.actuator.magnitude_limit,
-        "rate_limit": spec.actuator.rate_limit,
-        **dict(zip(model.parameter_names, model.parameter_nominal, strict=True)),
-    })
+    return layout.join({**runtime_parameters.defaults(spec),
+                        **dict(zip(model.parameter_names, model.parameter_nominal, strict=True))})

@@ -18,6 +18,7 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from nacgen.design import runtime_parameters
 from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError
 
@@ -432,10 +433,8 @@ def _validate_operation(op: OperationSpec, need) -> None:
 
 
 #: Keys of the design file that only set defaults of runtime parameters: the generated
-#: code does not depend on them (section -> keys; None for the whole section).
-RUNTIME_KEYS: dict[str, tuple[str, ...] | None] = {
-    "adaptation": ("gamma_v", "gamma_w", "k", "v_norm_bound", "w_norm_bound"),
-    "actuator": ("magnitude_limit", "rate_limit")}
+#: code does not depend on them (section -> keys; :mod:`nacgen.design.runtime_parameters`).
+RUNTIME_KEYS: dict[str, tuple[str, ...]] = runtime_parameters.runtime_keys()
 #: The extensions (docs/extensions.md): left out of the record at their defaults, so
 #: that a design without them keeps the identity and code it had before they existed.
 EXTENSION_DEFAULTS = {
@@ -463,9 +462,9 @@ def structural_dict(spec: DesignSpec) -> dict:
     table.pop("tune", None)  # the tuner's search only
     table.pop("uncertainty", None)  # Monte Carlo campaigns only
     for section, keys in RUNTIME_KEYS.items():
-        for key in keys or ():
+        for key in keys:
             table[section].pop(key, None)
-        if keys is None or not table[section]:
+        if not table[section]:
             table.pop(section, None)
     if spec.adaptation.projection == "norm":  # the tolerance has no effect then
         table["adaptation"].pop("projection_tolerance", None)
