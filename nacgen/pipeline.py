@@ -38,6 +38,7 @@ from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
+from nacgen.margins.loop import critical_crossover
 from nacgen.native.backends import BACKENDS as BACKENDS  # noqa: F401  (the CLI's choices)
 from nacgen.native.backends import CompiledStep, check_kind, make_backend
 from nacgen.native.drivers import CompiledDrivers
@@ -47,10 +48,13 @@ from nacgen.plant.discrete import delay_substeps
 from nacgen.plant.model import ApproximateModel, Plant, Signal, relative_degree
 from nacgen.simulation.batch import CRunner
 from nacgen.simulation.closed_loop import PythonRunner
+from nacgen.simulation.feasibility import dc_reach
+from nacgen.simulation.health import Reach
 from nacgen.simulation.history import History
 from nacgen.simulation.metrics import metrics
-from nacgen.simulation.operation import operating_scenarios
+from nacgen.simulation.operation import Sizing, operating_scenarios, sizing
 from nacgen.simulation.scenarios import Scenario, get_scenario, library
+from nacgen.simulation.setup import run_setup
 
 #: Backends of the controller step: the generated C through ctypes, or CasADi's VM.
 BackendKind = Literal["compiled", "symbolic"]
@@ -73,6 +77,15 @@ class PreparedDesign:
     def scenario(self, name: str, nn: bool = True, duration: float | None = None) -> Scenario:
         """The design's scenario ``name`` (network off if ``nn`` is False)."""
         return get_scenario(self.scenarios, name, nn=nn, duration=duration)
+
+    @functools.cached_property
+    def reach(self) -> Reach:
+        """What the true plant can hold and how fast the reference settles (the latch-up
+        reason of a run's health, :func:`nacgen.simulation.health.latch_up`)."""
+        limits = {self.spec.actuator.magnitude_limit} | {
+            float(s.actuator[0]) for s in self.scenarios.values() if s.actuator is not None}
+        return Reach({m: dc_reach(self.plant, m) for m in sorted(limits)},
+                     self.linear.reference_model.settling_time)
 
     @property
     def precision(self) -> str:
@@ -187,8 +200,21 @@ def check_plant(spec: DesignSpec, plant: Plant) -> None:
                                f"n = {plant.n} (8)")
 
 
-def with_operation(spec: DesignSpec, plant: Plant, lin, scenarios: dict[str, Scenario]
-                   ) -> dict[str, Scenario]:
+def operation_sizing(design: PreparedDesign) -> Sizing:
+    """What the classes of operation are sized from (:func:`nacgen.simulation.operation.sizing`):
+    the true plant, the loop's critical crossover (the linear loop of the nominal run with the
+    network off, :func:`nacgen.margins.loop.critical_crossover`) and the nominal run's
+    unmodelled actuator."""
+    nominal = design.scenarios["nominal"]
+    run = run_setup(design.spec, design.plant, design.step, nominal)
+    actuator = ((run.actuator_bandwidth, run.actuator_damping) if run.actuator_bandwidth > 0
+                else None)
+    return sizing(design.spec, design.plant, design.linear.reference_model,
+                  critical_crossover(design, run), actuator)
+
+
+def with_operation(spec: DesignSpec, plant: Plant, lin, scenarios: dict[str, Scenario],
+                   size: Sizing | None = None) -> dict[str, Scenario]:
     """The library with the scenario classes of operation (:mod:`nacgen.simulation.operation`).
 
     Raises
@@ -196,7 +222,7 @@ def with_operation(spec: DesignSpec, plant: Plant, lin, scenarios: dict[str, Sce
     NacgenError
         A scenario of the library has the name of one of the classes.
     """
-    classes = operating_scenarios(spec, plant, lin.reference_model, scenarios["nominal"])
+    classes = operating_scenarios(spec, plant, lin.reference_model, scenarios["nominal"], size)
     clash = [s.name for s in classes if s.name in scenarios]
     if clash:
         raise NacgenError(f"scenario {clash[0]!r} of the library has the name of a scenario "
@@ -225,10 +251,11 @@ def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
     checks.check_first_sample(step, y0, plant.n_ybar)
     delay_substeps(plant.input_delay, spec.sample_time, spec.plant_substeps,
                    f"plant {plant.name!r}: input_delay")
-    scenarios = with_operation(spec, plant, lin,
-                               library(call_user(spec.scenarios, base, (list, tuple))))
+    own = library(call_user(spec.scenarios, base, (list, tuple)))
     output = plant.output_signal
-    return PreparedDesign(spec, plant, model, lin, step, source, scenarios, output, mapping)
+    design = PreparedDesign(spec, plant, model, lin, step, source, own, output, mapping)
+    return replace(design, scenarios=with_operation(spec, plant, lin, own,
+                                                    operation_sizing(design)))
 
 
 def prepare(path: str | Path) -> PreparedDesign:
@@ -393,7 +420,7 @@ def summarise(prepared: PreparedDesign, scenario: Scenario, runner_name: str,
     return {"scenario": scenario.name, "backend": runner_name, "nn": scenario.nn,
             "hedging": scenario.hedging,
             **metrics(history, prepared.output, prepared.linear.reference_model,
-                      scenario.window, y_ideal)}
+                      scenario.window, y_ideal, prepared.reach)}
 
 
 def run(prepared: PreparedDesign, runner, scenarios: list[Scenario]

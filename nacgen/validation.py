@@ -26,12 +26,13 @@ from pathlib import Path
 from nacgen import pipeline
 from nacgen.errors import NacgenWarning
 from nacgen.fileio import json_text, write_folder
+from nacgen.simulation.metrics import scored_error
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
 
 COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_ideal_error",
            "rms_ideal_error_window", "rms_command_error", "late_early_ratio", "wrong_side_s",
-           "lost_reference", "max_abs_delta_c", "max_abs_W", "max_abs_V",
+           "lost_reference", "network_worse", "max_abs_delta_c", "max_abs_W", "max_abs_V",
            "time_at_weight_bound_s", "healthy",
            "count_input_rejected", "count_update_rejected", "count_actuator_limited",
            "count_inversion_fallback", "count_state_reset")
@@ -94,6 +95,7 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
             rows.append(summary)
             label = "NN on" if scenario.nn else "NN off"
             histories.setdefault(scenario.name, {})[label] = history
+    judge_network(design.scenarios, rows)
     if design.precision != "double":
         double = pipeline.run(design, pipeline.c_runner(design, pipeline.fresh_drivers(
             design, "double")), plan)
@@ -115,6 +117,33 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
                                                                  else "")
     write_folder(out_dir, files)
     return rows
+
+
+#: A scenario's error with the network more than this share above the error without it
+#: makes the run with the network unhealthy (the network must never make things worse; a
+#: tenth leaves room for the noise of one run).
+NETWORK_WORSE = 0.10
+
+
+def judge_network(scenarios: dict[str, Scenario], rows: list[dict]) -> None:
+    """Mark each run with the network whose scored error
+    (:func:`~nacgen.simulation.metrics.scored_error`) is more than :data:`NETWORK_WORSE`
+    above the same scenario's run without it: ``network_worse`` True, a reason, unhealthy.
+    Rows without the network get ``network_worse`` False."""
+    off = {r["scenario"]: r for r in rows if not r["nn"]}
+    for row in rows:
+        row["network_worse"] = False
+        other = off.get(row["scenario"])
+        if not row["nn"] or other is None:
+            continue
+        scenario = scenarios[row["scenario"]]
+        on_error, off_error = scored_error(row, scenario), scored_error(other, scenario)
+        if on_error > (1.0 + NETWORK_WORSE) * off_error:
+            row["network_worse"] = True
+            row["healthy"] = False
+            row["reasons"] = [*row["reasons"], f"network worse than without it: "
+                              f"{on_error:.3g} against {off_error:.3g} "
+                              f"(more than {100 * NETWORK_WORSE:g} % above)"]
 
 
 #: The network makes a hedging-off nominal run "diverge" when its ideal error is this many

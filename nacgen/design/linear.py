@@ -106,6 +106,11 @@ class ReferenceModel:
     b: np.ndarray  # continuous B (r x 2), inputs [y_c, v_h]
     discrete: Discrete
 
+    @property
+    def settling_time(self) -> float:
+        """The 2 % settling time, s: ``4 / min |Re p|`` over the poles of (30)."""
+        return float(4.0 / np.min(-np.linalg.eigvals(self.a).real))
+
 
 @dataclass(frozen=True)
 class Compensator:

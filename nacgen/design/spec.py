@@ -189,6 +189,15 @@ class OperationSpec:
     random_dwell: tuple[float, ...] = (2.0, 8.0)  # s, each level held between these
     random_seed: int = 11
     delay: float = 0.0  # s: a true input delay near the margin; 0: none
+    recover_level: float = 0.0  # a command beyond reach; 0: twice the true DC limit
+    recover_hold: float = 60.0  # s it is held (the actuator saturated for long) ...
+    recover_after: float = 60.0  # s ... then the command returns within reach for this long
+    recover_window: float = 30.0  # s: the recover runs are scored over their last window
+    recover_fraction: float = 0.5  # the second return: this share of the trackable hold; 0 none
+    sine_duration: float = 100.0  # s of each sine class; 0: no sine classes
+    sine_fraction: float = 0.5  # of the output amplitude the actuator can drive at the frequency
+    sine_actuator_factor: float = 0.5  # sine-actuator at this many times the actuator bandwidth
+    exclude: tuple[str, ...] = ()  # classes left out, by name pattern ("hold-infeasible")
 
 
 @dataclass(frozen=True)
@@ -430,6 +439,14 @@ def _validate_operation(op: OperationSpec, need) -> None:
     need(len(op.random_dwell) == 2 and 0 < op.random_dwell[0] <= op.random_dwell[1],
          "operation.random_dwell: [shortest, longest] with 0 < shortest <= longest")
     need(op.delay >= 0, "operation.delay must be >= 0")
+    need(op.recover_level >= 0 and op.recover_hold > 0 and op.recover_after > 0
+         and 0 < op.recover_window <= op.recover_after,
+         "operation: recover_level must be >= 0, recover_hold and recover_after > 0, and "
+         "0 < recover_window <= recover_after")
+    need(0 <= op.recover_fraction <= 1, "operation.recover_fraction must be in [0, 1]")
+    need(op.sine_duration >= 0 and 0 < op.sine_fraction <= 1 and op.sine_actuator_factor > 0,
+         "operation: sine_duration must be >= 0, sine_fraction in (0, 1], "
+         "sine_actuator_factor > 0")
 
 
 #: Keys of the design file that only set defaults of runtime parameters: the generated

@@ -482,6 +482,18 @@ def is_exact(prepared) -> bool:
     return bool(linear and affine)
 
 
+def critical_crossover(prepared, run: RunSetup) -> float | None:
+    """The gain crossover of the linear loop of ``run`` (network off) with the smallest
+    delay margin, rad/s (:func:`phase_delay_margin`); None when |L| never crosses 1 or the
+    loop cannot be linearised."""
+    try:
+        k_y = feedback_part(controller_ss(prepared, run), 1 + prepared.plant.n_ybar)
+    except ValueError:
+        return None
+    _, wc, _ = phase_delay_margin(crossings(-ct.series(plant_ss(prepared, run), k_y)))
+    return float(wc) if math.isfinite(wc) else None
+
+
 def linear_margins(prepared, run: RunSetup) -> LinearMargins:
     """Gain, phase and delay margins of the linear loop of ``run`` (network off)."""
     controller = controller_ss(prepared, run)

@@ -65,7 +65,7 @@ class CRunner:
                     out.diag[j], out.norm("W_NORM")[j], out.norm("V_NORM")[j],
                     float(np.max(out.norm("W_MAX_ABS")[j])),
                     float(np.max(out.norm("V_MAX_ABS")[j])), wall, runs[i].w_bound,
-                    runs[i].v_bound)
+                    runs[i].v_bound, runs[i].magnitude_limit)
         return histories
 
     def settings(self, run: RunSetup) -> RunSettings | FloatRunSettings:

@@ -64,4 +64,5 @@ class PythonRunner:
         wall = time.perf_counter() - start
         return History(run.t, rows["y"], run.y_c, rows["delta_c"], rows["delta_applied"],
                        diags, rows["w"], rows["v"], float(np.max(rows["w_max"])),
-                       float(np.max(rows["v_max"])), wall, run.w_bound, run.v_bound)
+                       float(np.max(rows["v_max"])), wall, run.w_bound, run.v_bound,
+                       run.magnitude_limit)

@@ -17,8 +17,10 @@ origin with the plant's nominal parameters (a first-order sizing for a nonlinear
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
+import casadi as ca
 import control as ct
 import numpy as np
 
@@ -86,6 +88,106 @@ def tracking_input(plant: Plant, rm: ReferenceModel, t: np.ndarray) -> np.ndarra
     return np.asarray(response.outputs).ravel()
 
 
+def dc_gain(plant: Plant) -> float:
+    """``|G(0)|`` of the plant linearised at rest: the output per unit input held at steady
+    state (inf for a plant with an integrator, whose output a constant input does not hold)."""
+    a, b, c = plant.linearization()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control warns for a singular A
+        gain = abs(float(np.real(ct.dcgain(ct.ss(a, b, c, 0)))))
+    return gain if np.isfinite(gain) else float("inf")
+
+
+def frequency_gain(plant: Plant, omega: float, bandwidth: float = 0.0, damping: float = 0.7
+                   ) -> float:
+    """``|G(j omega)|`` of the plant linearised at rest, with an unmodelled second-order
+    actuator (unit DC gain, ``bandwidth`` rad/s, ``damping``) in series when bandwidth > 0."""
+    a, b, c = plant.linearization()
+    g = complex((c @ np.linalg.solve(1j * omega * np.eye(a.shape[0]) - a,
+                                     b.astype(complex)))[0, 0])
+    if bandwidth > 0:
+        g *= bandwidth ** 2 / (bandwidth ** 2 - omega ** 2 + 2j * damping * bandwidth * omega)
+    return abs(g)
+
+
+#: Output steps per linear DC limit of the steady-state continuation of :func:`dc_reach`.
+REACH_LEVELS = 20
+#: The continuation goes at most this many linear DC limits far.
+REACH_SPAN = 4.0
+#: Bisections of the last step, where the input leaves its limit or the branch ends.
+REACH_BISECTIONS = 10
+
+
+def _equilibrium_function(plant: Plant) -> ca.Function:
+    """``(z, y_target) -> (F, dF/dz)`` with ``z = [x; u]`` and ``F = [f(x, u); g(x) - y_target]``
+    at the nominal parameters: its roots are the true plant's steady states at that output."""
+    xdot, y, _ = plant.nominal()
+    z = ca.vertcat(plant.x, plant.u)
+    target = ca.SX.sym("y_target")
+    residual = ca.vertcat(xdot, y - target)
+    return ca.Function("equilibrium", [z, target], [residual, ca.jacobian(residual, z)])
+
+
+def _newton(fun: ca.Function, z: np.ndarray, target: float, iterations: int = 30
+            ) -> np.ndarray | None:
+    """A root of ``fun`` near ``z`` (None when Newton does not converge)."""
+    for _ in range(iterations):
+        residual, jac = (np.array(m, dtype=float) for m in fun(z, target))
+        if not np.all(np.isfinite(residual)):
+            return None
+        if np.max(np.abs(residual)) <= 1e-10 * (1.0 + abs(target)):
+            return z
+        try:
+            z = z - np.linalg.solve(jac, residual.ravel())
+        except np.linalg.LinAlgError:
+            return None
+    return None
+
+
+def _held(fun: ca.Function, z: np.ndarray, level: float, limit: float) -> np.ndarray | None:
+    """The steady state at output ``level`` continued from ``z``, if its input is in the limit."""
+    z_next = _newton(fun, z, level)
+    return z_next if z_next is not None and abs(z_next[-1]) <= limit else None
+
+
+def dc_reach(plant: Plant, magnitude_limit: float) -> float:
+    """The largest ``|y|`` the *true* plant holds at steady state with ``|u| <= magnitude_limit``,
+    in both directions from rest (the smaller of the two), in the output's model unit.
+
+    The steady states ``f(x, u) = 0`` with ``g(x) = y`` are followed from rest in output
+    steps of :data:`REACH_LEVELS` per linear DC limit (``|G(0)| magnitude_limit``,
+    :func:`dc_gain`), each by Newton from the last, until the input leaves the limit or no
+    steady state continues the branch (an output the plant cannot hold at any input: a
+    softening nonlinearity); that last step is bisected. The search stops at
+    :data:`REACH_SPAN` linear DC limits (a plant that holds more is credited that much).
+    A linear plant gives its linear DC limit; roll rate's quadratic damping a third of it.
+    A plant with an integrator holds any output: inf.
+    """
+    linear = dc_gain(plant) * magnitude_limit
+    if not np.isfinite(linear):
+        return float("inf")
+    fun = _equilibrium_function(plant)
+    step = linear / REACH_LEVELS
+    reach = []
+    for sign in (1.0, -1.0):
+        z, good, bad = np.zeros(plant.n + 1), 0.0, None
+        while good < REACH_SPAN * linear - step / 2:
+            z_next = _held(fun, z, sign * (good + step), magnitude_limit)
+            if z_next is None:
+                bad = good + step
+                break
+            z, good = z_next, good + step
+        for _ in range(REACH_BISECTIONS if bad is not None else 0):
+            mid = 0.5 * (good + bad)
+            z_mid = _held(fun, z, sign * mid, magnitude_limit)
+            if z_mid is None:
+                bad = mid
+            else:
+                z, good = z_mid, mid
+        reach.append(good)
+    return float(min(reach))
+
+
 def hold_limits(plant: Plant, rm: ReferenceModel, duration: float, magnitude_limit: float,
                 rate_limit: float, sample_time: float) -> HoldLimits:
     """The largest step the plant can hold for ``duration`` s, and the DC bound.
@@ -101,8 +203,7 @@ def hold_limits(plant: Plant, rm: ReferenceModel, duration: float, magnitude_lim
                                f"within {duration:g} s")
     peak = float(np.max(np.abs(u)))
     rate = float(np.max(np.abs(np.diff(u)))) / sample_time if u.size > 1 else 0.0
-    a, b, c = plant.linearization()
-    dc = abs(float(ct.dcgain(ct.ss(a, b, c, 0)))) * magnitude_limit
+    dc = dc_gain(plant) * magnitude_limit
     tracked = min(magnitude_limit / peak if peak > 0 else np.inf,
                   rate_limit / rate if rate > 0 else np.inf)
     return HoldLimits(tracked=float(tracked), dc=float(dc), input_per_unit=peak,

@@ -31,6 +31,8 @@ class History:
         Wall time of the loop (or of the C call, per run).
     w_bound, v_bound : float
         The run's norm bounds of W and V (runtime parameters), for the health check.
+    magnitude_limit : float
+        The true actuator's magnitude limit of the run (the latch-up check; inf: unknown).
     """
 
     t: np.ndarray
@@ -46,6 +48,7 @@ class History:
     wall_s: float
     w_bound: float = float("inf")
     v_bound: float = float("inf")
+    magnitude_limit: float = float("inf")
 
     def diagnostic(self, name: str) -> np.ndarray:
         """The history of one diagnostic output by name."""

@@ -8,7 +8,7 @@ from nacgen.compat import deprecated_metric_aliases
 from nacgen.controller.status import counts
 from nacgen.design.linear import ReferenceModel
 from nacgen.plant.model import Signal
-from nacgen.simulation.health import assess, ideal_response, time_at_bound
+from nacgen.simulation.health import Reach, assess, ideal_response, lost_reference, time_at_bound
 from nacgen.simulation.history import History
 
 
@@ -21,9 +21,6 @@ def _rms(x: np.ndarray) -> float:
 
 #: The output is on the wrong side of a non-zero command when beyond zero by this share of it.
 WRONG_SIDE = 0.1
-#: A run has lost its reference when max |y_ideal - y| exceeds this many times the
-#: command's peak |y_c|: on the wrong side of zero, or oscillating wider than the command.
-LOST_FACTOR = 2.0
 #: Runs at least twice this long report ``late_early_ratio`` over their first and last such span.
 DRIFT_SPAN = 100.0
 
@@ -33,16 +30,6 @@ def wrong_side_s(y: np.ndarray, y_c: np.ndarray, dt: float) -> float:
     :data:`WRONG_SIDE` of the command (an infeasible hold must never do that)."""
     wrong = (y_c != 0) & (np.sign(y_c) * y < -WRONG_SIDE * np.abs(y_c))
     return float(np.count_nonzero(wrong)) * dt
-
-
-def lost_reference(e_ideal: np.ndarray, y_c: np.ndarray) -> bool:
-    """Whether ``max |y_ideal - y|`` exceeds :data:`LOST_FACTOR` times ``max |y_c|`` (False
-    without a command, and for a non-finite run, which ``finite`` reports). A flag, not a
-    reason of ``healthy``: a saturated oscillation that never trips the guard or pins the
-    weights shows here."""
-    with np.errstate(invalid="ignore", over="ignore"):
-        peak, worst = float(np.max(np.abs(y_c))), float(np.max(np.abs(e_ideal)))
-    return bool(peak > 0 and worst > LOST_FACTOR * peak)
 
 
 def drift_metrics(e_ideal: np.ndarray, dt: float, window: float) -> dict:
@@ -61,7 +48,8 @@ def drift_metrics(e_ideal: np.ndarray, dt: float, window: float) -> dict:
 
 
 def metrics(history: History, output: Signal, reference: ReferenceModel,
-            window: float = 0.0, y_ideal: np.ndarray | None = None) -> dict:
+            window: float = 0.0, y_ideal: np.ndarray | None = None,
+            reach: Reach | None = None) -> dict:
     """Summary numbers of a run.
 
     ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference
@@ -74,7 +62,9 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     ``reasons``; ``wrong_side_s`` (:func:`wrong_side_s`), and of :func:`drift_metrics`
     ``rms_ideal_error_window`` over the scenario's last ``window`` s and ``late_early_ratio``.
     ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``; ``lost_reference``
-    (:func:`lost_reference`). The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    (:func:`~nacgen.simulation.health.lost_reference`, also a reason of ``healthy``). ``reach``
+    (the true plant's DC gain and the reference model's settling time) enables the latch-up
+    reason. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
     ``y_ideal`` may pass the ideal response already computed (by
     :func:`~nacgen.simulation.health.ideal_responses` for a batch: the same numbers).
     """
@@ -93,7 +83,7 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     drift = drift_metrics(e_ideal, dt, window)
     windowed = drift["rms_ideal_error_window"]
     at_bound = time_at_bound(history)
-    healthy, reasons = assess(history, finite, at_bound)
+    healthy, reasons = assess(history, finite, at_bound, e_ideal, reach)
     return {
         **{key: output.shown(value) for key, value in model_units.items()},
         "rms_ideal_error_window": None if windowed is None else output.shown(windowed),
@@ -115,3 +105,13 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
         "wall_s": history.wall_s,
         **deprecated_metric_aliases(model_units),
     }
+
+
+def scored_error(row: dict, scenario) -> float:
+    """The error scored: the ideal error (over the window when there is one), but the error
+    against the hedged reference for a scenario with its own, tighter actuator (the ideal
+    response is out of that actuator's reach by construction: hedging is what it tests)."""
+    if scenario.actuator is not None:
+        return row["rms_error"]
+    window = row.get("rms_ideal_error_window")
+    return row["rms_ideal_error"] if window is None else window

@@ -31,6 +31,7 @@ from __future__ import annotations
 import fnmatch
 from dataclasses import dataclass, field, replace
 
+from nacgen.simulation.metrics import scored_error
 from nacgen.simulation.scenarios import Scenario
 
 #: The score of a candidate that cannot be built (its poles cannot be placed, ...).
@@ -46,6 +47,8 @@ DELAY_FACTOR = 3.0
 RATIO_CAP = 10.0
 #: Name of the delay-floor run.
 DELAY_RUN = "nominal-at-delay-floor"
+#: nacgen 0.2's name of :func:`~nacgen.simulation.metrics.scored_error`.
+error_of = scored_error
 
 
 @dataclass(frozen=True)
@@ -75,16 +78,6 @@ def plan(scenarios: dict[str, Scenario], delay_floor: float) -> list[Scenario]:
     return runs
 
 
-def error_of(row: dict, scenario: Scenario) -> float:
-    """The error scored: the ideal error (over the window when there is one), but the error
-    against the hedged reference for a scenario with its own, tighter actuator (the ideal
-    response is out of that actuator's reach by construction: hedging is what it tests)."""
-    if scenario.actuator is not None:
-        return row["rms_error"]
-    window = row.get("rms_ideal_error_window")
-    return row["rms_ideal_error"] if window is None else window
-
-
 def normalisers(scenarios: dict[str, Scenario], errors: dict[str, float], targets: dict
                 ) -> dict[str, float]:
     """Each scenario's scale of error: its ``[tune] targets`` entry (the first pattern that
@@ -108,7 +101,7 @@ def score(scenarios: dict[str, Scenario], rows: list[dict], tune, norms: dict | 
     off = {r["scenario"]: r for r in rows if not r["nn"]}
     terms = dict.fromkeys(("tracking", "unhealthy", "wrong_side", "rate_limited",
                            "network_worse", "network_benefit", "drift", "delay_floor"), 0.0)
-    errors = {name: error_of(on[name], s) for name, s in scenarios.items()}
+    errors = {name: scored_error(on[name], s) for name, s in scenarios.items()}
     norms = norms if norms is not None else normalisers(scenarios, errors, tune.targets)
     worst = None
     for name, s in scenarios.items():
@@ -127,10 +120,10 @@ def score(scenarios: dict[str, Scenario], rows: list[dict], tune, norms: dict | 
         relative = errors[name] / max(norms[name], 1e-12)
         if worst is None or relative > terms["tracking"]:
             terms["tracking"], worst = relative, name
-        if error_of(off[name], s) > 0:
+        if scored_error(off[name], s) > 0:
             terms["network_worse"] += min(RATIO_CAP, max(
-                0.0, errors[name] / error_of(off[name], s) - 1.0))
-    off_nominal = error_of(off["nominal"], scenarios["nominal"])
+                0.0, errors[name] / scored_error(off[name], s) - 1.0))
+    off_nominal = scored_error(off["nominal"], scenarios["nominal"])
     if off_nominal > 0:
         terms["network_benefit"] = min(RATIO_CAP, max(
             0.0, tune.network_factor * errors["nominal"] / off_nominal - 1.0))

@@ -56,7 +56,8 @@ TERMS = ("objective", "tracking", "unhealthy", "wrong_side", "rate_limited", "ne
 def table(before: Evaluation, after: Evaluation, values_before: dict, values_after: dict,
           unit: str) -> str:
     """The before/after table: the objective's terms, then every tuned value, then the
-    error scored of each scenario with the network on (:func:`~nacgen.tune.objective.error_of`)."""
+    error scored of each scenario with the network on
+    (:func:`~nacgen.simulation.metrics.scored_error`)."""
     def num(v):
         return f"{v:.4g}" if isinstance(v, float) else str(v)
     lines = ["| | before | after |", "|---|---|---|"]
