@@ -275,7 +275,7 @@ def cmd_margin(args) -> int:
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
-    design, plant = write_starter(args.name, args.dir)
+    design, plant = write_starter(args.name, args.dir, args.relative_degree, args.sample_time)
     print(f"wrote {design} and {plant}; next: nacgen generate {design}")
     return 0
 
@@ -483,6 +483,11 @@ def build_parser() -> argparse.ArgumentParser:
                        parents=[common])
     p.add_argument("name", help="design name (an identifier)")
     p.add_argument("--dir", default="design", help="folder of the two files (default: design)")
+    p.add_argument("--relative-degree", type=int, default=1, choices=(1, 2, 3),
+                   help="r of the starter plant and design (default: 1)")
+    p.add_argument("--sample-time", type=seconds, default=0.01,
+                   help="controller sample time, s (default: 0.01); the design's poles and "
+                   "gains are derived from it and r")
     p.set_defaults(func=cmd_new)
 
     p = with_design("demo", "generate, build, run nominal with and without the NN",
