@@ -71,7 +71,8 @@ def test_random_steps_are_reproducible_and_bounded():
 
 def test_a_library_name_clashing_with_a_class_is_refused(r50):
     clash = {**r50.scenarios, "noise-1": r50.scenarios["nominal"]}
-    clash = {k: v for k, v in clash.items() if not k.startswith(("hold-", "random", "delay-n"))}
+    clash = {k: v for k, v in clash.items()
+             if not k.startswith(("hold-", "random", "delay-n", "recover-", "sine-"))}
     with pytest.raises(NacgenError, match="'noise-1' of the library has the name of a scenario "
                        "class"):
         pipeline.with_operation(r50.spec, r50.plant, r50.linear, clash)

@@ -16,7 +16,8 @@ MARGIN = 0.10
 HEADLINE = ["nominal", "uncertain-q0.5-d0.5", "uncertain-q0.5-d1.5", "uncertain-q1.5-d0.5",
             "uncertain-q1.5-d1.5", "delay-0.06", "limits-hedged", "doublet", "sine", "noise",
             "nominal-long-600s", "limits-disturbed"]
-PREFIXES = ("nominal", "uncertain", "delay", "limits", "doublet", "sine", "noise", "hold", "random")
+PREFIXES = ("nominal", "uncertain", "delay", "limits", "doublet", "sine", "noise", "hold", "random",
+            "recover")
 
 
 def test_validate_short_horizon_writes_every_file(r50, fresh, tmp_path):
