@@ -6,138 +6,9 @@
 
 #include "pendulum_sim.h"
 
-/* The CasADi functions of the plant, called through one routine with work arrays sized
- * for the largest of them (from their generated *_SZ_* numbers; C99 has no zero-length
- * arrays, so at least one entry). */
-#define PENDULUM_MAX2(a, b) (((a) > (b)) ? (a) : (b))
-#define PENDULUM_PLANT_IW PENDULUM_MAX2(1, PENDULUM_MAX2(PENDULUM_MAX2(pendulum_plant_SZ_IW, pendulum_plant_output_SZ_IW), PENDULUM_MAX2(pendulum_plant_step_SZ_IW, pendulum_plant_actuated_step_SZ_IW)))
-#define PENDULUM_PLANT_W PENDULUM_MAX2(1, PENDULUM_MAX2(PENDULUM_MAX2(pendulum_plant_SZ_W, pendulum_plant_output_SZ_W), PENDULUM_MAX2(pendulum_plant_step_SZ_W, pendulum_plant_actuated_step_SZ_W)))
-#define PENDULUM_PLANT_ARG PENDULUM_MAX2(PENDULUM_MAX2(pendulum_plant_SZ_ARG, pendulum_plant_output_SZ_ARG), PENDULUM_MAX2(pendulum_plant_step_SZ_ARG, pendulum_plant_actuated_step_SZ_ARG))
-#define PENDULUM_PLANT_RES PENDULUM_MAX2(PENDULUM_MAX2(pendulum_plant_SZ_RES, pendulum_plant_output_SZ_RES), PENDULUM_MAX2(pendulum_plant_step_SZ_RES, pendulum_plant_actuated_step_SZ_RES))
-
-/* Compile-time checks of what the calls below assume about the argument tables. */
-typedef char pendulum_assert_plant_tables[((PENDULUM_PLANT_ARG >= 6) && (PENDULUM_PLANT_RES >= 3)) ? 1 : -1];
+/* Compile-time checks: the norm columns in pairs, one ybar for controller and plant. */
 typedef char pendulum_assert_norm_columns[((PENDULUM_W_MAX_ABS == (PENDULUM_W_NORM + 1)) && (PENDULUM_V_MAX_ABS == (PENDULUM_V_NORM + 1))) ? 1 : -1];
-
-typedef int (*pendulum_casadi_function)(const casadi_real** arg, casadi_real** res,
-    casadi_int* iw, casadi_real* w, int mem);
-
-static int call_casadi(pendulum_casadi_function fn, const casadi_real** arg, casadi_real** res) {
-  casadi_int iw[PENDULUM_PLANT_IW];
-  casadi_real w[PENDULUM_PLANT_W];
-  return fn(arg, res, iw, w, 0);
-}
-
-/* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
-static double actuator_apply(double command, double position, double magnitude, double rate,
-    double ts) {
-  double achieved = position;
-  const double step = rate * ts;
-  if (isfinite(command) != 0) {
-    achieved = command;
-    if (achieved < (position - step)) {
-      achieved = position - step;
-    }
-    if (achieved > (position + step)) {
-      achieved = position + step;
-    }
-    if (achieved < -magnitude) {
-      achieved = -magnitude;
-    }
-    if (achieved > magnitude) {
-      achieved = magnitude;
-    }
-  }
-  return achieved;
-}
-
-/* (y, ybar) at plant state x */
-static int call_output(const double* x, const double* p, double* y, double* ybar) {
-  const casadi_real* arg[PENDULUM_PLANT_ARG];
-  casadi_real* res[PENDULUM_PLANT_RES];
-  arg[0] = x;
-  arg[1] = p;
-  res[0] = y;
-  res[1] = ybar;
-  return call_casadi(pendulum_plant_output, arg, res);
-}
-
-/* One plant step of length h with input u; an unmodelled actuator (a: position, rate) in
- * series when its bandwidth is > 0. x (and a) are updated in place. */
-static int plant_piece(double* x, double* a, double u, double h, const double* p,
-    const pendulum_run_settings* s) {
-  const casadi_real* arg[PENDULUM_PLANT_ARG];
-  casadi_real* res[PENDULUM_PLANT_RES];
-  double x_next[PENDULUM_NX_PLANT];
-  double a_next[2];
-  double act[2];
-  int flag;
-  act[0] = s->actuator_bandwidth;
-  act[1] = s->actuator_damping;
-  if (s->actuator_bandwidth > 0.0) {
-    arg[0] = x;
-    arg[1] = a;
-    arg[2] = &u;
-    arg[3] = &h;
-    arg[4] = p;
-    arg[5] = act;
-    res[0] = x_next;
-    res[1] = a_next;
-    flag = call_casadi(pendulum_plant_actuated_step, arg, res);
-    (void) memcpy(a, a_next, sizeof a_next);
-  } else {
-    arg[0] = x;
-    arg[1] = &u;
-    arg[2] = &h;
-    arg[3] = p;
-    res[0] = x_next;
-    flag = call_casadi(pendulum_plant_step, arg, res);
-  }
-  (void) memcpy(x, x_next, sizeof x_next);
-  return flag;
-}
-
-/* The plant over one sample. line[0..SUBSTEPS-1] are the inputs of its substeps, before the
- * input of the substep before. The fast path (a whole-substep delay, no actuator model) is
- * one call of NAME_plant; otherwise substep by substep, a fractional delay splitting each
- * substep at the instant the delayed input changes: the same operations, so the same
- * numbers when the fraction is 0. */
-static int plant_sample(double* x, double* a, const double* line, double before,
-    const double* p, const pendulum_run_settings* s, double* y, double* ybar) {
-  int flag = 0;
-  if ((s->delay_fraction == 0.0) && (s->actuator_bandwidth == 0.0)) {
-    const casadi_real* arg[PENDULUM_PLANT_ARG];
-    casadi_real* res[PENDULUM_PLANT_RES];
-    double x_next[PENDULUM_NX_PLANT];
-    arg[0] = x;
-    arg[1] = line;
-    arg[2] = p;
-    res[0] = x_next;
-    res[1] = y;
-    res[2] = ybar;
-    flag = call_casadi(pendulum_plant, arg, res);
-    (void) memcpy(x, x_next, sizeof x_next);
-  } else {
-    const double h = s->sample_time / (double) PENDULUM_SUBSTEPS;
-    const double first = s->delay_fraction * h;
-    const double second = h - first;
-    long long j;
-    for (j = 0; (j < PENDULUM_SUBSTEPS) && (flag == 0); ++j) {
-      if (s->delay_fraction > 0.0) {
-        flag = plant_piece(x, a, (j == 0) ? before : line[j - 1], first, p, s);
-        if (flag == 0) {
-          flag = plant_piece(x, a, line[j], second, p, s);
-        }
-      } else {
-        flag = plant_piece(x, a, line[j], h, p, s);
-      }
-    }
-    if (flag == 0) {
-      flag = call_output(x, p, y, ybar);
-    }
-  }
-  return flag;
-}
+typedef char pendulum_assert_ybar[(PENDULUM_NYBAR == PENDULUM_NYBAR_PLANT) ? 1 : -1];
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
 static void norms_of(const double* x, long long n, double* out) {
@@ -155,101 +26,41 @@ static void norms_of(const double* x, long long n, double* out) {
   out[1] = m;
 }
 
-/* 1 when the settings are usable: every double finite, limits and sample time > 0,
- * the delay within the line. */
-static int settings_ok(const pendulum_run_settings* s) {
-  int ok = 1;
-  if ((isfinite(s->magnitude_limit) == 0) || (isfinite(s->rate_limit) == 0)
-      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
-    ok = 0;
-  }
-  if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
-    ok = 0;
-  }
-  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
-      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0)
-      || (s->actuator_damping < 0.0)) {
-    ok = 0;
-  }
-  if (!((s->delay_fraction >= 0.0) && (s->delay_fraction < 1.0))) {
-    ok = 0;
-  }
-  if ((s->delay_substeps < 0) || (s->delay_substeps > PENDULUM_MAX_DELAY)) {
-    ok = 0;
-  }
-  return ok;
-}
-
 static pendulum_driver_status one_run(long long n_steps, const double* plant_x0,
     const double* plant_p, const double* state0, const double* params, const double* y_c,
     const double* noise, const pendulum_run_settings* settings, double* out_y,
     double* out_delta_c, double* out_delta_applied, double* out_diag, double* out_norms,
     double* out_state) {
-  pendulum_driver_status status = PENDULUM_OK;
-  if (settings_ok(settings) == 0) {
-    status = PENDULUM_ERR_SETTINGS;
-  } else {
-    double x[PENDULUM_NX_PLANT];
-    double a[2] = {0.0, 0.0};
+  pendulum_plant_loop plant;
+  pendulum_driver_status status = pendulum_plant_loop_start(&plant, plant_x0, plant_p, settings);
+  if (status == PENDULUM_OK) {
     double state[PENDULUM_NX];
     double state_next[PENDULUM_NX];
-    double ybar[PENDULUM_NYBAR + 1];
     double ybar_meas[PENDULUM_NYBAR + 1];
-    double line[PENDULUM_MAX_DELAY + PENDULUM_SUBSTEPS];
-    double before = 0.0;
-    double y = 0.0;
     double delta_c = 0.0;
-    double position = 0.0;
     long long k;
     long long j;
-    const long long delay = settings->delay_substeps;
-    const long long len = delay + PENDULUM_SUBSTEPS;
-    (void) memcpy(x, plant_x0, sizeof x);
     (void) memcpy(state, state0, sizeof state);
-    for (j = 0; j < len; ++j) {
-      line[j] = 0.0;
-    }
-    for (j = 0; j <= PENDULUM_NYBAR; ++j) {
-      ybar[j] = 0.0;
-    }
-    /* the first measurement: the outputs at the initial plant state */
-    if (call_output(x, plant_p, &y, ybar) != 0) {
-      status = PENDULUM_ERR_PLANT;
-    }
     for (k = 0; (k < n_steps) && (status == PENDULUM_OK); ++k) {
       double* diag = &out_diag[k * PENDULUM_NDIAG];
       const double* nk = (noise != NULL) ? &noise[k * (PENDULUM_NYBAR + 1)] : NULL;
-      const double y_meas = y + ((nk != NULL) ? nk[0] : 0.0);
+      const double y_meas = plant.y + ((nk != NULL) ? nk[0] : 0.0);
       for (j = 0; j < PENDULUM_NYBAR; ++j) {
-        ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
+        ybar_meas[j] = plant.ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }
       if (pendulum_controller_step(state, y_meas, ybar_meas, y_c[k], params, state_next, &delta_c,
           diag) != 0) {
         status = PENDULUM_ERR_STEP;
       } else {
-        const double applied = actuator_apply(delta_c, position, settings->magnitude_limit,
-            settings->rate_limit, settings->sample_time);
         (void) memcpy(state, state_next, sizeof state);
-        position = applied;
-        out_y[k] = y;
+        out_y[k] = plant.y;
         out_delta_c[k] = delta_c;
-        out_delta_applied[k] = applied;
         norms_of(&state[PENDULUM_STATE_W_OFFSET], PENDULUM_STATE_W_SIZE,
             &out_norms[(k * PENDULUM_NNORMS) + PENDULUM_W_NORM]);
         norms_of(&state[PENDULUM_STATE_V_OFFSET], PENDULUM_STATE_V_SIZE,
             &out_norms[(k * PENDULUM_NNORMS) + PENDULUM_V_NORM]);
-        /* delay line: this sample's inputs are the first SUBSTEPS entries */
-        for (j = delay; j < len; ++j) {
-          line[j] = settings->input_gain * (applied + settings->input_disturbance);
-        }
-        if (plant_sample(x, a, line, before, plant_p, settings, &y, ybar) != 0) {
-          status = PENDULUM_ERR_PLANT;
-        } else {
-          before = line[PENDULUM_SUBSTEPS - 1];
-          for (j = 0; (j + PENDULUM_SUBSTEPS) < len; ++j) {
-            line[j] = line[j + PENDULUM_SUBSTEPS];
-          }
-        }
+        status = pendulum_plant_loop_sample(&plant, delta_c, plant_p, settings,
+            &out_delta_applied[k]);
       }
     }
     if (status == PENDULUM_OK) {

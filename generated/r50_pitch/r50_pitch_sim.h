@@ -11,22 +11,17 @@
  * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
  * out_y, out_delta_c, out_delta_applied (1), out_diag (R50_PITCH_NDIAG, indices
  * R50_PITCH_DIAG_*), out_norms (R50_PITCH_NNORMS, indices R50_PITCH_W_NORM...); out_state is
- * the final state. settings holds one r50_pitch_run_settings per run. noise may
- * be NULL, else (1 + R50_PITCH_NYBAR) values per step. The return value is a
- * r50_pitch_driver_status (R50_PITCH_OK = 0 on success).
+ * the final state. settings holds one r50_pitch_run_settings per run (r50_pitch_plant_loop.h,
+ * which runs the plant's side of each run). noise may be NULL, else (1 + R50_PITCH_NYBAR)
+ * values per step. The return value is a r50_pitch_driver_status (R50_PITCH_OK = 0 on success).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef R50_PITCH_SIM_H
 #define R50_PITCH_SIM_H
 
 #include "r50_pitch_controller.h"
-#include "r50_pitch_plant.h"
+#include "r50_pitch_plant_loop.h"
 
-/* sizes of the closed-loop drivers */
-#define R50_PITCH_NX_PLANT 6                 /* plant state entries */
-#define R50_PITCH_NP_PLANT 3                 /* plant parameters (runtime inputs) */
-#define R50_PITCH_SUBSTEPS 4                 /* RK4 substeps per controller sample */
-#define R50_PITCH_MAX_DELAY 1024             /* largest input delay, RK4 substeps */
 #define R50_PITCH_NNORMS 4                   /* columns of out_norms */
 
 /* columns of out_norms */
@@ -34,25 +29,6 @@
 #define R50_PITCH_W_MAX_ABS 1                /* max |W_i| after the step */
 #define R50_PITCH_V_NORM 2                   /* ||V||_F after the step */
 #define R50_PITCH_V_MAX_ABS 3                /* max |V_ij| after the step */
-
-typedef struct {
-  double magnitude_limit;      /* true actuator: |achieved command| bound */
-  double rate_limit;           /* true actuator: |rate of the achieved command| bound, per s */
-  double sample_time;          /* controller sample time, s (the rate limit's step) */
-  double input_disturbance;    /* added to the achieved command before the delay */
-  double input_gain;           /* factor on the plant's input (control effectiveness), 1 */
-  double delay_fraction;       /* input delay beyond delay_substeps, in substeps, [0, 1) */
-  double actuator_bandwidth;   /* unmodelled 2nd-order actuator, rad/s; 0: none */
-  double actuator_damping;     /* its damping ratio */
-  long long delay_substeps;    /* input delay in RK4 substeps, 0..MAX_DELAY */
-} r50_pitch_run_settings;
-
-typedef enum {
-  R50_PITCH_OK = 0,            /* success */
-  R50_PITCH_ERR_SETTINGS = 1,  /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
-  R50_PITCH_ERR_STEP = 2,      /* the controller step returned an error */
-  R50_PITCH_ERR_PLANT = 3      /* the plant function returned an error */
-} r50_pitch_driver_status;
 
 r50_pitch_driver_status r50_pitch_sim(long long n_runs, long long n_steps,
     const double* plant_x0, const double* plant_p, const double* state0, const double* params,

@@ -11,22 +11,17 @@
  * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
  * out_y, out_delta_c, out_delta_applied (1), out_diag (ROLL_RATE_NDIAG, indices
  * ROLL_RATE_DIAG_*), out_norms (ROLL_RATE_NNORMS, indices ROLL_RATE_W_NORM...); out_state is
- * the final state. settings holds one roll_rate_run_settings per run. noise may
- * be NULL, else (1 + ROLL_RATE_NYBAR) values per step. The return value is a
- * roll_rate_driver_status (ROLL_RATE_OK = 0 on success).
+ * the final state. settings holds one roll_rate_run_settings per run (roll_rate_plant_loop.h,
+ * which runs the plant's side of each run). noise may be NULL, else (1 + ROLL_RATE_NYBAR)
+ * values per step. The return value is a roll_rate_driver_status (ROLL_RATE_OK = 0 on success).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef ROLL_RATE_SIM_H
 #define ROLL_RATE_SIM_H
 
 #include "roll_rate_controller.h"
-#include "roll_rate_plant.h"
+#include "roll_rate_plant_loop.h"
 
-/* sizes of the closed-loop drivers */
-#define ROLL_RATE_NX_PLANT 2                 /* plant state entries */
-#define ROLL_RATE_NP_PLANT 3                 /* plant parameters (runtime inputs) */
-#define ROLL_RATE_SUBSTEPS 2                 /* RK4 substeps per controller sample */
-#define ROLL_RATE_MAX_DELAY 1024             /* largest input delay, RK4 substeps */
 #define ROLL_RATE_NNORMS 4                   /* columns of out_norms */
 
 /* columns of out_norms */
@@ -34,25 +29,6 @@
 #define ROLL_RATE_W_MAX_ABS 1                /* max |W_i| after the step */
 #define ROLL_RATE_V_NORM 2                   /* ||V||_F after the step */
 #define ROLL_RATE_V_MAX_ABS 3                /* max |V_ij| after the step */
-
-typedef struct {
-  double magnitude_limit;      /* true actuator: |achieved command| bound */
-  double rate_limit;           /* true actuator: |rate of the achieved command| bound, per s */
-  double sample_time;          /* controller sample time, s (the rate limit's step) */
-  double input_disturbance;    /* added to the achieved command before the delay */
-  double input_gain;           /* factor on the plant's input (control effectiveness), 1 */
-  double delay_fraction;       /* input delay beyond delay_substeps, in substeps, [0, 1) */
-  double actuator_bandwidth;   /* unmodelled 2nd-order actuator, rad/s; 0: none */
-  double actuator_damping;     /* its damping ratio */
-  long long delay_substeps;    /* input delay in RK4 substeps, 0..MAX_DELAY */
-} roll_rate_run_settings;
-
-typedef enum {
-  ROLL_RATE_OK = 0,            /* success */
-  ROLL_RATE_ERR_SETTINGS = 1,  /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
-  ROLL_RATE_ERR_STEP = 2,      /* the controller step returned an error */
-  ROLL_RATE_ERR_PLANT = 3      /* the plant function returned an error */
-} roll_rate_driver_status;
 
 roll_rate_driver_status roll_rate_sim(long long n_runs, long long n_steps,
     const double* plant_x0, const double* plant_p, const double* state0, const double* params,

@@ -13,9 +13,12 @@ Files of a design ``NAME``:
   step ``NAME_controller_step`` (the held state bit for bit) and
   ``NAME_controller_init``, with the named interface (sizes, state offsets,
   parameter and diagnostic indices, status bits), from ``templates/controller.in.*``;
-* ``NAME_sim.c``, ``NAME_sim.h`` - nacgen's drivers over the step (closed-loop runs,
-  a loop of steps, a batch of controllers), the run-settings struct and the error
-  codes, from ``templates/sim.in.c`` and ``sim.in.h``;
+* ``NAME_plant_loop.c``, ``NAME_plant_loop.h`` - the true plant's side of a closed
+  loop, a sample at a time (real actuator, input delay line, unmodelled actuator,
+  plant), the run-settings struct and the error codes, from ``templates/plant_loop.in.*``;
+* ``NAME_sim.c``, ``NAME_sim.h`` - nacgen's drivers over the step and the plant loop
+  (closed-loop runs, a loop of steps, a batch of controllers), from
+  ``templates/sim.in.c`` and ``sim.in.h``;
 * ``NAME_main.c`` - a stand-alone closed-loop run (for valgrind and sanitizers);
 * ``NAME_defaults.h`` - the runtime parameters' defaults as of this generation, for
   ``NAME_main.c`` only: data, not checked for staleness (:data:`RUNTIME_FILES`);
@@ -94,8 +97,9 @@ class GenerationInputs:
 def file_names(name: str) -> tuple[str, ...]:
     """Names of the generated files of design ``name``."""
     return (f"{name}_step.c", f"{name}_step.h", f"{name}_step.casadi", f"{name}_controller.c",
-            f"{name}_controller.h", f"{name}_plant.c", f"{name}_plant.h", f"{name}_sim.c",
-            f"{name}_sim.h", f"{name}_main.c", *runtime_files(name), RECORD_FILE)
+            f"{name}_controller.h", f"{name}_plant.c", f"{name}_plant.h",
+            f"{name}_plant_loop.c", f"{name}_plant_loop.h", f"{name}_sim.c", f"{name}_sim.h",
+            f"{name}_main.c", *runtime_files(name), RECORD_FILE)
 
 
 def runtime_files(name: str) -> tuple[str, ...]:
@@ -105,7 +109,12 @@ def runtime_files(name: str) -> tuple[str, ...]:
 
 def c_sources(name: str) -> tuple[str, ...]:
     """The C files that make up the library of design ``name``."""
-    return (f"{name}_step.c", f"{name}_controller.c", f"{name}_plant.c", f"{name}_sim.c")
+    return (f"{name}_step.c", f"{name}_controller.c", *plant_sources(name), f"{name}_sim.c")
+
+
+def plant_sources(name: str) -> tuple[str, ...]:
+    """The C files of the true plant's side of a closed loop (no controller, no drivers)."""
+    return (f"{name}_plant.c", f"{name}_plant_loop.c")
 
 
 def controller_sources(name: str) -> tuple[str, ...]:
@@ -147,7 +156,7 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
     name, fn, ts = spec.name, step.function, spec.sample_time
     sizes = interface.Sizes(nx=fn.numel_in(0), np=fn.numel_in(4), nybar=fn.numel_in(2),
                             ndiag=fn.numel_out(2), nx_plant=plant.n,
-                            np_plant=plant.n_parameters,
+                            np_plant=plant.n_parameters, nybar_plant=plant.n_ybar,
                             substeps=spec.plant_substeps, max_delay=MAX_DELAY_SUBSTEPS,
                             sample_time=ts, safe_command=step.safe_command)
     def literal(value: float) -> str:
@@ -159,7 +168,8 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "controller_macros": interface.controller_macros(name, sizes, step.state_layout,
                                                          step.param_layout, DIAGNOSTICS,
                                                          precision),
-        "sim_macros": interface.sim_macros(name, sizes),
+        "plant_macros": interface.plant_macros(name, sizes),
+        "sim_macros": interface.sim_macros(name),
         "settings_struct": interface.settings_struct(name, precision),
         "error_enum": interface.error_enum(name),
         "n_steps": min(int(round(MAIN_DURATION / ts)), MAIN_MAX_STEPS),
@@ -177,6 +187,8 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
     out = {}
     for template, file in (("controller.in.c", f"{name}_controller.c"),
                            ("controller.in.h", f"{name}_controller.h"),
+                           ("plant_loop.in.c", f"{name}_plant_loop.c"),
+                           ("plant_loop.in.h", f"{name}_plant_loop.h"),
                            ("sim.in.c", f"{name}_sim.c"), ("sim.in.h", f"{name}_sim.h"),
                            ("main.in.c", f"{name}_main.c"),
                            ("defaults.in.h", f"{name}_defaults.h")):

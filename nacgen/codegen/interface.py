@@ -2,8 +2,9 @@
 
 One description serves both sides: :func:`controller_macros` renders the
 embedded API's header ``NAME_controller.h`` (sizes, state layout, parameter and
-diagnostic indices, status bits), :func:`sim_macros`, :func:`settings_struct`
-and :func:`error_enum` the drivers' header ``NAME_sim.h``; :mod:`nacgen.native.drivers`
+diagnostic indices, status bits), :func:`plant_macros`, :func:`settings_struct`
+and :func:`error_enum` the plant loop's header ``NAME_plant_loop.h``, :func:`sim_macros`
+the drivers' header ``NAME_sim.h``; :mod:`nacgen.native.drivers`
 builds its ``ctypes.Structure`` from :data:`RUN_SETTINGS_FIELDS` and its error
 messages from :data:`DRIVER_ERRORS`, so C and Python cannot drift apart. Macro
 names are upper case and prefixed by the design name (``MY_PLANT_NX``), as in
@@ -82,6 +83,7 @@ class Sizes:
     ndiag: int  # diagnostics
     nx_plant: int  # plant state
     np_plant: int  # plant parameters
+    nybar_plant: int  # the plant's further outputs
     substeps: int  # RK4 substeps per controller sample
     max_delay: int  # largest input delay, RK4 substeps
     sample_time: float  # the design's controller sample time, s
@@ -123,15 +125,22 @@ def controller_macros(design_name: str, sizes: Sizes, state: Layout, params: Lay
     return "\n".join(lines)
 
 
-def sim_macros(design_name: str, sizes: Sizes) -> str:
-    """The ``#define`` block of ``NAME_sim.h``: the plant and driver sizes, norm columns."""
+def plant_macros(design_name: str, sizes: Sizes) -> str:
+    """The ``#define`` block of ``NAME_plant_loop.h``: the plant's sizes, substeps, delay line."""
     p = prefix(design_name)
-    lines = ["/* sizes of the closed-loop drivers */",
-             _define(f"{p}_NX_PLANT", sizes.nx_plant, "plant state entries"),
-             _define(f"{p}_NP_PLANT", sizes.np_plant, "plant parameters (runtime inputs)"),
-             _define(f"{p}_SUBSTEPS", sizes.substeps, "RK4 substeps per controller sample"),
-             _define(f"{p}_MAX_DELAY", sizes.max_delay, "largest input delay, RK4 substeps"),
-             _define(f"{p}_NNORMS", len(NORMS), "columns of out_norms"),
+    return "\n".join([
+        "/* sizes of the plant's side of a closed loop */",
+        _define(f"{p}_NX_PLANT", sizes.nx_plant, "plant state entries"),
+        _define(f"{p}_NP_PLANT", sizes.np_plant, "plant parameters (runtime inputs)"),
+        _define(f"{p}_NYBAR_PLANT", sizes.nybar_plant, "the plant's outputs besides y"),
+        _define(f"{p}_SUBSTEPS", sizes.substeps, "RK4 substeps per controller sample"),
+        _define(f"{p}_MAX_DELAY", sizes.max_delay, "largest input delay, RK4 substeps")])
+
+
+def sim_macros(design_name: str) -> str:
+    """The ``#define`` block of ``NAME_sim.h``: the columns of the drivers' norms output."""
+    p = prefix(design_name)
+    lines = [_define(f"{p}_NNORMS", len(NORMS), "columns of out_norms"),
              "", "/* columns of out_norms */"]
     lines += [_define(f"{p}_{name}", i, meaning) for i, (name, meaning) in enumerate(NORMS)]
     return "\n".join(lines)

@@ -272,7 +272,8 @@ def render_markdown(record: dict, regenerate: str, rationale: dict[str, str]) ->
     files = list(record["files"])
     rules = sorted({r for counts in record["files"].values() for r in counts}, key=rule_key)
     own = sorted({r for f, counts in record["files"].items()
-                  if f.endswith(("_sim.c", "_main.c")) for r in counts}, key=rule_key)
+                  if f.endswith(("_plant_loop.c", "_sim.c", "_main.c")) for r in counts},
+                 key=rule_key)
     missing = [r for r in rules if r not in rationale]
     if missing:
         raise BuildError(f"no rationale for rule(s) {', '.join(missing)}: add them to "
@@ -295,8 +296,8 @@ def render_markdown(record: dict, regenerate: str, rationale: dict[str, str]) ->
         "file, or when a recorded count grows.",
         "",
         "The step and plant files are CasADi's code generator's output: their findings can be",
-        "removed only in CasADi (or by post-processing). The drivers and main come from",
-        "nacgen's own templates (`nacgen/codegen/templates/`), which nacgen can change; the",
+        "removed only in CasADi (or by post-processing). The plant loop, drivers and main come",
+        "from nacgen's own templates (`nacgen/codegen/templates/`), which nacgen can change; the",
         "rules found there: " + (", ".join(own) if own else "none") + ".",
         "",
         "| rule | " + " | ".join(f"`{f}`" for f in files) + " | rationale or fix |",

@@ -11,22 +11,18 @@ ${banner}
  * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
  * out_y, out_delta_c, out_delta_applied (1), out_diag (${P}_NDIAG, indices
  * ${P}_DIAG_*), out_norms (${P}_NNORMS, indices ${P}_W_NORM...); out_state is
- * the final state. settings holds one ${name}_run_settings per run. noise may
- * be NULL, else (1 + ${P}_NYBAR) values per step. The return value is a
- * ${name}_driver_status (${P}_OK = 0 on success).
+ * the final state. settings holds one ${name}_run_settings per run (${name}_plant_loop.h,
+ * which runs the plant's side of each run). noise may be NULL, else (1 + ${P}_NYBAR)
+ * values per step. The return value is a ${name}_driver_status (${P}_OK = 0 on success).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef ${P}_SIM_H
 #define ${P}_SIM_H
 
 #include "${name}_controller.h"
-#include "${name}_plant.h"
+#include "${name}_plant_loop.h"
 
 ${sim_macros}
-
-${settings_struct}
-
-${error_enum}
 
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
     const ${real}* plant_x0, const ${real}* plant_p, const ${real}* state0, const ${real}* params,

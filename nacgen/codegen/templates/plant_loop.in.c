@@ -1,0 +1,222 @@
+${banner}
+/* The true ${name} plant's side of a closed loop: see ${name}_plant_loop.h. */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "${name}_plant_loop.h"
+
+/* The CasADi functions of the plant, called through one routine with work arrays sized
+ * for the largest of them (from their generated *_SZ_* numbers; C99 has no zero-length
+ * arrays, so at least one entry). */
+#define ${P}_MAX2(a, b) (((a) > (b)) ? (a) : (b))
+#define ${P}_PLANT_IW ${P}_MAX2(1, ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_IW, ${name}_plant_output_SZ_IW), ${P}_MAX2(${name}_plant_step_SZ_IW, ${name}_plant_actuated_step_SZ_IW)))
+#define ${P}_PLANT_W ${P}_MAX2(1, ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_W, ${name}_plant_output_SZ_W), ${P}_MAX2(${name}_plant_step_SZ_W, ${name}_plant_actuated_step_SZ_W)))
+#define ${P}_PLANT_ARG ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_ARG, ${name}_plant_output_SZ_ARG), ${P}_MAX2(${name}_plant_step_SZ_ARG, ${name}_plant_actuated_step_SZ_ARG))
+#define ${P}_PLANT_RES ${P}_MAX2(${P}_MAX2(${name}_plant_SZ_RES, ${name}_plant_output_SZ_RES), ${P}_MAX2(${name}_plant_step_SZ_RES, ${name}_plant_actuated_step_SZ_RES))
+
+/* Compile-time checks of what the calls below assume about the argument tables. */
+typedef char ${name}_assert_plant_tables[((${P}_PLANT_ARG >= 6) && (${P}_PLANT_RES >= 3)) ? 1 : -1];
+
+typedef int (*${name}_casadi_function)(const casadi_real** arg, casadi_real** res,
+    casadi_int* iw, casadi_real* w, int mem);
+
+static int call_casadi(${name}_casadi_function fn, const casadi_real** arg, casadi_real** res) {
+  casadi_int iw[${P}_PLANT_IW];
+  casadi_real w[${P}_PLANT_W];
+  return fn(arg, res, iw, w, 0);
+}
+
+/* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
+static ${real} actuator_apply(${real} command, ${real} position, ${real} magnitude, ${real} rate,
+    ${real} ts) {
+  ${real} achieved = position;
+  const ${real} step = rate * ts;
+  if (isfinite(command) != 0) {
+    achieved = command;
+    if (achieved < (position - step)) {
+      achieved = position - step;
+    }
+    if (achieved > (position + step)) {
+      achieved = position + step;
+    }
+    if (achieved < -magnitude) {
+      achieved = -magnitude;
+    }
+    if (achieved > magnitude) {
+      achieved = magnitude;
+    }
+  }
+  return achieved;
+}
+
+/* (y, ybar) at plant state x */
+static int call_output(const ${real}* x, const ${real}* p, ${real}* y, ${real}* ybar) {
+  const casadi_real* arg[${P}_PLANT_ARG];
+  casadi_real* res[${P}_PLANT_RES];
+  arg[0] = x;
+  arg[1] = p;
+  res[0] = y;
+  res[1] = ybar;
+  return call_casadi(${name}_plant_output, arg, res);
+}
+
+/* One plant step of length h with input u; an unmodelled actuator (a: position, rate) in
+ * series when its bandwidth is > 0. x (and a) are updated in place. */
+static int plant_piece(${real}* x, ${real}* a, ${real} u, ${real} h, const ${real}* p,
+    const ${name}_run_settings* s) {
+  const casadi_real* arg[${P}_PLANT_ARG];
+  casadi_real* res[${P}_PLANT_RES];
+  ${real} x_next[${P}_NX_PLANT];
+  ${real} a_next[2];
+  ${real} act[2];
+  int flag;
+  act[0] = s->actuator_bandwidth;
+  act[1] = s->actuator_damping;
+  if (s->actuator_bandwidth > 0.0${f}) {
+    arg[0] = x;
+    arg[1] = a;
+    arg[2] = &u;
+    arg[3] = &h;
+    arg[4] = p;
+    arg[5] = act;
+    res[0] = x_next;
+    res[1] = a_next;
+    flag = call_casadi(${name}_plant_actuated_step, arg, res);
+    (void) memcpy(a, a_next, sizeof a_next);
+  } else {
+    arg[0] = x;
+    arg[1] = &u;
+    arg[2] = &h;
+    arg[3] = p;
+    res[0] = x_next;
+    flag = call_casadi(${name}_plant_step, arg, res);
+  }
+  (void) memcpy(x, x_next, sizeof x_next);
+  return flag;
+}
+
+/* The plant over one sample. line[0..SUBSTEPS-1] are the inputs of its substeps, before the
+ * input of the substep before. The fast path (a whole-substep delay, no actuator model) is
+ * one call of NAME_plant; otherwise substep by substep, a fractional delay splitting each
+ * substep at the instant the delayed input changes: the same operations, so the same
+ * numbers when the fraction is 0. */
+static int plant_sample(${real}* x, ${real}* a, const ${real}* line, ${real} before,
+    const ${real}* p, const ${name}_run_settings* s, ${real}* y, ${real}* ybar) {
+  int flag = 0;
+  if ((s->delay_fraction == 0.0${f}) && (s->actuator_bandwidth == 0.0${f})) {
+    const casadi_real* arg[${P}_PLANT_ARG];
+    casadi_real* res[${P}_PLANT_RES];
+    ${real} x_next[${P}_NX_PLANT];
+    arg[0] = x;
+    arg[1] = line;
+    arg[2] = p;
+    res[0] = x_next;
+    res[1] = y;
+    res[2] = ybar;
+    flag = call_casadi(${name}_plant, arg, res);
+    (void) memcpy(x, x_next, sizeof x_next);
+  } else {
+    const ${real} h = s->sample_time / (${real}) ${P}_SUBSTEPS;
+    const ${real} first = s->delay_fraction * h;
+    const ${real} second = h - first;
+    long long j;
+    for (j = 0; (j < ${P}_SUBSTEPS) && (flag == 0); ++j) {
+      if (s->delay_fraction > 0.0${f}) {
+        flag = plant_piece(x, a, (j == 0) ? before : line[j - 1], first, p, s);
+        if (flag == 0) {
+          flag = plant_piece(x, a, line[j], second, p, s);
+        }
+      } else {
+        flag = plant_piece(x, a, line[j], h, p, s);
+      }
+    }
+    if (flag == 0) {
+      flag = call_output(x, p, y, ybar);
+    }
+  }
+  return flag;
+}
+
+/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0,
+ * the delay within the line. */
+static int settings_ok(const ${name}_run_settings* s) {
+  int ok = 1;
+  if ((isfinite(s->magnitude_limit) == 0) || (isfinite(s->rate_limit) == 0)
+      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
+    ok = 0;
+  }
+  if ((s->magnitude_limit <= 0.0${f}) || (s->rate_limit <= 0.0${f}) || (s->sample_time <= 0.0${f})) {
+    ok = 0;
+  }
+  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
+      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0${f})
+      || (s->actuator_damping < 0.0${f})) {
+    ok = 0;
+  }
+  if (!((s->delay_fraction >= 0.0${f}) && (s->delay_fraction < 1.0${f}))) {
+    ok = 0;
+  }
+  if ((s->delay_substeps < 0) || (s->delay_substeps > ${P}_MAX_DELAY)) {
+    ok = 0;
+  }
+  return ok;
+}
+
+${name}_driver_status ${name}_plant_loop_start(${name}_plant_loop* loop, const ${real}* x0,
+    const ${real}* p, const ${name}_run_settings* settings) {
+  ${name}_driver_status status = ${P}_OK;
+  if (settings_ok(settings) == 0) {
+    status = ${P}_ERR_SETTINGS;
+  } else {
+    long long j;
+    (void) memcpy(loop->x, x0, sizeof loop->x);
+    loop->a[0] = 0.0${f};
+    loop->a[1] = 0.0${f};
+    for (j = 0; j < (${P}_MAX_DELAY + ${P}_SUBSTEPS); ++j) {
+      loop->line[j] = 0.0${f};
+    }
+    loop->before = 0.0${f};
+    loop->position = 0.0${f};
+    loop->y = 0.0${f};
+    for (j = 0; j <= ${P}_NYBAR_PLANT; ++j) {
+      loop->ybar[j] = 0.0${f};
+    }
+    if (call_output(loop->x, p, &loop->y, loop->ybar) != 0) {
+      status = ${P}_ERR_PLANT;
+    }
+  }
+  return status;
+}
+
+${name}_driver_status ${name}_plant_loop_sample(${name}_plant_loop* loop, ${real} delta_c,
+    const ${real}* p, const ${name}_run_settings* settings, ${real}* applied) {
+  ${name}_driver_status status = ${P}_OK;
+  if (settings_ok(settings) == 0) {
+    status = ${P}_ERR_SETTINGS;
+  } else {
+    const long long delay = settings->delay_substeps;
+    const long long len = delay + ${P}_SUBSTEPS;
+    const ${real} achieved = actuator_apply(delta_c, loop->position, settings->magnitude_limit,
+        settings->rate_limit, settings->sample_time);
+    long long j;
+    loop->position = achieved;
+    if (applied != NULL) {
+      *applied = achieved;
+    }
+    /* this sample's inputs are the SUBSTEPS entries after the delay */
+    for (j = delay; j < len; ++j) {
+      loop->line[j] = settings->input_gain * (achieved + settings->input_disturbance);
+    }
+    if (plant_sample(loop->x, loop->a, loop->line, loop->before, p, settings, &loop->y,
+        loop->ybar) != 0) {
+      status = ${P}_ERR_PLANT;
+    } else {
+      loop->before = loop->line[${P}_SUBSTEPS - 1];
+      for (j = 0; (j + ${P}_SUBSTEPS) < len; ++j) {
+        loop->line[j] = loop->line[j + ${P}_SUBSTEPS];
+      }
+    }
+  }
+  return status;
+}
