@@ -6,6 +6,7 @@ import argparse
 import math
 import os
 import sys
+import time
 import tomllib
 import traceback
 import warnings
@@ -272,6 +273,32 @@ def cmd_margin(args) -> int:
     return 0
 
 
+def cmd_fmu(args) -> int:
+    from nacgen import fmi
+
+    design = pipeline.prepare(args.design)
+    out = Path(args.out or f"{design.spec.name}.fmu")
+    if out.suffix != ".fmu":
+        raise NacgenError(f"--out {out}: an FMU's file name ends in .fmu")
+    paths = {"controller": out, "plant": out.with_name(f"{out.stem}_plant.fmu")}
+    kinds = ("controller", "plant") if args.plant else ("controller",)
+    start = time.perf_counter()
+    built = [pipeline.fmu(design, kind, args.fmi, args.precision) for kind in kinds]
+    for unit in built:  # all built before any is written
+        fmi.write(unit, paths[unit.kind])
+    elapsed = time.perf_counter() - start
+    if args.json:
+        print(json_text({"fmus": [u.summary(paths[u.kind]) for u in built],
+                         "build_s": round(elapsed, 3)}, indent=1))
+    else:
+        for u in built:
+            print(f"wrote {paths[u.kind]}: the {u.kind} of {design.spec.name}, FMI {u.version}.0 "
+                  f"co-simulation, {u.precision} C, {u.platform}, {len(u.archive)} bytes, "
+                  f"token {u.token}")
+        print(f"({elapsed:.1f} s; README, 'Use it in your simulator')")
+    return 0
+
+
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
@@ -478,6 +505,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
                    help=set_help)
     p.set_defaults(func=cmd_margin)
+
+    p = with_design("fmu", "write a co-simulation FMU of the controller (and of the plant)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the FMU (default 2)")
+    with_precision(p, "precision of the generated C in the FMU")
+    p.add_argument("--out", help="the FMU file (default: NAME.fmu); with --plant the plant's "
+                                 "is written beside it as <stem>_plant.fmu")
+    p.add_argument("--plant", action="store_true",
+                   help="also write the true plant (input delay, actuator limits, physical "
+                        "parameters) as a second FMU, to assemble the closed loop")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_fmu)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
                        parents=[common])

@@ -376,6 +376,24 @@ def fresh_drivers(prepared: PreparedDesign, precision: str | None = None) -> Com
                            prepared.plant.n_parameters)
 
 
+def fmu(prepared: PreparedDesign, kind: Literal["controller", "plant"] = "controller",
+        version: int = 2, precision: str | None = None):
+    """A co-simulation FMU (FMI ``version`` 2 or 3) of the design's controller step or of its
+    true plant, built from the generated C in ``precision`` (:func:`nacgen.fmi.build`);
+    ``nacgen.fmi.write(fmu, path)`` writes it.
+
+    Raises
+    ------
+    GenerationError
+        An unknown kind or version, or a design that cannot be generated in ``precision``.
+    CompileError
+        The compiler fails.
+    """
+    from nacgen import fmi
+
+    return fmi.build(prepared, kind, version, precision)
+
+
 def python_runner(prepared: PreparedDesign, controller) -> PythonRunner:
     """The Python closed loop over a backend (one ``step`` call per sample)."""
     return PythonRunner(prepared.spec, prepared.plant, prepared.step, controller)

@@ -74,6 +74,18 @@ def safe_divisor(d):
     return ca.if_else(d != 0, d, 1.0)
 
 
+def parameter_range(name: str) -> tuple[float, float, bool]:
+    """``(low, high, open_low)``: the values of runtime parameter ``name`` the guard accepts
+    (:func:`parameters_in_range`), ``low <= value <= high``, or ``low < value`` when
+    ``open_low`` (the limits and bounds); for an interface that declares them (the FMU's
+    min and max)."""
+    if name in FLAGS:
+        return 0.0, 1.0, False
+    if name in GAINS:
+        return 0.0, PARAM_BOUND, False
+    return (0.0, PARAM_BOUND, True) if name in LIMITS else (-PARAM_BOUND, PARAM_BOUND, False)
+
+
 def parameter_violation(name: str, value: float) -> str | None:
     """Why the guard rejects runtime parameter ``name`` at ``value`` (None if it accepts).
 

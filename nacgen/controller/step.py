@@ -65,9 +65,34 @@ FUNCTION_OPTIONS = {"cse": True}
 #: Runtime parameters besides the model's own estimates, in order.
 BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_norm_bound",
                "w_norm_bound", "magnitude_limit", "rate_limit")
+#: What each of :data:`BASE_PARAMS` is (the model's own parameters are its estimates).
+PARAMETER_MEANINGS = {
+    "nn_enabled": "the network on (1) or off (0): v_ad of (11) and the weight laws (27)",
+    "hedging_enabled": "pseudo-control hedging (35) on (1) or off (0)",
+    "gamma_v": "learning rate Gamma_V of the hidden-layer weights V, (27)",
+    "gamma_w": "learning rate Gamma_W of the output weights W, (27)",
+    "k": "e-modification gain k of the weight laws (27)",
+    "v_norm_bound": "bound on ||V||_F after each update (norm projection)",
+    "w_norm_bound": "bound on ||W||_F after each update (norm projection)",
+    "magnitude_limit": "actuator magnitude limit of the estimate delta_c_hat and the hedge (35)",
+    "rate_limit": "actuator rate limit of the estimate delta_c_hat and the hedge (35), per s",
+}
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
                "status")
+#: What each diagnostic is.
+DIAGNOSTIC_MEANINGS = {
+    "v": "pseudo-control v = v_rm + v_dc - v_ad (11)",
+    "v_rm": "the reference model's pseudo-control (30)",
+    "v_dc": "the linear compensator's output (17)",
+    "v_ad": "the network's output (21), (28)",
+    "v_h": "the hedge signal (35)",
+    "e": "tracking error y_rm - y",
+    "e_hat": "the observer's estimate of the tracking error (19)",
+    "y_rm": "the reference model's output (30)",
+    "delta_c_hat": "the actuator estimate: the command within the limits (35)",
+    "status": "status word, the sum of the bits that apply (Status)",
+}
 #: Where the status word sits in the diagnostics vector.
 STATUS_INDEX = DIAGNOSTICS.index("status")
 

@@ -104,7 +104,7 @@ def compiler_version(cc: str | None = None) -> str:
 
 def compile_c(inputs: Sequence[str | Path], output: str | Path, flags: Sequence[str],
               what: str, cc: str | None = None, libs: Sequence[str] = ("-lm",),
-              silent: bool = True) -> Path:
+              silent: bool = True, cwd: str | Path | None = None) -> Path:
     """Run ``cc flags -o output inputs libs``: the one compile routine of nacgen.
 
     Parameters
@@ -124,6 +124,9 @@ def compile_c(inputs: Sequence[str | Path], output: str | Path, flags: Sequence[
         Libraries, after the inputs (``-lm``; pass ``()`` with ``-c``).
     silent : bool
         Refuse any compiler output, not only a failure.
+    cwd : path, optional
+        The folder to run in (relative ``inputs`` and ``output`` are relative to it; the
+        object files then name no folder of this machine).
 
     Raises
     ------
@@ -133,7 +136,7 @@ def compile_c(inputs: Sequence[str | Path], output: str | Path, flags: Sequence[
     """
     path = find_compiler(cc)
     cmd = [path, *flags, "-o", str(output), *map(str, inputs), *libs]
-    proc = run_checked(cmd, what, error=CompileError)
+    proc = run_checked(cmd, what, error=CompileError, cwd=cwd)
     noise = (proc.stderr + proc.stdout).strip()
     if silent and noise:
         raise CompileError(f"{what} is not warning-free: {first_line(noise, prefer='warning:')}",

@@ -1,0 +1,479 @@
+/* The FMI 3.0 co-simulation interface of a nacgen FMU, over fmu_core.h: Float64 and Int32
+ * scalars, no Event Mode, no clocks; memory from calloc/free. Every function of the
+ * standard is defined; those of Model Exchange, Scheduled Execution, clocks and the
+ * types this FMU has no variables of return fmi3Error with a logged message. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "fmu_core.h"
+
+#define INSTANCE(c) ((fmu_instance*) (c))
+#define CHECK(c) FMU_CHECK_INSTANCE(c)
+
+/* The importer's callback, kept for the instance's life. */
+typedef struct {
+  fmi3LogMessageCallback log_message;
+} fmi3_callbacks;
+
+static void logger3(const fmu_instance* inst, fmu_status status, const char* category,
+    const char* message) {
+  const fmi3_callbacks* f = (const fmi3_callbacks*) inst->wrapper;
+  if (f->log_message != NULL) {
+    f->log_message(inst->environment, (fmi3Status) status, category, message);
+  }
+}
+
+static void* allocate3(const fmu_instance* inst, size_t size) {
+  return calloc(1u, size);
+}
+
+static void release3(const fmu_instance* inst, void* memory) {
+  free(memory);
+}
+
+const char* fmi3GetVersion(void) {
+  return fmi3Version;
+}
+
+static fmi3Instance instantiate(fmi3String name, fmi3String token, const char* refusal,
+    fmi3Boolean loggingOn, fmi3InstanceEnvironment environment,
+    fmi3LogMessageCallback logMessage) {
+  fmu_instance* inst = NULL;
+  fmi3_callbacks* copy = (fmi3_callbacks*) calloc(1u, sizeof(fmi3_callbacks));
+  if (copy != NULL) {
+    copy->log_message = logMessage;
+    inst = fmu_instantiate(name, token, refusal, copy, environment, logger3, allocate3,
+        release3, loggingOn ? 1 : 0);
+    if (inst == NULL) {
+      free(copy);
+    }
+  }
+  return inst;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
+    fmi3String instantiationToken, fmi3String resourcePath, fmi3Boolean visible,
+    fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage) {
+  return instantiate(instanceName, instantiationToken,
+      "this FMU is for co-simulation only (fmi3InstantiateCoSimulation)", loggingOn,
+      instanceEnvironment, logMessage);
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName,
+    fmi3String instantiationToken, fmi3String resourcePath, fmi3Boolean visible,
+    fmi3Boolean loggingOn, fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+    const fmi3ValueReference requiredIntermediateVariables[],
+    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
+  return instantiate(instanceName, instantiationToken, eventModeUsed
+      ? "eventModeUsed: this FMU has no Event Mode (hasEventMode = false)"
+      : ((nRequiredIntermediateVariables > 0u)
+          ? "required intermediate variables: this FMU provides no intermediate update"
+          : NULL), loggingOn, instanceEnvironment, logMessage);
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName,
+    fmi3String instantiationToken, fmi3String resourcePath, fmi3Boolean visible,
+    fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+    fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+    fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption) {
+  return instantiate(instanceName, instantiationToken,
+      "this FMU is for co-simulation only (fmi3InstantiateCoSimulation)", loggingOn,
+      instanceEnvironment, logMessage);
+}
+
+void fmi3FreeInstance(fmi3Instance instance) {
+  if (instance != NULL) {
+    void* copy = (void*) INSTANCE(instance)->wrapper;
+    fmu_free(INSTANCE(instance));
+    free(copy);
+  }
+}
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
+    size_t nCategories, const fmi3String categories[]) {
+  CHECK(instance);
+  return (fmi3Status) fmu_set_debug_logging(INSTANCE(instance), loggingOn ? 1 : 0,
+      nCategories, categories);
+}
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
+    fmi3Float64 tolerance, fmi3Float64 startTime, fmi3Boolean stopTimeDefined,
+    fmi3Float64 stopTime) {
+  fmu_status status;
+  CHECK(instance);
+  status = fmu_setup_experiment(INSTANCE(instance), "fmi3EnterInitializationMode", startTime);
+  if (status == FMU_OK) {
+    status = fmu_enter_initialization(INSTANCE(instance), "fmi3EnterInitializationMode");
+  }
+  return (fmi3Status) status;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+  CHECK(instance);
+  return (fmi3Status) fmu_exit_initialization(INSTANCE(instance), "fmi3ExitInitializationMode");
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+  CHECK(instance);
+  return (fmi3Status) fmu_terminate(INSTANCE(instance), "fmi3Terminate");
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance) {
+  CHECK(instance);
+  return (fmi3Status) fmu_reset(INSTANCE(instance), "fmi3Reset");
+}
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
+  CHECK(instance);
+  return (fmi3Status) fmu_get_float64(INSTANCE(instance), "fmi3GetFloat64", valueReferences,
+      nValueReferences, values, nValues);
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, fmi3Int32 values[], size_t nValues) {
+  CHECK(instance);
+  return (fmi3Status) fmu_get_int32(INSTANCE(instance), "fmi3GetInt32", valueReferences,
+      nValueReferences, values, nValues);
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, const fmi3Float64 values[], size_t nValues) {
+  CHECK(instance);
+  return (fmi3Status) fmu_set_float64(INSTANCE(instance), "fmi3SetFloat64", valueReferences,
+      nValueReferences, values, nValues);
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, const fmi3Int32 values[], size_t nValues) {
+  CHECK(instance);
+  return (fmi3Status) fmu_set_int32(INSTANCE(instance), "fmi3SetInt32", valueReferences,
+      nValueReferences, values, nValues);
+}
+
+/* The getters and setters of the types this FMU has no variables of. */
+#define NO_VARIABLES(function, type_name, value_type) \
+  fmi3Status function(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
+      size_t nValueReferences, value_type values[], size_t nValues) { \
+    CHECK(instance); \
+    return (fmi3Status) fmu_no_variables(INSTANCE(instance), #function, nValueReferences, \
+        type_name); \
+  }
+
+NO_VARIABLES(fmi3GetFloat32, "Float32", fmi3Float32)
+NO_VARIABLES(fmi3GetInt8, "Int8", fmi3Int8)
+NO_VARIABLES(fmi3GetUInt8, "UInt8", fmi3UInt8)
+NO_VARIABLES(fmi3GetInt16, "Int16", fmi3Int16)
+NO_VARIABLES(fmi3GetUInt16, "UInt16", fmi3UInt16)
+NO_VARIABLES(fmi3GetUInt32, "UInt32", fmi3UInt32)
+NO_VARIABLES(fmi3GetInt64, "Int64", fmi3Int64)
+NO_VARIABLES(fmi3GetUInt64, "UInt64", fmi3UInt64)
+NO_VARIABLES(fmi3GetBoolean, "Boolean", fmi3Boolean)
+NO_VARIABLES(fmi3GetString, "String", fmi3String)
+NO_VARIABLES(fmi3SetFloat32, "Float32", const fmi3Float32)
+NO_VARIABLES(fmi3SetInt8, "Int8", const fmi3Int8)
+NO_VARIABLES(fmi3SetUInt8, "UInt8", const fmi3UInt8)
+NO_VARIABLES(fmi3SetInt16, "Int16", const fmi3Int16)
+NO_VARIABLES(fmi3SetUInt16, "UInt16", const fmi3UInt16)
+NO_VARIABLES(fmi3SetUInt32, "UInt32", const fmi3UInt32)
+NO_VARIABLES(fmi3SetInt64, "Int64", const fmi3Int64)
+NO_VARIABLES(fmi3SetUInt64, "UInt64", const fmi3UInt64)
+NO_VARIABLES(fmi3SetBoolean, "Boolean", const fmi3Boolean)
+NO_VARIABLES(fmi3SetString, "String", const fmi3String)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues) {
+  CHECK(instance);
+  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3GetBinary", nValueReferences,
+      "Binary");
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
+    size_t nValues) {
+  CHECK(instance);
+  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3SetBinary", nValueReferences,
+      "Binary");
+}
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, fmi3Clock values[]) {
+  CHECK(instance);
+  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3GetClock", nValueReferences,
+      "Clock");
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, const fmi3Clock values[]) {
+  CHECK(instance);
+  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3SetClock", nValueReferences,
+      "Clock");
+}
+
+/* No output depends on an input at the same communication point: no dependency at all. */
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance,
+    fmi3ValueReference valueReference, size_t* nDependencies) {
+  fmu_status status = FMU_OK;
+  CHECK(instance);
+  if ((valueReference >= (fmi3ValueReference) FMU_N_VARIABLES) || (nDependencies == NULL)) {
+    status = fmu_unsupported(INSTANCE(instance), "fmi3GetNumberOfVariableDependencies",
+        "an unknown value reference, or nDependencies NULL");
+  } else {
+    *nDependencies = 0u;
+  }
+  return (fmi3Status) status;
+}
+
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+    size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+    size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
+    size_t nDependencies) {
+  CHECK(instance);
+  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3GetVariableDependencies",
+      nDependencies, "dependency");
+}
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
+  CHECK(instance);
+  return (fmi3Status) fmu_get_state(INSTANCE(instance), "fmi3GetFMUState", FMUState);
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+  CHECK(instance);
+  return (fmi3Status) fmu_set_state(INSTANCE(instance), "fmi3SetFMUState", FMUState);
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
+  CHECK(instance);
+  return (fmi3Status) fmu_free_state(INSTANCE(instance), "fmi3FreeFMUState", FMUState);
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
+    size_t* size) {
+  fmu_status status = FMU_OK;
+  CHECK(instance);
+  if (size == NULL) {
+    status = fmu_unsupported(INSTANCE(instance), "fmi3SerializedFMUStateSize", "size is NULL");
+  } else {
+    *size = fmu_serialized_size();
+  }
+  return (fmi3Status) status;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
+    fmi3Byte serializedState[], size_t size) {
+  CHECK(instance);
+  return (fmi3Status) fmu_serialize(INSTANCE(instance), "fmi3SerializeFMUState", FMUState,
+      serializedState, size);
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
+    size_t size, fmi3FMUState* FMUState) {
+  CHECK(instance);
+  return (fmi3Status) fmu_deserialize(INSTANCE(instance), "fmi3DeserializeFMUState",
+      serializedState, size, FMUState);
+}
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+    fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+    fmi3Boolean* eventHandlingNeeded, fmi3Boolean* terminateSimulation,
+    fmi3Boolean* earlyReturn, fmi3Float64* lastSuccessfulTime) {
+  fmu_status status;
+  CHECK(instance);
+  status = fmu_do_step(INSTANCE(instance), "fmi3DoStep", currentCommunicationPoint,
+      communicationStepSize);
+  if (eventHandlingNeeded != NULL) {
+    *eventHandlingNeeded = fmi3False;
+  }
+  if (terminateSimulation != NULL) {
+    *terminateSimulation = fmi3False;
+  }
+  if (earlyReturn != NULL) {
+    *earlyReturn = fmi3False;
+  }
+  if (lastSuccessfulTime != NULL) {
+    *lastSuccessfulTime = fmu_time(INSTANCE(instance));
+  }
+  return (fmi3Status) status;
+}
+
+/* What this FMU does not do: one logged error each. */
+#define UNSUPPORTED(function, why) \
+  (fmi3Status) fmu_unsupported(INSTANCE(instance), #function, why)
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3EnterEventMode, "hasEventMode = false");
+}
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3EnterStepMode, "no Event Mode: exitInitializationMode enters Step Mode");
+}
+
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder = 0");
+}
+
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance,
+    const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[],
+    size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
+    size_t nSensitivity) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives = false");
+}
+
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance,
+    const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[],
+    size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
+    size_t nSensitivity) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetAdjointDerivative, "providesAdjointDerivatives = false");
+}
+
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3EnterConfigurationMode, "no structural parameters");
+}
+
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3ExitConfigurationMode, "no structural parameters");
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetIntervalDecimal, "no clocks");
+}
+
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetIntervalFraction, "no clocks");
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetShiftDecimal, "no clocks");
+}
+
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetShiftFraction, "no clocks");
+}
+
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const fmi3Float64 intervals[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3SetIntervalDecimal, "no clocks");
+}
+
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3SetIntervalFraction, "no clocks");
+}
+
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const fmi3Float64 shifts[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3SetShiftDecimal, "no clocks");
+}
+
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3SetShiftFraction, "no clocks");
+}
+
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3EvaluateDiscreteStates, "no Event Mode");
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance,
+    fmi3Boolean* discreteStatesNeedUpdate, fmi3Boolean* terminateSimulation,
+    fmi3Boolean* nominalsOfContinuousStatesChanged, fmi3Boolean* valuesOfContinuousStatesChanged,
+    fmi3Boolean* nextEventTimeDefined, fmi3Float64* nextEventTime) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3UpdateDiscreteStates, "no Event Mode");
+}
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3EnterContinuousTimeMode, "co-simulation only");
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
+    fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean* enterEventMode,
+    fmi3Boolean* terminateSimulation) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3CompletedIntegratorStep, "co-simulation only");
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3SetTime, "co-simulation only");
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+    size_t nContinuousStates) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3SetContinuousStates, "co-simulation only");
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+    size_t nContinuousStates) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetContinuousStateDerivatives, "co-simulation only");
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
+    size_t nEventIndicators) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetEventIndicators, "co-simulation only");
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
+    size_t nContinuousStates) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetContinuousStates, "co-simulation only");
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+    size_t nContinuousStates) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetNominalsOfContinuousStates, "co-simulation only");
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventIndicators) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetNumberOfEventIndicators, "co-simulation only");
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nContinuousStates) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3GetNumberOfContinuousStates, "co-simulation only");
+}
+
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+    fmi3Float64 activationTime) {
+  CHECK(instance);
+  return UNSUPPORTED(fmi3ActivateModelPartition, "co-simulation only");
+}
