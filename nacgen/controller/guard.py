@@ -75,6 +75,19 @@ def safe_divisor(d):
     return ca.if_else(d != 0, d, 1.0)
 
 
+def parameter_range(name: str) -> tuple[float, float, bool]:
+    """``(low, high, open_low)``: the values of runtime parameter ``name`` the guard accepts
+    (:func:`parameters_in_range`), ``low <= value <= high``, or ``low < value`` when
+    ``open_low`` (the limits and bounds), from the rule of its declaration
+    (:data:`nacgen.design.runtime_parameters.RULES`); a model estimate is any number within
+    :data:`PARAM_BOUND`. For an interface that declares them (the FMU's min and max)."""
+    rule = next((p.rule for p in runtime_parameters.RUNTIME_PARAMETERS if p.name == name), None)
+    if rule is None:
+        return -PARAM_BOUND, PARAM_BOUND, False
+    low, open_low, high = runtime_parameters.RULES[rule]
+    return low, PARAM_BOUND if high is None else high, open_low
+
+
 def parameter_violation(name: str, value: float) -> str | None:
     """Why the guard rejects runtime parameter ``name`` at ``value`` (None if it accepts).
 

@@ -69,6 +69,19 @@ BASE_PARAMS = runtime_parameters.NAMES
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
                "status")
+#: What each diagnostic is.
+DIAGNOSTIC_MEANINGS = {
+    "v": "pseudo-control v = v_rm + v_dc - v_ad (11)",
+    "v_rm": "the reference model's pseudo-control (30)",
+    "v_dc": "the linear compensator's output (17)",
+    "v_ad": "the network's output (21), (28)",
+    "v_h": "the hedge signal (35)",
+    "e": "tracking error y_rm - y",
+    "e_hat": "the observer's estimate of the tracking error (19)",
+    "y_rm": "the reference model's output (30)",
+    "delta_c_hat": "the actuator estimate: the command within the limits (35)",
+    "status": "status word, the sum of the bits that apply (Status)",
+}
 #: Where the status word sits in the diagnostics vector.
 STATUS_INDEX = DIAGNOSTICS.index("status")
 
