@@ -10,7 +10,8 @@ will be removed in 0.3. This module is the only place that knows the old names.
 * :func:`model_keywords`: the keyword names of :class:`~nacgen.plant.ApproximateModel`;
 * :func:`scale_string`: ``"x0.5"`` runtime-parameter factors (now :class:`Scale`);
 * :func:`command_keyword`: ``values_deg=`` / ``amplitude_deg=`` of the commands;
-* :func:`deprecated_metric_aliases`: the ``*_deg`` keys of the metrics.
+* :func:`deprecated_metric_aliases`: the ``*_deg`` keys of the metrics;
+* :data:`SCENARIO_POSITIONAL`: the positional order of a Scenario's fields.
 """
 
 from __future__ import annotations
@@ -119,6 +120,13 @@ def command_keyword(kwargs: dict, old: str, new: str, cls: str) -> dict:
         kwargs[new] = kwargs.pop(old)
     return kwargs
 
+
+#: The positional order of :class:`~nacgen.simulation.scenarios.Scenario`'s fields in
+#: nacgen 0.2 (run quantities declared later are keywords).
+SCENARIO_POSITIONAL = (
+    "name", "description", "duration", "command", "nn", "hedging", "params", "input_delay",
+    "actuator", "noise", "input_disturbance", "expect_healthy", "plant_params", "input_gain",
+    "actuator_bandwidth", "actuator_damping", "initial_state", "window")
 
 #: Metric key of 0.1 -> its unit-neutral name (0.1 reported these in degrees).
 DEPRECATED_METRICS = {"rms_error_deg": "rms_error", "max_error_deg": "max_error",

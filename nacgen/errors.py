@@ -7,6 +7,14 @@ message is one line; the CLI prints it without a traceback.
 
 from __future__ import annotations
 
+import difflib
+
+
+def closest(name: str, known) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known``, or empty: for one-line errors."""
+    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
 
 class NacgenError(Exception):
     """Base class of all errors a user can cause."""

@@ -171,8 +171,13 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "plant_params": _numbers([*plant.nominal_parameters, 0.0], precision),
         "magnitude": literal(spec.actuator.magnitude_limit),
         "rate": literal(spec.actuator.rate_limit),
-        "delay": delay_substeps(plant.input_delay, ts, spec.plant_substeps),
     }
+    p = values["P"]
+    values["settings_init"] = interface.settings_init("settings", {
+        "magnitude_limit": f"{p}_DEFAULT_MAGNITUDE_LIMIT", "rate_limit": f"{p}_DEFAULT_RATE_LIMIT",
+        "sample_time": f"{p}_SAMPLE_TIME",
+        "delay_substeps": str(delay_substeps(plant.input_delay, ts, spec.plant_substeps))},
+        precision)
     templates = resources.files("nacgen.codegen") / "templates"
     out = {}
     for template, file in (("controller.in.c", f"{name}_controller.c"),

@@ -17,20 +17,16 @@ from dataclasses import dataclass
 from nacgen.codegen.precision import c_literal
 from nacgen.controller.layout import Layout
 from nacgen.controller.status import HELD, Status
+from nacgen.design import run_quantities
 
 #: Fields of ``NAME_run_settings``, one closed-loop run's settings: (name, C type, meaning);
-#: ``real`` is the precision of the generated C (double or float).
-RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = (
-    ("magnitude_limit", "real", "true actuator: |achieved command| bound"),
-    ("rate_limit", "real", "true actuator: |rate of the achieved command| bound, per s"),
-    ("sample_time", "real", "controller sample time, s (the rate limit's step)"),
-    ("input_disturbance", "real", "added to the achieved command before the delay"),
-    ("input_gain", "real", "factor on the plant's input (control effectiveness), 1"),
-    ("delay_fraction", "real", "input delay beyond delay_substeps, in substeps, [0, 1)"),
-    ("actuator_bandwidth", "real", "unmodelled 2nd-order actuator, rad/s; 0: none"),
-    ("actuator_damping", "real", "its damping ratio"),
-    ("delay_substeps", "long long", "input delay in RK4 substeps, 0..MAX_DELAY"),
-)
+#: ``real`` is the precision of the generated C (double or float). Derived from the run
+#: quantities (:func:`nacgen.design.run_quantities.c_fields`).
+RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
+    (f.name, f.type, f.meaning) for f in run_quantities.c_fields())
+#: The fields' neutral values (what leaves a run unchanged): the others must be set.
+SETTINGS_NEUTRAL: dict[str, float] = {f.name: f.neutral for f in run_quantities.c_fields()
+                                      if f.neutral is not None}
 
 #: Columns of the drivers' per-step norms output (``out_norms``): (name, meaning).
 NORMS: tuple[tuple[str, str], ...] = (
@@ -144,6 +140,23 @@ def settings_struct(design_name: str, precision: str = "double") -> str:
         ctype = precision if field_type == "real" else field_type
         lines.append(f"  {f'{ctype} {name};':<28} /* {meaning} */")
     lines.append(f"}} {design_name}_run_settings;")
+    return "\n".join(lines)
+
+
+def settings_init(variable: str, values: dict[str, str], precision: str = "double") -> str:
+    """C statements setting every field of the run settings ``variable``: ``values`` gives
+    the C expression of a field, the others take their neutral value.
+
+    Raises
+    ------
+    KeyError
+        A field without a neutral value missing from ``values``.
+    """
+    lines = []
+    for name, _, _ in RUN_SETTINGS_FIELDS:
+        value = values[name] if name in values or name not in SETTINGS_NEUTRAL \
+            else c_literal(SETTINGS_NEUTRAL[name], precision)
+        lines.append(f"  {variable}.{name} = {value};")
     return "\n".join(lines)
 
 

@@ -9,7 +9,6 @@ Poles are written as a real number, or ``[re, im]`` for the pair re +- j im.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import re
 import tomllib
@@ -20,7 +19,7 @@ from pathlib import Path
 
 from nacgen.design import runtime_parameters
 from nacgen.design.uncertainty import UncertaintySpec
-from nacgen.errors import DesignFileError
+from nacgen.errors import DesignFileError, closest  # closest: re-exported (0.2's home)
 
 #: The precisions of the generated C (``[codegen] precision``); the first is the default.
 PRECISIONS = ("double", "float")
@@ -56,10 +55,7 @@ def c_identifier(name: str) -> bool:
     return bool(_C_IDENTIFIER.fullmatch(name)) and name not in C_KEYWORDS
 
 
-def closest(name: str, known) -> str:
-    """`` (did you mean 'x'?)`` for the closest of ``known``, or empty."""
-    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return f" (did you mean {match[0]!r}?)" if match else ""
+
 
 
 @dataclass(frozen=True)

@@ -38,48 +38,19 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy import special
 
-from nacgen.errors import DesignFileError
+from nacgen.design import run_quantities
+from nacgen.errors import DesignFileError, closest
 
 #: The distributions and the names of their two parameters.
 KINDS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "lognormal": ("median", "sigma")}
 BOUNDS = ("truncate", "clip")
 
 
-@dataclass(frozen=True)
-class RunQuantity:
-    """A quantity of the run itself (not of a plant or the step): its unit and domain."""
-
-    unit: str
-    low: float  # the smallest value allowed
-    strict: bool  # low itself excluded
-    meaning: str
-
-
-#: The run quantities a campaign may sample (the other keys of ``[uncertainty]``).
-RUN_QUANTITIES = {
-    "input_delay": RunQuantity("s", 0.0, False, "the true plant's input delay"),
-    "magnitude_limit": RunQuantity("input", 0.0, True,
-                                   "actuator magnitude limit (true and hedge's estimate)"),
-    "rate_limit": RunQuantity("input/s", 0.0, True,
-                              "actuator rate limit (true and hedge's estimate)"),
-    "noise_y": RunQuantity("model unit of y", 0.0, False, "measurement noise std on y"),
-    "noise_ybar": RunQuantity("model units of ybar", 0.0, False,
-                              "measurement noise std on each ybar"),
-    "input_gain": RunQuantity("", 0.0, True, "factor on the plant's input"),
-    "input_disturbance": RunQuantity("input", -math.inf, False,
-                                     "constant added to the achieved command"),
-    "actuator_bandwidth": RunQuantity("rad/s", 0.0, False,
-                                      "unmodelled 2nd-order actuator (0: none)"),
-    "actuator_damping": RunQuantity("", 0.0, True, "its damping ratio"),
-}
+#: The run quantities a campaign may sample (the other keys of ``[uncertainty]``), by name
+#: (:mod:`nacgen.design.run_quantities`).
+RUN_QUANTITIES = {q.name: q for q in run_quantities.varying("uncertainty")}
 #: Groups of named quantities: the true plant's parameters and the step's runtime parameters.
 GROUPS = ("plant", "params")
-
-
-def _closest(name: str, known) -> str:
-    from nacgen.design.spec import closest
-
-    return closest(name, known)
 
 
 def _number(value, where: str) -> float:
@@ -188,7 +159,7 @@ class Distribution:
         unknown = sorted(set(table) - set(known))
         if unknown:
             raise DesignFileError(f"{where}: unknown key {unknown[0]!r}"
-                                  f"{_closest(unknown[0], known)}; known: {', '.join(known)}")
+                                  f"{closest(unknown[0], known)}; known: {', '.join(known)}")
         kinds = [k for k in KINDS if k in table]
         if len(kinds) != 1:
             raise DesignFileError(f"{where}: give exactly one of {', '.join(KINDS)} (got "
@@ -292,7 +263,7 @@ class RandomCommandSpec:
         unknown = sorted(set(table) - set(known))
         if unknown:
             raise DesignFileError(f"{where}: unknown key {unknown[0]!r}"
-                                  f"{_closest(unknown[0], known)}; known: {', '.join(known)}")
+                                  f"{closest(unknown[0], known)}; known: {', '.join(known)}")
         missing = [k for k in ("level", "hold") if k not in table]
         if missing:
             raise DesignFileError(f"{where}: missing key(s) {', '.join(missing)}")
@@ -392,7 +363,7 @@ class UncertaintySpec:
                 check_domain(key, d, at)
             else:
                 raise DesignFileError(f"{where}: unknown quantity or key {key!r}"
-                                      f"{_closest(key, known)}; known: {', '.join(known)}")
+                                      f"{closest(key, known)}; known: {', '.join(known)}")
         return cls(quantities=tuple(quantities), **kw)
 
 

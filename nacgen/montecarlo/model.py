@@ -15,9 +15,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from nacgen.design.spec import closest
+from nacgen.design import run_quantities
 from nacgen.design.uncertainty import Quantity, UncertaintySpec
-from nacgen.errors import DesignFileError, NacgenError
+from nacgen.errors import DesignFileError, NacgenError, closest
 from nacgen.montecarlo.commands import random_profile
 from nacgen.plant.discrete import split_delay
 from nacgen.simulation.scenarios import Noise, Scale, Scenario
@@ -155,14 +155,15 @@ class CampaignModel:
         limits = base.actuator or (self.prepared.spec.actuator.magnitude_limit,
                                    self.prepared.spec.actuator.rate_limit)
         actuator = base.actuator
-        if "magnitude_limit" in run or "rate_limit" in run:
-            actuator = (run.get("magnitude_limit", limits[0]), run.get("rate_limit", limits[1]))
+        if any(k in run for k in run_quantities.grouped("actuator")):
+            actuator = tuple(run.get(k, v) for k, v in
+                             zip(run_quantities.grouped("actuator"), limits, strict=True))
         noise = base.noise
-        if noise is not None or "noise_y" in run or "noise_ybar" in run:
+        if noise is not None or any(k in run for k in run_quantities.grouped("noise")):
             noise = Noise(run.get("noise_y", noise.y_std if noise else 0.0),
                           run.get("noise_ybar", noise.ybar_std if noise else 0.0), noise_seed)
-        settings = {k: run[k] for k in ("input_delay", "input_gain", "input_disturbance",
-                                        "actuator_bandwidth", "actuator_damping") if k in run}
+        settings = {q.name: run[q.name] for q in run_quantities.own_fields("scenario")
+                    if q.name in run}
         return replace(base, name=f"{base.name}#{index}",
                        description=f"Monte Carlo run {index} of {base.name!r}", command=command,
                        params=params, plant_params=plant_params, actuator=actuator, noise=noise,

@@ -19,7 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from nacgen.codegen.interface import NORMS, RUN_SETTINGS_FIELDS, driver_error_message
+from nacgen.codegen.interface import (
+    NORMS,
+    RUN_SETTINGS_FIELDS,
+    SETTINGS_NEUTRAL,
+    driver_error_message,
+)
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.arrays import as_count, as_input, as_output, as_rows, as_scalar
 from nacgen.native.loader import REAL_CTYPES, CompiledFunction
@@ -35,11 +40,11 @@ def _settings_fields(precision: str) -> list[tuple[str, type]]:
 
 
 class _Settings(ctypes.Structure):
-    """Keyword construction with defaults: ``input_gain`` 1, the disturbance, the delay
-    fraction and the unmodelled actuator 0 (none)."""
+    """Keyword construction with defaults: every field that has a neutral value
+    (:data:`~nacgen.codegen.interface.SETTINGS_NEUTRAL`: ``input_gain`` 1, the
+    disturbance, the delay fraction and the unmodelled actuator 0, none)."""
 
-    _DEFAULTS = {"input_gain": 1.0, "delay_fraction": 0.0, "actuator_bandwidth": 0.0,
-                 "actuator_damping": 0.0, "input_disturbance": 0.0}
+    _DEFAULTS = SETTINGS_NEUTRAL
 
     def __init__(self, **values):
         known = [name for name, _ in self._fields_]

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from nacgen.codegen.interface import RUN_SETTINGS_FIELDS
 from nacgen.controller.step import ControllerStep
 from nacgen.design.spec import DesignSpec
 from nacgen.native.drivers import CompiledDrivers, FloatRunSettings, RunSettings
@@ -69,10 +70,7 @@ class CRunner:
         return histories
 
     def settings(self, run: RunSetup) -> RunSettings | FloatRunSettings:
-        """The driver's run settings (actuator, delay, sample time, disturbance) of a run."""
-        return self.drivers.settings_type(
-            magnitude_limit=run.magnitude_limit, rate_limit=run.rate_limit,
-            delay_substeps=run.delay_substeps, delay_fraction=run.delay_fraction,
-            sample_time=self.spec.sample_time, input_disturbance=run.input_disturbance,
-            input_gain=run.input_gain, actuator_bandwidth=run.actuator_bandwidth,
-            actuator_damping=run.actuator_damping)
+        """The driver's run settings of a run: every field of ``NAME_run_settings`` is a
+        field of the run set-up (:data:`nacgen.codegen.interface.RUN_SETTINGS_FIELDS`)."""
+        return self.drivers.settings_type(**{name: getattr(run, name)
+                                             for name, _, _ in RUN_SETTINGS_FIELDS})

@@ -8,11 +8,12 @@ input delay, tighter actuator limits, measurement noise.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, make_dataclass, replace
 
 import numpy as np
 
-from nacgen.compat import command_keyword
+from nacgen.compat import SCENARIO_POSITIONAL, command_keyword
+from nacgen.design import run_quantities
 from nacgen.errors import NacgenError
 from nacgen.plant.model import Signal
 
@@ -136,70 +137,79 @@ class Noise:
     seed: int
 
 
-@dataclass(frozen=True)
-class Scenario:
-    """One closed-loop run.
+Command = StepCommand | SineCommand | PiecewiseCommand
 
-    Attributes
-    ----------
-    name, description : str
-    duration : float
-        Simulated time, s.
-    command : StepCommand, SineCommand or PiecewiseCommand
-        The command y_c, in the unit shown of the plant's output.
-    nn, hedging : bool
-        Network and hedging on or off (runtime parameters of the step).
-    params : dict
-        Runtime-parameter overrides by name: a number, or :class:`Scale` for a
-        factor on the design's default (``{"M_q_hat": Scale(0.5)}``; 0.1's
-        ``"x0.5"`` strings still work, with a deprecation warning).
-    input_delay : float or None
-        The true plant's input delay, if not the plant's own.
-    actuator : tuple or None
-        ``(magnitude_limit, rate_limit)`` of the true actuator and of the
-        hedge's estimate, if not the design's.
-    noise : Noise or None
-        Measurement noise on y and ybar.
-    input_disturbance : float
-        A constant added to the achieved actuator command before the delay
-        (a persistent input disturbance, in input units).
-    expect_healthy : bool
-        False for a scenario that demonstrates a failure (the hedge switched off
-        under tight limits): ``nacgen validate`` then does not fail when it is
-        unhealthy.
-    plant_params : dict
-        Overrides of the true plant's physical parameters by name (a number or a
-        :class:`Scale` of the nominal value).
-    input_gain : float
-        A factor on the plant's input (its control effectiveness), 1 by default.
-    actuator_bandwidth, actuator_damping : float
-        An unmodelled second-order actuator in series with the plant's input
-        (bandwidth in rad/s; 0 for none).
-    initial_state : tuple of float or None
-        The true plant's state at t = 0 (model units, one entry per state; zeros by
-        default). The controller starts at rest at the output this state gives.
-    window : float
-        Score the last ``window`` s too (``rms_ideal_error_window``); 0 for none.
-    """
+_SCENARIO_DOC = """One closed-loop run.
 
-    name: str
-    description: str
-    duration: float
-    command: StepCommand | SineCommand | PiecewiseCommand
-    nn: bool = True
-    hedging: bool = True
-    params: dict[str, float | Scale] = field(default_factory=dict)
-    input_delay: float | None = None
-    actuator: tuple[float, float] | None = None
-    noise: Noise | None = None
-    input_disturbance: float = 0.0
-    expect_healthy: bool = True
-    plant_params: dict[str, float | Scale] = field(default_factory=dict)
-    input_gain: float = 1.0
-    actuator_bandwidth: float = 0.0
-    actuator_damping: float = 0.7
-    initial_state: tuple[float, ...] | None = None
-    window: float = 0.0
+The numbers of the run (delay, input gain,
+disturbances, unmodelled actuator...) are declared once, in
+:mod:`nacgen.design.run_quantities`: None takes the default.
+
+Attributes
+----------
+name, description : str
+duration : float
+    Simulated time, s.
+command : StepCommand, SineCommand or PiecewiseCommand
+    The command y_c, in the unit shown of the plant's output.
+nn, hedging : bool
+    Network and hedging on or off (runtime parameters of the step).
+params : dict
+    Runtime-parameter overrides by name: a number, or :class:`Scale` for a
+    factor on the design's default (``{"M_q_hat": Scale(0.5)}``; 0.1's
+    ``"x0.5"`` strings still work, with a deprecation warning).
+actuator : tuple or None
+    ``(magnitude_limit, rate_limit)`` of the true actuator and of the
+    hedge's estimate, if not the design's.
+noise : Noise or None
+    Measurement noise on y and ybar.
+expect_healthy : bool
+    False for a scenario that demonstrates a failure (the hedge switched off
+    under tight limits): ``nacgen validate`` then does not fail when it is
+    unhealthy.
+plant_params : dict
+    Overrides of the true plant's physical parameters by name (a number or a
+    :class:`Scale` of the nominal value).
+initial_state : tuple of float or None
+    The true plant's state at t = 0 (model units, one entry per state; zeros by
+    default). The controller starts at rest at the output this state gives.
+window : float
+    Score the last ``window`` s too (``rms_ideal_error_window``); 0 for none.
+
+Run quantities (float or None: the default; those after nacgen 0.2's are keywords)
+----------------------------------------------------------------------------------
+"""
+
+
+#: The scenario's fields besides its run quantities: name -> (type, field).
+_FIELDS = {
+    "name": (str, field()), "description": (str, field()), "duration": (float, field()),
+    "command": (Command, field()), "nn": (bool, field(default=True)),
+    "hedging": (bool, field(default=True)),
+    "params": (dict[str, float | Scale], field(default_factory=dict)),
+    "actuator": (tuple[float, float] | None, field(default=None)),
+    "noise": (Noise | None, field(default=None)),
+    "expect_healthy": (bool, field(default=True)),
+    "plant_params": (dict[str, float | Scale], field(default_factory=dict)),
+    "initial_state": (tuple[float, ...] | None, field(default=None)),
+    "window": (float, field(default=0.0)),
+}
+
+
+def _scenario_fields() -> list[tuple]:
+    """The fields of nacgen 0.2 in their positional order, then the later run quantities
+    as keywords."""
+    quantities = [q.name for q in run_quantities.own_fields("scenario")]
+    order = [n for n in SCENARIO_POSITIONAL if n in _FIELDS or n in quantities]
+    out = [(n, *_FIELDS[n]) if n in _FIELDS else (n, float | None, field(default=None))
+           for n in order]
+    return out + [(n, float | None, field(default=None, kw_only=True)) for n in quantities
+                  if n not in order]
+
+
+Scenario = make_dataclass("Scenario", _scenario_fields(), frozen=True)
+Scenario.__module__ = __name__
+Scenario.__doc__ = _SCENARIO_DOC + run_quantities.describe(run_quantities.own_fields("scenario"))
 
 
 def repeat(command: StepCommand, period: float, count: int) -> StepCommand:

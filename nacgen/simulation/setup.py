@@ -7,12 +7,13 @@ setup, so they simulate the same run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import make_dataclass
 
 import numpy as np
 
 from nacgen.compat import scale_string
 from nacgen.controller.step import ControllerStep
+from nacgen.design import run_quantities
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import NacgenError
 from nacgen.plant.discrete import split_delay
@@ -23,65 +24,47 @@ from nacgen.simulation.scenarios import Scale, Scenario
 MAX_RUN_STEPS = 2_000_000
 
 
-@dataclass(frozen=True)
-class RunSetup:
-    """One run's inputs, in model units.
+_RUN_SETUP_DOC = """One run's inputs, in model units.
 
-    Attributes
-    ----------
-    scenario : Scenario
-        The scenario it was made from.
-    steps : int
-        Controller samples.
-    t : ndarray
-        Sample times, s.
-    y_c : ndarray
-        The command at every sample (model units).
-    delay_substeps : int
-        The true plant's input delay in whole RK4 substeps.
-    delay_fraction : float
-        The rest of the delay, a fraction of one substep in [0, 1).
-    magnitude_limit, rate_limit : float
-        The true actuator's limits (and the hedge's estimate of them).
-    params : ndarray
-        The step's runtime parameters.
-    noise : ndarray
-        Measurement noise, one row ``[y, ybar...]`` per sample.
-    state0 : ndarray
-        The controller's initial state.
-    plant_x0 : ndarray
-        The plant's initial state.
-    plant_params : ndarray
-        The true plant's physical parameters.
-    input_disturbance : float
-        Added to the achieved actuator command before the delay.
-    input_gain : float
-        Factor on the plant's input.
-    actuator_bandwidth, actuator_damping : float
-        The unmodelled actuator in series (bandwidth 0: none).
-    w_bound, v_bound : float
-        The norm bounds of W and V among ``params``.
-    """
+Attributes
+----------
+scenario : Scenario
+    The scenario it was made from.
+steps : int
+    Controller samples.
+t : ndarray
+    Sample times, s.
+y_c : ndarray
+    The command at every sample (model units).
+delay_substeps : int
+    The true plant's input delay in whole RK4 substeps.
+delay_fraction : float
+    The rest of the delay, a fraction of one substep in [0, 1).
+params : ndarray
+    The step's runtime parameters.
+noise : ndarray
+    Measurement noise, one row ``[y, ybar...]`` per sample.
+state0 : ndarray
+    The controller's initial state.
+plant_x0 : ndarray
+    The plant's initial state.
+plant_params : ndarray
+    The true plant's physical parameters.
+w_bound, v_bound : float
+    The norm bounds of W and V among ``params``.
 
-    scenario: Scenario
-    steps: int
-    t: np.ndarray
-    y_c: np.ndarray
-    delay_substeps: int
-    delay_fraction: float
-    magnitude_limit: float
-    rate_limit: float
-    params: np.ndarray
-    noise: np.ndarray
-    state0: np.ndarray
-    plant_x0: np.ndarray
-    plant_params: np.ndarray
-    input_disturbance: float
-    input_gain: float
-    actuator_bandwidth: float
-    actuator_damping: float
-    w_bound: float
-    v_bound: float
+Run quantities (:mod:`nacgen.design.run_quantities`, each a field of the C run settings)
+-----------------------------------------------------------------------------------------
+"""
+
+RunSetup = make_dataclass("RunSetup", [
+    ("scenario", Scenario), ("steps", int), ("t", np.ndarray), ("y_c", np.ndarray),
+    ("delay_substeps", int), ("delay_fraction", float), ("params", np.ndarray),
+    ("noise", np.ndarray), ("state0", np.ndarray), ("plant_x0", np.ndarray),
+    ("plant_params", np.ndarray), ("w_bound", float), ("v_bound", float),
+    *((q.name, float) for q in run_quantities.direct())], frozen=True)
+RunSetup.__module__ = __name__
+RunSetup.__doc__ = _RUN_SETUP_DOC + run_quantities.describe(run_quantities.direct())
 
 
 def override_value(name: str, value, default: float, where: str) -> float:
@@ -168,6 +151,32 @@ def measurement_noise(scenario: Scenario, steps: int, n_ybar: int) -> np.ndarray
     return rng.standard_normal((steps, 1 + n_ybar)) * std
 
 
+def run_values(spec: DesignSpec, plant: Plant, scenario: Scenario) -> dict[str, float]:
+    """Every run quantity of ``scenario`` with a number: the scenario's, else the design's
+    (:mod:`nacgen.design.run_quantities`).
+
+    Raises
+    ------
+    NacgenError
+        A value outside its quantity's domain (naming the scenario).
+    """
+    values = {}
+    for q in run_quantities.RUN_QUANTITIES:
+        value = None
+        if q.own and "scenario" in q.varies:
+            value = getattr(scenario, q.name)
+        if value is None and q.field == "actuator" and scenario.actuator is not None:
+            value = scenario.actuator[run_quantities.grouped("actuator").index(q.name)]
+        if value is None and q.field == "noise":
+            continue  # a stream of its own: measurement_noise
+        value = run_quantities.design_default(q, spec, plant) if value is None else value
+        why = run_quantities.BY_NAME[q.name].violation(float(value))
+        if why:
+            raise NacgenError(f"scenario {scenario.name!r}: {q.name} = {why}")
+        values[q.name] = float(value)
+    return values
+
+
 def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Scenario
               ) -> RunSetup:
     """The :class:`RunSetup` of ``scenario`` for this design."""
@@ -176,9 +185,9 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
     if not 1 <= n <= MAX_RUN_STEPS:
         raise NacgenError(f"scenario {scenario.name!r}: {scenario.duration:g} s is {n} samples "
                           f"of {ts:g} s; a run holds 1..{MAX_RUN_STEPS}: shorten it")
-    delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
-    whole, fraction = split_delay(delay, ts, subs, f"scenario {scenario.name!r}: input delay")
-    limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
+    values = run_values(spec, plant, scenario)
+    whole, fraction = split_delay(values["input_delay"], ts, subs,
+                                  f"scenario {scenario.name!r}: input delay")
     p_plant = plant_parameters(plant, scenario)
     x0 = initial_plant_state(plant, scenario)
     y0, _ = plant.outputs_at(x0, p_plant)
@@ -188,14 +197,10 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
     slices = step.param_layout.slices()
     return RunSetup(
         scenario=scenario, steps=n, t=t, y_c=scenario.command.sample(t, output),
-        delay_substeps=whole, delay_fraction=fraction, magnitude_limit=float(limits[0]),
-        rate_limit=float(limits[1]), params=params,
+        delay_substeps=whole, delay_fraction=fraction, params=params,
         noise=measurement_noise(scenario, n, plant.n_ybar),
         state0=step.initial_state(y0), plant_x0=x0, plant_params=p_plant,
-        input_disturbance=float(scenario.input_disturbance),
-        input_gain=float(scenario.input_gain),
-        actuator_bandwidth=float(scenario.actuator_bandwidth),
-        actuator_damping=float(scenario.actuator_damping),
         w_bound=float(params[slices["w_norm_bound"]][0]),
         v_bound=float(params[slices["v_norm_bound"]][0]),
+        **{q.name: values[q.name] for q in run_quantities.direct()},
     )

@@ -33,15 +33,7 @@ int main(void) {
   long long k;
   ${name}_driver_status status;
   int exit_code = 0;
-  settings.magnitude_limit = ${P}_DEFAULT_MAGNITUDE_LIMIT;
-  settings.rate_limit = ${P}_DEFAULT_RATE_LIMIT;
-  settings.sample_time = ${P}_SAMPLE_TIME;
-  settings.input_disturbance = 0.0${f};
-  settings.input_gain = 1.0${f};
-  settings.delay_fraction = 0.0${f};
-  settings.actuator_bandwidth = 0.0${f};
-  settings.actuator_damping = 0.0${f};
-  settings.delay_substeps = ${delay};
+${settings_init}
   for (k = 0; k < ${P}_NX_PLANT; ++k) {
     plant_x0[k] = 0.0${f};
   }
