@@ -350,7 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
                       "file is in <project>/design/ and <project>/generated exists, else "
                       "generated/NAME next to the design file)")
     set_help = ("override a runtime parameter's default, e.g. --set gamma_w=0.2 (the step's "
-                "gains, limits, model estimates, or the true plant's parameters); repeatable")
+                "gains, limits, model estimates, the true plant's parameters or its run "
+                "quantities as in [true_plant], e.g. input_gain); repeatable")
 
     def with_generated(p, out_alias: bool = False):
         flags = ("--generated", "--out") if out_alias else ("--generated",)

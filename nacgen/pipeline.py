@@ -35,6 +35,7 @@ from nacgen import codegen, compat
 from nacgen.codegen.generate import GenerationInputs
 from nacgen.controller import checks, inversion
 from nacgen.controller.step import ControllerStep, build_step
+from nacgen.design import run_quantities
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
@@ -181,7 +182,11 @@ def check_plant(spec: DesignSpec, plant: Plant) -> None:
     r = relative_degree(plant)
     if r != spec.relative_degree:
         raise DesignCheckError(f"plant '{plant.name}' has relative degree {r}, "
-                               f"the design declares relative_degree = {spec.relative_degree}")
+                               f"the design declares relative_degree = {spec.relative_degree}; "
+                               "dynamics the controller does not know (an unmodelled actuator, "
+                               "a delay) belong in the design file's [true_plant] section "
+                               "(actuator_bandwidth, actuator_damping, input_delay), not in "
+                               "the plant module, and do not count")
     if spec.network.n1 < plant.n:
         raise DesignCheckError(f"network.n1 = {spec.network.n1} is below the plant order "
                                f"n = {plant.n} (8)")
@@ -325,35 +330,45 @@ def drivers(prepared: PreparedDesign, out_dir: str | Path | None = None,
 def with_overrides(prepared: PreparedDesign, overrides: dict[str, float]) -> PreparedDesign:
     """The design with other defaults of runtime parameters (no regeneration needed).
 
-    A name is a runtime parameter of the step (``gamma_w``, ``M_q_hat``...) or a
-    physical parameter of the true plant (``M_q``...); every scenario then starts
-    from these defaults (a ``Scale`` in a scenario scales the new value).
+    A name is a runtime parameter of the step (``gamma_w``, ``M_q_hat``...), a
+    physical parameter of the true plant (``M_q``...) or a run quantity of the true
+    plant (``input_gain``, ``actuator_bandwidth``...: :mod:`nacgen.design.run_quantities`,
+    as in ``[true_plant]``); every scenario then starts from these defaults (a ``Scale``
+    in a scenario scales the new value; a scenario's own run quantity stays).
 
     Raises
     ------
     NacgenError
-        An unknown name (with the closest known one), a name of both, or a value
-        the guard would reject.
+        An unknown name (with the closest known one), a name of two kinds, or a value
+        the guard (or the quantity's domain) would reject.
     """
     step, plant = prepared.step, prepared.plant
-    step_names, plant_names = step.param_layout.names, plant.parameter_names
+    kinds = {"a runtime parameter of the step": step.param_layout.names,
+             "a parameter of the plant": plant.parameter_names,
+             "a run quantity of the true plant": tuple(
+                 q.name for q in run_quantities.own_fields("set"))}
     params, nominal = step.default_params.copy(), list(plant.parameter_nominal)
+    true_plant = {}
     for name, value in overrides.items():
-        if name in step_names and name in plant_names:
-            raise NacgenError(f"--set {name}: both a runtime parameter of the step and a "
-                              "parameter of the plant")
-        if name in step_names:
-            params[step.param_layout.slices()[name]] = value
-        elif name in plant_names:
-            nominal[plant_names.index(name)] = value
-        else:
-            known = (*step_names, *plant_names)
+        found = [kind for kind, names in kinds.items() if name in names]
+        if len(found) > 1:
+            raise NacgenError(f"--set {name}: both {' and '.join(found)}")
+        if not found:
+            known = [n for names in kinds.values() for n in names]
             raise NacgenError(f"--set {name}: no runtime parameter of that name"
                               f"{closest(name, known)}; known: {', '.join(known)}")
+        if name in step.param_layout.names:
+            params[step.param_layout.slices()[name]] = value
+        elif name in plant.parameter_names:
+            nominal[plant.parameter_names.index(name)] = value
+        else:
+            true_plant[name] = run_quantities.check_value(name, value, f"--set {name}")
     new_step = dataclasses.replace(step, default_params=params)
     checks.check_defaults(new_step)
     new_plant = dataclasses.replace(plant, parameter_nominal=tuple(nominal))
-    return dataclasses.replace(prepared, step=new_step, plant=new_plant)
+    new_spec = dataclasses.replace(
+        prepared.spec, true_plant=dataclasses.replace(prepared.spec.true_plant, **true_plant))
+    return dataclasses.replace(prepared, spec=new_spec, step=new_step, plant=new_plant)
 
 
 def fresh_backend(prepared: PreparedDesign, precision: str | None = None) -> CompiledStep:

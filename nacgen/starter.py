@@ -128,6 +128,12 @@ rate_limit = 100.0
 newton_iterations = 8
 tolerance = 1e-9
 
+# What the controller does not know about the plant, inherited by every run (README,
+# "The true plant"); uncomment to simulate an unmodelled actuator, say:
+# [true_plant]
+# actuator_bandwidth = 30.0                # rad/s, 2nd order in series with u (0: none)
+# actuator_damping = 0.7
+
 # What `nacgen montecarlo` samples (design/README.md, "Monte Carlo"); name your plant's
 # physical parameters under [uncertainty.plant] once plant() declares them.
 [uncertainty]

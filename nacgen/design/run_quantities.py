@@ -3,12 +3,16 @@
 Each :class:`RunQuantity` says its unit, default, domain, which field(s) of the C
 drivers' ``NAME_run_settings`` carry it, and where it may vary:
 
+* ``true_plant``: the design file's ``[true_plant]`` section (what the controller does
+  not know about the plant; every scenario, class of operation, campaign, margin and
+  tune run inherits it);
 * ``scenario``: a field of :class:`~nacgen.simulation.scenarios.Scenario` (None there:
-  the default);
-* ``uncertainty``: a key of the design file's ``[uncertainty]`` section.
+  the true plant's value);
+* ``uncertainty``: a key of the design file's ``[uncertainty]`` section;
+* ``set``: ``--set NAME=VALUE`` of the commands that run a design.
 
 Every other list is derived from :data:`RUN_QUANTITIES`: the scenario's and the run
-set-up's fields, the ``[uncertainty]`` keys and their domains, the
+set-up's fields, the ``[true_plant]`` and ``[uncertainty]`` keys and their domains, the
 C struct (:mod:`nacgen.codegen.interface`) and its ctypes mirror, the settings of a C
 run, a Monte Carlo run's scenario. Adding a quantity is an entry here plus its physics
 (``templates/sim.in.c`` and :mod:`nacgen.simulation.closed_loop`).
@@ -27,7 +31,7 @@ from dataclasses import dataclass
 from nacgen.errors import DesignFileError
 
 #: Where a run quantity may vary (see the module docstring).
-VARIES = ("scenario", "uncertainty")
+VARIES = ("true_plant", "scenario", "uncertainty", "set")
 #: The C types of the run-settings fields: ``real`` is the precision of the generated C.
 C_TYPES = ("real", "long long")
 
@@ -60,8 +64,8 @@ class RunQuantity:
     Attributes
     ----------
     name : str
-        Its name everywhere (scenario field, ``[uncertainty]`` key), unless ``field`` says
-        otherwise.
+        Its name everywhere (scenario field, ``[true_plant]`` and ``[uncertainty]`` key,
+        ``--set`` name), unless ``field`` says otherwise.
     unit : str
         In model units (``input``: the plant input's, ``model unit of y``: the output's).
     default : float or str
@@ -91,7 +95,7 @@ class RunQuantity:
 
     @property
     def own(self) -> bool:
-        """Held in a field of its own name (a Scenario field)."""
+        """Held in a field of its own name (a Scenario field, a ``[true_plant]`` key)."""
         return self.field is None
 
     @property

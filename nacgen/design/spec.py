@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from nacgen.design import runtime_parameters
+from nacgen.design.true_plant import TruePlantSpec
 from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError, closest  # closest: re-exported (0.2's home)
 
@@ -232,6 +233,7 @@ class DesignSpec:
     operation: OperationSpec = OperationSpec()  # optional: scenario classes of operation
     tune: TuneSpec = TuneSpec()  # optional: what nacgen tune searches
     uncertainty: UncertaintySpec | None = None  # optional: what nacgen montecarlo samples
+    true_plant: TruePlantSpec = TruePlantSpec()  # optional: what the controller does not know
 
     @property
     def delay_samples(self) -> int:
@@ -457,6 +459,7 @@ def structural_dict(spec: DesignSpec) -> dict:
     table.pop("operation", None)  # scenarios only
     table.pop("tune", None)  # the tuner's search only
     table.pop("uncertainty", None)  # Monte Carlo campaigns only
+    table.pop("true_plant", None)  # the simulated runs only
     for section, keys in RUNTIME_KEYS.items():
         for key in keys:
             table[section].pop(key, None)

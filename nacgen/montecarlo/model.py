@@ -121,13 +121,14 @@ class CampaignModel:
         return self.spec.columns
 
     def digest(self) -> str:
-        """SHA-256 of what decides the sampled runs: the base scenario and the uncertainty.
+        """SHA-256 of what decides the sampled runs: the base scenario, the uncertainty and
+        the true plant the runs inherit.
 
         Workers check it against their own load of the design, so a campaign
         never mixes two versions of a design or of its scenario library.
         """
         text = repr((self.base, self.spec, self.prepared.spec.sample_time,
-                     self.prepared.spec.plant_substeps))
+                     self.prepared.spec.plant_substeps, self.prepared.spec.true_plant))
         return hashlib.sha256(text.encode()).hexdigest()
 
     def sample(self, seed: int, index: int) -> RunDraw:

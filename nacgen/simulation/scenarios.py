@@ -143,7 +143,8 @@ _SCENARIO_DOC = """One closed-loop run.
 
 The numbers of the run (delay, input gain,
 disturbances, unmodelled actuator...) are declared once, in
-:mod:`nacgen.design.run_quantities`: None takes the default.
+:mod:`nacgen.design.run_quantities`: None takes the true plant's value (the design file's
+``[true_plant]``, else the declaration's default).
 
 Attributes
 ----------
@@ -176,8 +177,8 @@ initial_state : tuple of float or None
 window : float
     Score the last ``window`` s too (``rms_ideal_error_window``); 0 for none.
 
-Run quantities (float or None: the default; those after nacgen 0.2's are keywords)
-----------------------------------------------------------------------------------
+Run quantities (float or None: the true plant's; those after nacgen 0.2's are keywords)
+---------------------------------------------------------------------------------------
 """
 
 

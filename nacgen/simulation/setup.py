@@ -152,8 +152,8 @@ def measurement_noise(scenario: Scenario, steps: int, n_ybar: int) -> np.ndarray
 
 
 def run_values(spec: DesignSpec, plant: Plant, scenario: Scenario) -> dict[str, float]:
-    """Every run quantity of ``scenario`` with a number: the scenario's, else the design's
-    (:mod:`nacgen.design.run_quantities`).
+    """Every run quantity of ``scenario`` with a number: the scenario's, else the true
+    plant's (``[true_plant]``), else the design's (:mod:`nacgen.design.run_quantities`).
 
     Raises
     ------
@@ -165,6 +165,8 @@ def run_values(spec: DesignSpec, plant: Plant, scenario: Scenario) -> dict[str, 
         value = None
         if q.own and "scenario" in q.varies:
             value = getattr(scenario, q.name)
+        if value is None and q.own and "true_plant" in q.varies:
+            value = getattr(spec.true_plant, q.name)
         if value is None and q.field == "actuator" and scenario.actuator is not None:
             value = scenario.actuator[run_quantities.grouped("actuator").index(q.name)]
         if value is None and q.field == "noise":
