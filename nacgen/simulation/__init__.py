@@ -3,13 +3,17 @@
 from nacgen.simulation.history import History, Runner
 from nacgen.simulation.metrics import metrics
 from nacgen.simulation.scenarios import (
+    ChirpCommand,
     Noise,
+    PiecewiseCommand,
     Scale,
     Scenario,
     SineCommand,
     StepCommand,
+    SumOfSinesCommand,
     get_scenario,
 )
 
-__all__ = ["History", "Noise", "Runner", "Scale", "Scenario", "SineCommand", "StepCommand",
-           "get_scenario", "metrics"]
+__all__ = ["ChirpCommand", "History", "Noise", "PiecewiseCommand", "Runner", "Scale",
+           "Scenario", "SineCommand", "StepCommand", "SumOfSinesCommand", "get_scenario",
+           "metrics"]

@@ -52,28 +52,143 @@ class StepCommand:
         return values[idx + 1]
 
 
+def _numbers(cls: str, **values) -> dict[str, float]:
+    """``values`` as floats; a one-line error naming the first that is not a finite number."""
+    for name, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise NacgenError(f"{cls}: {name} must be a finite number, got {value!r}")
+    return {name: float(value) for name, value in values.items()}
+
+
+def _from_start(t: np.ndarray, start: float, wave: np.ndarray) -> np.ndarray:
+    """``wave`` from ``start`` on, 0 before."""
+    return np.where(t < start, 0.0, wave)
+
+
 @dataclass(frozen=True, init=False)
 class SineCommand:
-    """``amplitude * sin(omega (t - start))`` from ``start`` on (0 before), unit as StepCommand."""
+    """``offset + amplitude * sin(omega (t - start) + phase)`` from ``start`` on (0 before).
+
+    ``amplitude`` and ``offset`` in the unit shown of the output, as :class:`StepCommand`;
+    ``omega`` in rad/s, ``phase`` in rad (both optional: 0).
+    """
 
     amplitude: float
     omega: float  # rad/s
     start: float
+    offset: float = 0.0
+    phase: float = 0.0  # rad
 
-    def __init__(self, amplitude=None, omega=None, start=None, **old):
+    def __init__(self, amplitude=None, omega=None, start=None, offset=0.0, phase=0.0, **old):
         kwargs = command_keyword({**old, **({} if amplitude is None else
                                             {"amplitude": amplitude})},
                                  "amplitude_deg", "amplitude", "SineCommand")
         if set(kwargs) != {"amplitude"} or omega is None or start is None:
             raise TypeError("SineCommand() takes amplitude, omega and start")
-        for name, value in (("amplitude", kwargs["amplitude"]), ("omega", omega),
-                            ("start", start)):
-            object.__setattr__(self, name, float(value))
+        values = _numbers("SineCommand", amplitude=kwargs["amplitude"], omega=omega,
+                          start=start, offset=offset, phase=phase)
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
 
     def sample(self, t: np.ndarray, unit: Signal | None = None) -> np.ndarray:
         """The command at the times ``t``: in model units of ``unit``, else as written."""
-        wave = (self.amplitude * _factor(unit)) * np.sin(self.omega * (t - self.start))
-        return np.where(t < self.start, 0.0, wave)
+        angle = self.omega * (t - self.start)
+        if self.phase:
+            angle = angle + self.phase
+        wave = (self.amplitude * _factor(unit)) * np.sin(angle)
+        if self.offset:
+            wave = wave + self.offset * _factor(unit)
+        return _from_start(t, self.start, wave)
+
+
+@dataclass(frozen=True, init=False)
+class SumOfSinesCommand:
+    """``offset + sum_i amplitudes[i] sin(omegas[i] (t - start) + phases[i])`` from
+    ``start`` on (0 before): a multisine, e.g. for a frequency response.
+
+    Amplitudes and offset in the unit shown, as :class:`StepCommand`; omegas in rad/s,
+    phases in rad (default all 0).
+    """
+
+    amplitudes: tuple[float, ...]
+    omegas: tuple[float, ...]
+    start: float
+    phases: tuple[float, ...]
+    offset: float
+
+    def __init__(self, amplitudes, omegas, start, phases=None, offset=0.0):
+        amplitudes, omegas = tuple(amplitudes), tuple(omegas)
+        phases = (0.0,) * len(amplitudes) if phases is None else tuple(phases)
+        if not amplitudes or not len(amplitudes) == len(omegas) == len(phases):
+            raise NacgenError(f"SumOfSinesCommand: {len(amplitudes)} amplitudes, {len(omegas)} "
+                              f"omegas and {len(phases)} phases (one or more, as many each)")
+        for name, seq in (("amplitudes", amplitudes), ("omegas", omegas), ("phases", phases)):
+            values = _numbers("SumOfSinesCommand", **{f"{name}[{i}]": v
+                                                      for i, v in enumerate(seq)})
+            object.__setattr__(self, name, tuple(values.values()))
+        for name, value in _numbers("SumOfSinesCommand", start=start, offset=offset).items():
+            object.__setattr__(self, name, value)
+
+    def sample(self, t: np.ndarray, unit: Signal | None = None) -> np.ndarray:
+        """The command at the times ``t``: in model units of ``unit``, else as written."""
+        tau = np.asarray(t, dtype=float) - self.start
+        wave = sum(a * np.sin(w * tau + p)
+                   for a, w, p in zip(self.amplitudes, self.omegas, self.phases, strict=True))
+        return _from_start(t, self.start, (wave + self.offset) * _factor(unit))
+
+
+#: The frequency sweeps of :class:`ChirpCommand`.
+SWEEPS = ("linear", "logarithmic")
+
+
+@dataclass(frozen=True, init=False)
+class ChirpCommand:
+    """A swept sine: ``offset + amplitude * sin(phi(t - start))`` from ``start`` for
+    ``duration`` s, its frequency going from ``omega_start`` to ``omega_end`` (rad/s),
+    linearly in time or (``sweep="logarithmic"``) exponentially; 0 before, ``offset``
+    after. Amplitude and offset in the unit shown, as :class:`StepCommand`.
+
+    Linear: ``phi(tau) = w0 tau + (w1 - w0) tau^2 / (2 T)``; logarithmic:
+    ``phi(tau) = w0 T / ln(w1 / w0) ((w1 / w0)^(tau / T) - 1)`` (T the duration).
+    """
+
+    amplitude: float
+    omega_start: float
+    omega_end: float
+    start: float
+    duration: float
+    offset: float = 0.0
+    sweep: str = "linear"
+
+    def __init__(self, amplitude, omega_start, omega_end, start, duration, offset=0.0,
+                 sweep="linear"):
+        values = _numbers("ChirpCommand", amplitude=amplitude, omega_start=omega_start,
+                          omega_end=omega_end, start=start, duration=duration, offset=offset)
+        if not values["duration"] > 0:
+            raise NacgenError(f"ChirpCommand: duration must be > 0, got {duration!r}")
+        if sweep not in SWEEPS:
+            raise NacgenError(f"ChirpCommand: sweep must be one of {', '.join(SWEEPS)}, got "
+                              f"{sweep!r}")
+        if sweep == "logarithmic" and not (values["omega_start"] > 0 and values["omega_end"] > 0):
+            raise NacgenError("ChirpCommand: a logarithmic sweep needs omega_start and "
+                              "omega_end > 0")
+        for name, value in {**values, "sweep": sweep}.items():
+            object.__setattr__(self, name, value)
+
+    def phase(self, tau: np.ndarray) -> np.ndarray:
+        """``phi(tau)``, rad, ``tau`` the time since the start (within the sweep)."""
+        w0, w1, big_t = self.omega_start, self.omega_end, self.duration
+        if self.sweep == "linear" or w0 == w1:
+            return w0 * tau + (w1 - w0) * tau ** 2 / (2.0 * big_t)
+        ratio = w1 / w0
+        return w0 * big_t / math.log(ratio) * (ratio ** (tau / big_t) - 1.0)
+
+    def sample(self, t: np.ndarray, unit: Signal | None = None) -> np.ndarray:
+        """The command at the times ``t``: in model units of ``unit``, else as written."""
+        tau = np.clip(np.asarray(t, dtype=float) - self.start, 0.0, self.duration)
+        wave = np.where(tau < self.duration, self.amplitude * np.sin(self.phase(tau)), 0.0)
+        return _from_start(t, self.start, (wave + self.offset) * _factor(unit))
 
 
 @dataclass(frozen=True, init=False)
@@ -137,7 +252,8 @@ class Noise:
     seed: int
 
 
-Command = StepCommand | SineCommand | PiecewiseCommand
+#: The command types: what :attr:`Scenario.command` may be.
+Command = StepCommand | SineCommand | SumOfSinesCommand | ChirpCommand | PiecewiseCommand
 
 _SCENARIO_DOC = """One closed-loop run.
 
@@ -151,7 +267,7 @@ Attributes
 name, description : str
 duration : float
     Simulated time, s.
-command : StepCommand, SineCommand or PiecewiseCommand
+command : StepCommand, SineCommand, SumOfSinesCommand, ChirpCommand or PiecewiseCommand
     The command y_c, in the unit shown of the plant's output.
 nn, hedging : bool
     Network and hedging on or off (runtime parameters of the step).
