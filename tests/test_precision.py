@@ -152,7 +152,7 @@ def test_float_library_exports_no_double_maths(r50_float):
     nm = run_checked(["nm", "-D", "--undefined-only", str(r50_float.compiled.library)], "nm")
     maths = set(re.findall(r"\bU (\w+?)(?:@\S+)?$", nm.stdout, re.MULTILINE)) \
         & {f"{m}{s}" for m in precision.DOUBLE_MATH for s in ("", "f")}
-    assert maths == {"expf", "sqrtf"}
+    assert maths == {"expf", "sqrtf", "sinf", "expm1f"}  # the drivers' output disturbance too
 
 
 def test_loader_expects_the_precision_of_the_library(r50, r50_float, compiled):

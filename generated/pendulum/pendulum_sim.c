@@ -139,6 +139,26 @@ static int plant_sample(double* x, double* a, const double* line, double before,
   return flag;
 }
 
+/* What the measurement adds to the true output at sample k (the measurement noise aside):
+ * the sinusoidal output disturbance from its start (0 before), through the first-order
+ * filter 1 / (T s + 1) when its time constant T is > 0 (gain = 1 - e^(-T_s / T), *f its
+ * state, f[k + 1] = f[k] + gain (d[k] - f[k])). */
+static double output_disturbance(const pendulum_run_settings* s, long long k, double gain,
+    double* f) {
+  const double since = (((double) k) * s->sample_time) - s->output_disturbance_start;
+  double d = 0.0;
+  if ((s->output_disturbance_amplitude != 0.0) && (since >= 0.0)) {
+    d = s->output_disturbance_amplitude
+        * sin((s->output_disturbance_frequency * since) + s->output_disturbance_phase);
+  }
+  if (s->output_disturbance_time_constant > 0.0) {
+    const double held = *f;
+    *f = held + (gain * (d - held));
+    d = held;
+  }
+  return d;
+}
+
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
 static void norms_of(const double* x, long long n, double* out) {
   double s = 0.0;
@@ -155,20 +175,25 @@ static void norms_of(const double* x, long long n, double* out) {
   out[1] = m;
 }
 
-/* 1 when the settings are usable: every double finite, limits and sample time > 0,
- * the delay within the line. */
+/* 1 when the settings are usable: every double finite, limits and sample time > 0, the
+ * unmodelled actuator's bandwidth and damping >= 0, the delay within the line. */
 static int settings_ok(const pendulum_run_settings* s) {
   int ok = 1;
   if ((isfinite(s->magnitude_limit) == 0) || (isfinite(s->rate_limit) == 0)
-      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
+      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)
+      || (isfinite(s->input_gain) == 0) || (isfinite(s->delay_fraction) == 0)
+      || (isfinite(s->actuator_bandwidth) == 0) || (isfinite(s->actuator_damping) == 0)
+      || (isfinite(s->output_disturbance_amplitude) == 0)
+      || (isfinite(s->output_disturbance_frequency) == 0)
+      || (isfinite(s->output_disturbance_phase) == 0)
+      || (isfinite(s->output_disturbance_start) == 0)
+      || (isfinite(s->output_disturbance_time_constant) == 0)) {
     ok = 0;
   }
   if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
     ok = 0;
   }
-  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
-      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0)
-      || (s->actuator_damping < 0.0)) {
+  if ((s->actuator_bandwidth < 0.0) || (s->actuator_damping < 0.0)) {
     ok = 0;
   }
   if (!((s->delay_fraction >= 0.0) && (s->delay_fraction < 1.0))) {
@@ -200,6 +225,10 @@ static pendulum_driver_status one_run(long long n_steps, const double* plant_x0,
     double y = 0.0;
     double delta_c = 0.0;
     double position = 0.0;
+    double filtered = 0.0;
+    const double gain = (settings->output_disturbance_time_constant > 0.0)
+        ? -expm1(-settings->sample_time / settings->output_disturbance_time_constant)
+        : 0.0;
     long long k;
     long long j;
     const long long delay = settings->delay_substeps;
@@ -219,7 +248,8 @@ static pendulum_driver_status one_run(long long n_steps, const double* plant_x0,
     for (k = 0; (k < n_steps) && (status == PENDULUM_OK); ++k) {
       double* diag = &out_diag[k * PENDULUM_NDIAG];
       const double* nk = (noise != NULL) ? &noise[k * (PENDULUM_NYBAR + 1)] : NULL;
-      const double y_meas = y + ((nk != NULL) ? nk[0] : 0.0);
+      const double measured = y + output_disturbance(settings, k, gain, &filtered);
+      const double y_meas = measured + ((nk != NULL) ? nk[0] : 0.0);
       for (j = 0; j < PENDULUM_NYBAR; ++j) {
         ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }

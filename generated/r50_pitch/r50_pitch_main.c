@@ -41,6 +41,11 @@ int main(void) {
   settings.delay_fraction = 0.0;
   settings.actuator_bandwidth = 0.0;
   settings.actuator_damping = 0.0;
+  settings.output_disturbance_amplitude = 0.0;
+  settings.output_disturbance_frequency = 0.0;
+  settings.output_disturbance_phase = 0.0;
+  settings.output_disturbance_start = 0.0;
+  settings.output_disturbance_time_constant = 0.0;
   settings.delay_substeps = 12;
   for (k = 0; k < R50_PITCH_NX_PLANT; ++k) {
     plant_x0[k] = 0.0;

@@ -9,9 +9,10 @@
  * Arrays are row-major: run (or controller) index first. Per run and step:
  * plant_p holds the true plant's parameters of each run (ROLL_RATE_NP_PLANT, names in
  * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
- * out_y, out_delta_c, out_delta_applied (1), out_diag (ROLL_RATE_NDIAG, indices
- * ROLL_RATE_DIAG_*), out_norms (ROLL_RATE_NNORMS, indices ROLL_RATE_W_NORM...); out_state is
- * the final state. settings holds one roll_rate_run_settings per run. noise may
+ * out_y (the true plant's output before the step; the controller measures it plus the
+ * output disturbance of the settings and the noise), out_delta_c, out_delta_applied (1),
+ * out_diag (ROLL_RATE_NDIAG, indices ROLL_RATE_DIAG_*), out_norms (ROLL_RATE_NNORMS, indices
+ * ROLL_RATE_W_NORM...); out_state is the final state. settings holds one roll_rate_run_settings per run. noise may
  * be NULL, else (1 + ROLL_RATE_NYBAR) values per step. The return value is a
  * roll_rate_driver_status (ROLL_RATE_OK = 0 on success).
  * No heap, no static mutable state, no recursion.
@@ -44,6 +45,11 @@ typedef struct {
   double delay_fraction;       /* input delay beyond delay_substeps, in substeps, [0, 1) */
   double actuator_bandwidth;   /* unmodelled 2nd-order actuator, rad/s; 0: none */
   double actuator_damping;     /* its damping ratio */
+  double output_disturbance_amplitude; /* output disturbance d: amplitude; 0: none */
+  double output_disturbance_frequency; /* its frequency, rad/s */
+  double output_disturbance_phase; /* its phase, rad */
+  double output_disturbance_start; /* its start, s (0 before) */
+  double output_disturbance_time_constant; /* a first-order filter on it, s; 0: none */
   long long delay_substeps;    /* input delay in RK4 substeps, 0..MAX_DELAY */
 } roll_rate_run_settings;
 

@@ -161,6 +161,7 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
                                                          precision),
         "sim_macros": interface.sim_macros(name, sizes),
         "settings_struct": interface.settings_struct(name, precision),
+        "settings_not_finite": interface.settings_not_finite("s"),
         "error_enum": interface.error_enum(name),
         "n_steps": min(int(round(MAIN_DURATION / ts)), MAIN_MAX_STEPS),
         "duration": f"{min(MAIN_DURATION, MAIN_MAX_STEPS * ts):g}",

@@ -160,6 +160,21 @@ def settings_init(variable: str, values: dict[str, str], precision: str = "doubl
     return "\n".join(lines)
 
 
+def settings_not_finite(variable: str = "s") -> str:
+    """The C condition that a real field of the run settings ``variable`` (a pointer) is not
+    finite (:data:`RUN_SETTINGS_FIELDS`), in lines of at most 96 characters."""
+    lines: list[str] = []
+    for name, kind, _ in RUN_SETTINGS_FIELDS:
+        test = f"(isfinite({variable}->{name}) == 0)"
+        if kind != "real":
+            continue
+        if lines and len(lines[-1]) + len(test) + 4 <= 86:
+            lines[-1] += f" || {test}"
+        else:
+            lines.append(test)
+    return "\n      || ".join(lines)
+
+
 def error_enum(design_name: str) -> str:
     """``typedef enum {...} NAME_driver_status;`` from :data:`DRIVER_ERRORS`."""
     p = prefix(design_name)

@@ -16,10 +16,11 @@ lock-step: each round gathers the runs every search asks for (a chunk of
 :data:`CHUNK` scan points each, or one bisection point each) into one call of the
 C driver.
 
-Every margin run is the scenario's run, its command then held (noise-free) for
-``hold`` seconds after its last change, so that the growth and saturation tests
-see a settled loop. The default scenario ``margin`` is a step to a tenth of the
-nominal command's peak at 0.5 s, unless the design's library defines one.
+Every margin run is the scenario's run, its command then held (noise-free, without
+the sinusoidal output disturbance) for ``hold`` seconds after its last change, so that
+the growth and saturation tests see a settled loop. The default scenario ``margin`` is a
+step to a tenth of the nominal command's peak at 0.5 s, unless the design's library
+defines one.
 """
 
 from __future__ import annotations
@@ -135,7 +136,10 @@ def probe_scenario(prepared, nn: bool) -> Scenario:
 
 
 def held(run: RunSetup, hold: float, sample_time: float) -> tuple[RunSetup, int]:
-    """``run`` with its last command held, noise-free, for ``hold`` s after its last change.
+    """``run`` with its last command held, noise-free, for ``hold`` s after its last change,
+    without its sinusoidal output disturbance (like the noise, a signal from outside the
+    loop, whose steady oscillation the growth rule would misread); the rest of the true
+    plant (actuator, delay, gain, bias) stays.
 
     Returns the run and the sample of the last change (the hold's start).
 
@@ -153,8 +157,8 @@ def held(run: RunSetup, hold: float, sample_time: float) -> tuple[RunSetup, int]
     extra = steps - run.steps
     return replace(run, steps=steps, t=np.arange(steps) * sample_time,
                    y_c=np.concatenate([run.y_c, np.full(extra, run.y_c[-1])]),
-                   noise=np.concatenate([run.noise, np.zeros((extra, run.noise.shape[1]))])
-                   ), start
+                   noise=np.concatenate([run.noise, np.zeros((extra, run.noise.shape[1]))]),
+                   output_disturbance_amplitude=0.0), start
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from nacgen.native.drivers import CompiledDrivers, FloatRunSettings, RunSettings
 from nacgen.plant.model import Plant
 from nacgen.simulation.history import History
 from nacgen.simulation.scenarios import Scenario
-from nacgen.simulation.setup import RunSetup, run_setup
+from nacgen.simulation.setup import RunSetup, output_disturbance, run_setup
 
 
 class CRunner:
@@ -61,12 +61,15 @@ class CRunner:
                 noise=np.stack([r.noise for r in group]))
             wall = (time.perf_counter() - start) / len(group)
             for j, i in enumerate(idx):
+                offsets = output_disturbance(runs[i])  # out.y is the true output
+                disturbed = bool(np.any(offsets))
                 histories[i] = History(
-                    runs[i].t, out.y[j], runs[i].y_c, out.delta_c[j], out.delta_applied[j],
+                    runs[i].t, out.y[j] + offsets if disturbed else out.y[j], runs[i].y_c,
+                    out.delta_c[j], out.delta_applied[j],
                     out.diag[j], out.norm("W_NORM")[j], out.norm("V_NORM")[j],
                     float(np.max(out.norm("W_MAX_ABS")[j])),
                     float(np.max(out.norm("V_MAX_ABS")[j])), wall, runs[i].w_bound,
-                    runs[i].v_bound)
+                    runs[i].v_bound, out.y[j] if disturbed else None)
         return histories
 
     def settings(self, run: RunSetup) -> RunSettings | FloatRunSettings:

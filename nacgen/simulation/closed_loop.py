@@ -12,7 +12,7 @@ from nacgen.plant.model import Plant
 from nacgen.simulation.history import History
 from nacgen.simulation.plant_sim import Actuator, DelayLine, SampledPlant
 from nacgen.simulation.scenarios import Scenario
-from nacgen.simulation.setup import RunSetup, run_setup
+from nacgen.simulation.setup import RunSetup, output_disturbance, run_setup
 
 
 class PythonRunner:
@@ -46,15 +46,18 @@ class PythonRunner:
         x, state, params, noise = run.plant_x0, run.state0, run.params, run.noise
         a = np.zeros(2)  # the unmodelled actuator's position and rate
         y, ybar = plant.outputs_at(x, run.plant_params)
-        rows = {k: np.zeros(n) for k in ("y", "delta_c", "delta_applied", "w", "v", "w_max",
-                                         "v_max")}
+        offsets = output_disturbance(run)
+        rows = {k: np.zeros(n) for k in ("y", "y_true", "delta_c", "delta_applied", "w", "v",
+                                         "w_max", "v_max")}
         diags = np.zeros((n, len(DIAGNOSTICS)))
         start = time.perf_counter()
         for k in range(n):
-            state, delta_c, diag = backend.step(state, y + noise[k, 0], ybar + noise[k, 1:],
-                                                run.y_c[k], params)
+            measured = y + offsets[k]
+            state, delta_c, diag = backend.step(state, measured + noise[k, 0],
+                                                ybar + noise[k, 1:], run.y_c[k], params)
             applied = actuator.apply(delta_c)
-            rows["y"][k], rows["delta_c"][k], rows["delta_applied"][k] = y, delta_c, applied
+            rows["y"][k], rows["y_true"][k] = measured, y
+            rows["delta_c"][k], rows["delta_applied"][k] = delta_c, applied
             diags[k] = diag
             w, v = state[sl["W"]], state[sl["V"]]
             rows["w"][k], rows["v"][k] = np.linalg.norm(w), np.linalg.norm(v)
@@ -64,4 +67,5 @@ class PythonRunner:
         wall = time.perf_counter() - start
         return History(run.t, rows["y"], run.y_c, rows["delta_c"], rows["delta_applied"],
                        diags, rows["w"], rows["v"], float(np.max(rows["w_max"])),
-                       float(np.max(rows["v_max"])), wall, run.w_bound, run.v_bound)
+                       float(np.max(rows["v_max"])), wall, run.w_bound, run.v_bound,
+                       rows["y_true"] if np.any(offsets) else None)

@@ -18,7 +18,8 @@ class History:
     Attributes
     ----------
     t, y, y_c : ndarray
-        Sample times, the plant output before each step, the command.
+        Sample times, the measured output before each step (the true output plus the
+        output disturbance; the measurement noise aside), the command.
     delta_c, delta_applied : ndarray
         The controller's command and what the actuator achieved.
     diag : ndarray
@@ -31,6 +32,8 @@ class History:
         Wall time of the loop (or of the C call, per run).
     w_bound, v_bound : float
         The run's norm bounds of W and V (runtime parameters), for the health check.
+    y_true : ndarray or None
+        The true plant's output (None: the same as ``y``, no output disturbance).
     """
 
     t: np.ndarray
@@ -46,6 +49,12 @@ class History:
     wall_s: float
     w_bound: float = float("inf")
     v_bound: float = float("inf")
+    y_true: np.ndarray | None = None
+
+    @property
+    def true_output(self) -> np.ndarray:
+        """The true plant's output (:attr:`y` when the run has no output disturbance)."""
+        return self.y if self.y_true is None else self.y_true
 
     def diagnostic(self, name: str) -> np.ndarray:
         """The history of one diagnostic output by name."""

@@ -68,7 +68,9 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     model's trajectory: a held or reset step reports the state's own y_rm, never
     0), ``rms_ideal_error``/``max_ideal_error`` of ``y_ideal - y`` (the reference
     model without hedging, :func:`~nacgen.simulation.health.ideal_response`),
-    ``rms_command_error`` of ``y_c - y``, all in the output's unit shown
+    ``rms_command_error`` of ``y_c - y``, ``rms_true_ideal_error``/``max_true_ideal_error``
+    of ``y_ideal - y_true`` (y is the measured output, the true one plus the output
+    disturbance; without one they are the ideal errors), all in the output's unit shown
     (``unit``); ``max_abs_delta_c`` in the input's model unit; ``count_<bit>`` the
     samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
     ``reasons``; ``wrong_side_s`` (:func:`wrong_side_s`), and of :func:`drift_metrics`
@@ -85,10 +87,13 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     ec = history.y_c - history.y
     arrays = (history.y, history.delta_c, history.diag, history.w_norm, history.v_norm)
     finite = bool(all(np.all(np.isfinite(a)) for a in arrays))
+    e_true = y_ideal - history.true_output
     model_units = {"rms_error": _rms(e), "max_error": float(np.max(np.abs(e))),
                    "rms_ideal_error": _rms(e_ideal),
                    "max_ideal_error": float(np.max(np.abs(e_ideal))),
-                   "rms_command_error": _rms(ec)}
+                   "rms_command_error": _rms(ec),
+                   "rms_true_ideal_error": _rms(e_true),
+                   "max_true_ideal_error": float(np.max(np.abs(e_true)))}
     dt = float(history.t[1] - history.t[0]) if history.t.size > 1 else 0.0
     drift = drift_metrics(e_ideal, dt, window)
     windowed = drift["rms_ideal_error_window"]

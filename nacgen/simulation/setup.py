@@ -7,7 +7,8 @@ setup, so they simulate the same run.
 
 from __future__ import annotations
 
-from dataclasses import make_dataclass
+import math
+from dataclasses import make_dataclass, replace
 
 import numpy as np
 
@@ -179,6 +180,27 @@ def run_values(spec: DesignSpec, plant: Plant, scenario: Scenario) -> dict[str, 
     return values
 
 
+def output_disturbance(run: RunSetup) -> np.ndarray:
+    """What the measurement adds to the true plant's output at every sample (the
+    measurement noise aside): the sinusoidal output disturbance
+    ``amplitude sin(frequency (t - start) + phase)`` from its start (0 before), through
+    the first-order filter ``1 / (T s + 1)`` when its time constant T is > 0 (exact for
+    the sample held over the sample: ``f[k+1] = f[k] + (1 - e^(-T_s/T)) (d[k] - f[k])``,
+    ``f[0] = 0``). As ``output_disturbance`` of ``templates/sim.in.c``."""
+    out = np.zeros(run.t.shape)
+    if run.output_disturbance_amplitude != 0.0:
+        since = run.t - run.output_disturbance_start
+        wave = run.output_disturbance_amplitude * np.sin(
+            run.output_disturbance_frequency * since + run.output_disturbance_phase)
+        out = np.where(since < 0.0, 0.0, wave)
+    if run.output_disturbance_time_constant > 0.0:
+        from scipy.signal import lfilter
+
+        gain = -math.expm1(-run.sample_time / run.output_disturbance_time_constant)
+        out = lfilter([0.0, gain], [1.0, gain - 1.0], out)
+    return out
+
+
 def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Scenario
               ) -> RunSetup:
     """The :class:`RunSetup` of ``scenario`` for this design."""
@@ -197,7 +219,7 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
     output = plant.output if plant.output is not None else LEGACY_OUTPUT
     params = runtime_params(step, scenario)
     slices = step.param_layout.slices()
-    return RunSetup(
+    run = RunSetup(
         scenario=scenario, steps=n, t=t, y_c=scenario.command.sample(t, output),
         delay_substeps=whole, delay_fraction=fraction, params=params,
         noise=measurement_noise(scenario, n, plant.n_ybar),
@@ -206,3 +228,6 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
         v_bound=float(params[slices["v_norm_bound"]][0]),
         **{q.name: values[q.name] for q in run_quantities.direct()},
     )
+    first = float(output_disturbance(replace(run, t=t[:1]))[0])
+    # the controller starts at rest at the output it measures
+    return replace(run, state0=step.initial_state(y0 + first)) if first else run

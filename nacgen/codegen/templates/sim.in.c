@@ -139,6 +139,26 @@ static int plant_sample(${real}* x, ${real}* a, const ${real}* line, ${real} bef
   return flag;
 }
 
+/* What the measurement adds to the true output at sample k (the measurement noise aside):
+ * the sinusoidal output disturbance from its start (0 before), through the first-order
+ * filter 1 / (T s + 1) when its time constant T is > 0 (gain = 1 - e^(-T_s / T), *f its
+ * state, f[k + 1] = f[k] + gain (d[k] - f[k])). */
+static ${real} output_disturbance(const ${name}_run_settings* s, long long k, ${real} gain,
+    ${real}* f) {
+  const ${real} since = (((${real}) k) * s->sample_time) - s->output_disturbance_start;
+  ${real} d = 0.0${f};
+  if ((s->output_disturbance_amplitude != 0.0${f}) && (since >= 0.0${f})) {
+    d = s->output_disturbance_amplitude
+        * sin${f}((s->output_disturbance_frequency * since) + s->output_disturbance_phase);
+  }
+  if (s->output_disturbance_time_constant > 0.0${f}) {
+    const ${real} held = *f;
+    *f = held + (gain * (d - held));
+    d = held;
+  }
+  return d;
+}
+
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
 static void norms_of(const ${real}* x, long long n, ${real}* out) {
   ${real} s = 0.0${f};
@@ -155,20 +175,17 @@ static void norms_of(const ${real}* x, long long n, ${real}* out) {
   out[1] = m;
 }
 
-/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0,
- * the delay within the line. */
+/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0, the
+ * unmodelled actuator's bandwidth and damping >= 0, the delay within the line. */
 static int settings_ok(const ${name}_run_settings* s) {
   int ok = 1;
-  if ((isfinite(s->magnitude_limit) == 0) || (isfinite(s->rate_limit) == 0)
-      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
+  if (${settings_not_finite}) {
     ok = 0;
   }
   if ((s->magnitude_limit <= 0.0${f}) || (s->rate_limit <= 0.0${f}) || (s->sample_time <= 0.0${f})) {
     ok = 0;
   }
-  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
-      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0${f})
-      || (s->actuator_damping < 0.0${f})) {
+  if ((s->actuator_bandwidth < 0.0${f}) || (s->actuator_damping < 0.0${f})) {
     ok = 0;
   }
   if (!((s->delay_fraction >= 0.0${f}) && (s->delay_fraction < 1.0${f}))) {
@@ -200,6 +217,10 @@ static ${name}_driver_status one_run(long long n_steps, const ${real}* plant_x0,
     ${real} y = 0.0${f};
     ${real} delta_c = 0.0${f};
     ${real} position = 0.0${f};
+    ${real} filtered = 0.0${f};
+    const ${real} gain = (settings->output_disturbance_time_constant > 0.0${f})
+        ? -expm1${f}(-settings->sample_time / settings->output_disturbance_time_constant)
+        : 0.0${f};
     long long k;
     long long j;
     const long long delay = settings->delay_substeps;
@@ -219,7 +240,8 @@ static ${name}_driver_status one_run(long long n_steps, const ${real}* plant_x0,
     for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
       ${real}* diag = &out_diag[k * ${P}_NDIAG];
       const ${real}* nk = (noise != NULL) ? &noise[k * (${P}_NYBAR + 1)] : NULL;
-      const ${real} y_meas = y + ((nk != NULL) ? nk[0] : 0.0${f});
+      const ${real} measured = y + output_disturbance(settings, k, gain, &filtered);
+      const ${real} y_meas = measured + ((nk != NULL) ? nk[0] : 0.0${f});
       for (j = 0; j < ${P}_NYBAR; ++j) {
         ybar_meas[j] = ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0${f});
       }

@@ -9,9 +9,10 @@ ${banner}
  * Arrays are row-major: run (or controller) index first. Per run and step:
  * plant_p holds the true plant's parameters of each run (${P}_NP_PLANT, names in
  * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
- * out_y, out_delta_c, out_delta_applied (1), out_diag (${P}_NDIAG, indices
- * ${P}_DIAG_*), out_norms (${P}_NNORMS, indices ${P}_W_NORM...); out_state is
- * the final state. settings holds one ${name}_run_settings per run. noise may
+ * out_y (the true plant's output before the step; the controller measures it plus the
+ * output disturbance of the settings and the noise), out_delta_c, out_delta_applied (1),
+ * out_diag (${P}_NDIAG, indices ${P}_DIAG_*), out_norms (${P}_NNORMS, indices
+ * ${P}_W_NORM...); out_state is the final state. settings holds one ${name}_run_settings per run. noise may
  * be NULL, else (1 + ${P}_NYBAR) values per step. The return value is a
  * ${name}_driver_status (${P}_OK = 0 on success).
  * No heap, no static mutable state, no recursion.
