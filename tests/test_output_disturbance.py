@@ -78,3 +78,23 @@ def test_it_leaves_the_linear_margins_alone(r50, fresh, tmp_path):
     assert with_d.linear.delay_margin_s == without.linear.delay_margin_s
     (scored,) = runner.run([design.scenario("nominal", duration=4.0)])
     assert scored.y_true is not None  # the design's own runs do see it
+
+
+def test_an_output_bias_offsets_the_true_output(prepared_designs, fresh):
+    """y measured = y_true + bias: the controller makes the measured output what the
+    unbiased loop's output is, so the true output settles the bias below it (roll rate,
+    which holds its steps); C and Python alike."""
+    roll = prepared_designs["roll_rate"]
+    bias = math.radians(2.0)
+    plain = roll.scenario("nominal")
+    run = dataclasses.replace(plain, output_bias=bias)
+    (h_c, m_c), (h_0, _) = pipeline.run(roll, pipeline.c_runner(roll, fresh.drivers(roll)),
+                                        [run, plain])
+    h_p, _ = pipeline.simulate(roll, run, fresh.compiled(roll))
+    np.testing.assert_allclose(h_c.y, h_p.y, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(h_c.y - h_c.y_true, bias, rtol=1e-12)
+    settled = (h_c.t % 3.0 > 1.5) & (h_c.t > 1.0)  # the second half of each 3 s step
+    np.testing.assert_allclose(np.mean(h_c.y[settled] - h_0.y[settled]), 0.0, atol=0.02 * bias)
+    np.testing.assert_allclose(np.mean(h_c.y_true[settled] - h_0.y[settled]), -bias,
+                               atol=0.02 * bias)
+    assert m_c["rms_true_ideal_error"] > m_c["rms_ideal_error"]

@@ -46,6 +46,7 @@ int main(void) {
   settings.output_disturbance_phase = 0.0;
   settings.output_disturbance_start = 0.0;
   settings.output_disturbance_time_constant = 0.0;
+  settings.output_bias = 0.0;
   settings.delay_substeps = 4;
   for (k = 0; k < ROLL_RATE_NX_PLANT; ++k) {
     plant_x0[k] = 0.0;

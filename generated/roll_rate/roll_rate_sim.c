@@ -142,7 +142,7 @@ static int plant_sample(double* x, double* a, const double* line, double before,
 /* What the measurement adds to the true output at sample k (the measurement noise aside):
  * the sinusoidal output disturbance from its start (0 before), through the first-order
  * filter 1 / (T s + 1) when its time constant T is > 0 (gain = 1 - e^(-T_s / T), *f its
- * state, f[k + 1] = f[k] + gain (d[k] - f[k])). */
+ * state, f[k + 1] = f[k] + gain (d[k] - f[k])), plus the output bias. */
 static double output_disturbance(const roll_rate_run_settings* s, long long k, double gain,
     double* f) {
   const double since = (((double) k) * s->sample_time) - s->output_disturbance_start;
@@ -156,7 +156,7 @@ static double output_disturbance(const roll_rate_run_settings* s, long long k, d
     *f = held + (gain * (d - held));
     d = held;
   }
-  return d;
+  return d + s->output_bias;
 }
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
@@ -187,7 +187,8 @@ static int settings_ok(const roll_rate_run_settings* s) {
       || (isfinite(s->output_disturbance_frequency) == 0)
       || (isfinite(s->output_disturbance_phase) == 0)
       || (isfinite(s->output_disturbance_start) == 0)
-      || (isfinite(s->output_disturbance_time_constant) == 0)) {
+      || (isfinite(s->output_disturbance_time_constant) == 0)
+      || (isfinite(s->output_bias) == 0)) {
     ok = 0;
   }
   if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {

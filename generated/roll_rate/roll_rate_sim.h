@@ -50,6 +50,7 @@ typedef struct {
   double output_disturbance_phase; /* its phase, rad */
   double output_disturbance_start; /* its start, s (0 before) */
   double output_disturbance_time_constant; /* a first-order filter on it, s; 0: none */
+  double output_bias;          /* added to the measured output */
   long long delay_substeps;    /* input delay in RK4 substeps, 0..MAX_DELAY */
 } roll_rate_run_settings;
 

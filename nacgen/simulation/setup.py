@@ -182,7 +182,7 @@ def run_values(spec: DesignSpec, plant: Plant, scenario: Scenario) -> dict[str, 
 
 def output_disturbance(run: RunSetup) -> np.ndarray:
     """What the measurement adds to the true plant's output at every sample (the
-    measurement noise aside): the sinusoidal output disturbance
+    measurement noise aside): the output bias plus the sinusoidal output disturbance
     ``amplitude sin(frequency (t - start) + phase)`` from its start (0 before), through
     the first-order filter ``1 / (T s + 1)`` when its time constant T is > 0 (exact for
     the sample held over the sample: ``f[k+1] = f[k] + (1 - e^(-T_s/T)) (d[k] - f[k])``,
@@ -198,7 +198,7 @@ def output_disturbance(run: RunSetup) -> np.ndarray:
 
         gain = -math.expm1(-run.sample_time / run.output_disturbance_time_constant)
         out = lfilter([0.0, gain], [1.0, gain - 1.0], out)
-    return out
+    return out + run.output_bias
 
 
 def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Scenario

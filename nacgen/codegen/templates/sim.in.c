@@ -142,7 +142,7 @@ static int plant_sample(${real}* x, ${real}* a, const ${real}* line, ${real} bef
 /* What the measurement adds to the true output at sample k (the measurement noise aside):
  * the sinusoidal output disturbance from its start (0 before), through the first-order
  * filter 1 / (T s + 1) when its time constant T is > 0 (gain = 1 - e^(-T_s / T), *f its
- * state, f[k + 1] = f[k] + gain (d[k] - f[k])). */
+ * state, f[k + 1] = f[k] + gain (d[k] - f[k])), plus the output bias. */
 static ${real} output_disturbance(const ${name}_run_settings* s, long long k, ${real} gain,
     ${real}* f) {
   const ${real} since = (((${real}) k) * s->sample_time) - s->output_disturbance_start;
@@ -156,7 +156,7 @@ static ${real} output_disturbance(const ${name}_run_settings* s, long long k, ${
     *f = held + (gain * (d - held));
     d = held;
   }
-  return d;
+  return d + s->output_bias;
 }
 
 /* out[0] = ||x||_2, out[1] = max |x_i| (NaN if an entry is NaN) */
