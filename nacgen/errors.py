@@ -16,6 +16,18 @@ def closest(name: str, known) -> str:
     return f" (did you mean {match[0]!r}?)" if match else ""
 
 
+def refuse_unknown_keys(table, known, where: str) -> None:
+    """Raise :class:`DesignFileError` when ``table`` is not a table, or naming the first of
+    its keys (sorted) that is not ``known``, with the closest known one and the list."""
+    if not isinstance(table, dict):
+        raise DesignFileError(f"{where}: expected a table")
+    known = list(known)
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise DesignFileError(f"{where}: unknown key {unknown[0]!r}"
+                              f"{closest(unknown[0], known)}; known: {', '.join(known)}")
+
+
 class NacgenError(Exception):
     """Base class of all errors a user can cause."""
 

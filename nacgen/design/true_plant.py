@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 
 from nacgen.design import run_quantities as rq
-from nacgen.errors import DesignFileError, closest
+from nacgen.errors import refuse_unknown_keys
 
 
 def _field(q: rq.RunQuantity):
@@ -31,22 +31,16 @@ def _field(q: rq.RunQuantity):
 
 
 def _from_table(cls, table, where: str = "true_plant"):
-    """The section parsed and checked: known keys, numbers inside their domains.
+    """The section parsed and checked.
 
     Raises
     ------
     DesignFileError
-        One line naming the key at fault.
+        Not a table, an unknown key (with the closest known one), a value that is not a
+        number inside its quantity's domain.
     """
-    if not isinstance(table, dict):
-        raise DesignFileError(f"{where}: expected a table")
-    known = [f.name for f in dataclasses.fields(cls)]
-    for key, value in table.items():
-        if key not in known:
-            raise DesignFileError(f"{where}: unknown key {key!r}{closest(key, known)}; known: "
-                                  f"{', '.join(known)}")
-        rq.check_value(key, value, f"{where}.{key}")
-    return cls(**{k: float(v) for k, v in table.items()})
+    refuse_unknown_keys(table, [f.name for f in dataclasses.fields(cls)], where)
+    return cls(**{k: rq.check_value(k, v, f"{where}.{k}") for k, v in table.items()})
 
 
 TruePlantSpec = dataclasses.make_dataclass(

@@ -39,7 +39,7 @@ import numpy as np
 from scipy import special
 
 from nacgen.design import run_quantities
-from nacgen.errors import DesignFileError, closest
+from nacgen.errors import DesignFileError, closest, refuse_unknown_keys
 
 #: The distributions and the names of their two parameters.
 KINDS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "lognormal": ("median", "sigma")}
@@ -155,11 +155,8 @@ class Distribution:
         if not isinstance(table, dict):
             raise DesignFileError(f"{where}: expected a distribution such as "
                                   f"{{ uniform = [low, high] }}, got {table!r}")
-        known = [*KINDS, "within", "bounds", *(["factor"] if allow_factor else [])]
-        unknown = sorted(set(table) - set(known))
-        if unknown:
-            raise DesignFileError(f"{where}: unknown key {unknown[0]!r}"
-                                  f"{closest(unknown[0], known)}; known: {', '.join(known)}")
+        refuse_unknown_keys(table, [*KINDS, "within", "bounds",
+                                    *(["factor"] if allow_factor else [])], where)
         kinds = [k for k in KINDS if k in table]
         if len(kinds) != 1:
             raise DesignFileError(f"{where}: give exactly one of {', '.join(KINDS)} (got "
@@ -257,13 +254,7 @@ class RandomCommandSpec:
             Unknown or missing keys, ranges that are not increasing, durations
             that are not positive, a probability outside [0, 1].
         """
-        if not isinstance(table, dict):
-            raise DesignFileError(f"{where}: expected a table")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(table) - set(known))
-        if unknown:
-            raise DesignFileError(f"{where}: unknown key {unknown[0]!r}"
-                                  f"{closest(unknown[0], known)}; known: {', '.join(known)}")
+        refuse_unknown_keys(table, [f.name for f in fields(cls)], where)
         missing = [k for k in ("level", "hold") if k not in table]
         if missing:
             raise DesignFileError(f"{where}: missing key(s) {', '.join(missing)}")
