@@ -2,6 +2,7 @@
 scenario, by ``--set``, by ``[uncertainty]``."""
 
 import dataclasses
+import json
 import re
 
 import numpy as np
@@ -157,3 +158,15 @@ def test_the_starter_shows_the_section(tmp_path):
                     .replace("# actuator_", "actuator_"))
     assert load_design(toml).true_plant == TruePlantSpec(actuator_bandwidth=30.0,
                                                          actuator_damping=0.7)
+
+
+def test_the_cli_sets_a_true_plant_quantity(fresh):
+    from tests.helpers import assert_one_line_error, run_cli
+
+    path = fresh.design_file("r50_pitch")
+    base = ("simulate", path, "--duration", "4", "--json")
+    plain, weak = run_cli(*base), run_cli(*base, "--set", "input_gain=0.5")
+    assert plain.returncode == weak.returncode == 0, weak.stderr
+    assert json.loads(weak.stdout)["rms_error"] != json.loads(plain.stdout)["rms_error"]
+    assert_one_line_error(run_cli(*base, "--set", "actuator_dampng=0.5"),
+                          "did you mean 'actuator_damping'")
