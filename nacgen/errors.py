@@ -7,6 +7,26 @@ message is one line; the CLI prints it without a traceback.
 
 from __future__ import annotations
 
+import difflib
+
+
+def closest(name: str, known) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known``, or empty: for one-line errors."""
+    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def refuse_unknown_keys(table, known, where: str) -> None:
+    """Raise :class:`DesignFileError` when ``table`` is not a table, or naming the first of
+    its keys (sorted) that is not ``known``, with the closest known one and the list."""
+    if not isinstance(table, dict):
+        raise DesignFileError(f"{where}: expected a table")
+    known = list(known)
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise DesignFileError(f"{where}: unknown key {unknown[0]!r}"
+                              f"{closest(unknown[0], known)}; known: {', '.join(known)}")
+
 
 class NacgenError(Exception):
     """Base class of all errors a user can cause."""

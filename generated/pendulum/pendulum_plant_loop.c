@@ -138,20 +138,46 @@ static int plant_sample(double* x, double* a, const double* line, double before,
   return flag;
 }
 
-/* 1 when the settings are usable: every double finite, limits and sample time > 0,
- * the delay within the line. */
+/* What the measurement adds to the true output at sample k (the measurement noise aside):
+ * the sinusoidal output disturbance from its start (0 before), through the first-order
+ * filter 1 / (T s + 1) when its time constant T is > 0 (gain = 1 - e^(-T_s / T), *f its
+ * state, f[k + 1] = f[k] + gain (d[k] - f[k])), plus the output bias. */
+static double output_disturbance(const pendulum_run_settings* s, long long k, double gain,
+    double* f) {
+  const double since = (((double) k) * s->sample_time) - s->output_disturbance_start;
+  double d = 0.0;
+  if ((s->output_disturbance_amplitude != 0.0) && (since >= 0.0)) {
+    d = s->output_disturbance_amplitude
+        * sin((s->output_disturbance_frequency * since) + s->output_disturbance_phase);
+  }
+  if (s->output_disturbance_time_constant > 0.0) {
+    const double held = *f;
+    *f = held + (gain * (d - held));
+    d = held;
+  }
+  return d + s->output_bias;
+}
+
+/* 1 when the settings are usable: every double finite, limits and sample time > 0, the
+ * unmodelled actuator's bandwidth and damping >= 0, the delay within the line. */
 static int settings_ok(const pendulum_run_settings* s) {
   int ok = 1;
   if ((isfinite(s->magnitude_limit) == 0) || (isfinite(s->rate_limit) == 0)
-      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
+      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)
+      || (isfinite(s->input_gain) == 0) || (isfinite(s->delay_fraction) == 0)
+      || (isfinite(s->actuator_bandwidth) == 0) || (isfinite(s->actuator_damping) == 0)
+      || (isfinite(s->output_disturbance_amplitude) == 0)
+      || (isfinite(s->output_disturbance_frequency) == 0)
+      || (isfinite(s->output_disturbance_phase) == 0)
+      || (isfinite(s->output_disturbance_start) == 0)
+      || (isfinite(s->output_disturbance_time_constant) == 0)
+      || (isfinite(s->output_bias) == 0)) {
     ok = 0;
   }
   if ((s->magnitude_limit <= 0.0) || (s->rate_limit <= 0.0) || (s->sample_time <= 0.0)) {
     ok = 0;
   }
-  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
-      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0)
-      || (s->actuator_damping < 0.0)) {
+  if ((s->actuator_bandwidth < 0.0) || (s->actuator_damping < 0.0)) {
     ok = 0;
   }
   if (!((s->delay_fraction >= 0.0) && (s->delay_fraction < 1.0))) {
@@ -182,9 +208,16 @@ pendulum_driver_status pendulum_plant_loop_start(pendulum_plant_loop* loop, cons
     for (j = 0; j <= PENDULUM_NYBAR_PLANT; ++j) {
       loop->ybar[j] = 0.0;
     }
+    loop->filtered = 0.0;
+    loop->filter_gain = (settings->output_disturbance_time_constant > 0.0)
+        ? -expm1(-settings->sample_time / settings->output_disturbance_time_constant)
+        : 0.0;
+    loop->k = 0;
     if (call_output(loop->x, p, &loop->y, loop->ybar) != 0) {
       status = PENDULUM_ERR_PLANT;
     }
+    loop->y_measured = loop->y + output_disturbance(settings, loop->k, loop->filter_gain,
+        &loop->filtered);
   }
   return status;
 }
@@ -216,6 +249,9 @@ pendulum_driver_status pendulum_plant_loop_sample(pendulum_plant_loop* loop, dou
       for (j = 0; (j + PENDULUM_SUBSTEPS) < len; ++j) {
         loop->line[j] = loop->line[j + PENDULUM_SUBSTEPS];
       }
+      loop->k += 1;
+      loop->y_measured = loop->y + output_disturbance(settings, loop->k, loop->filter_gain,
+          &loop->filtered);
     }
   }
   return status;

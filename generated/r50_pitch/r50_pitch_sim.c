@@ -44,7 +44,7 @@ static r50_pitch_driver_status one_run(long long n_steps, const double* plant_x0
     for (k = 0; (k < n_steps) && (status == R50_PITCH_OK); ++k) {
       double* diag = &out_diag[k * R50_PITCH_NDIAG];
       const double* nk = (noise != NULL) ? &noise[k * (R50_PITCH_NYBAR + 1)] : NULL;
-      const double y_meas = plant.y + ((nk != NULL) ? nk[0] : 0.0);
+      const double y_meas = plant.y_measured + ((nk != NULL) ? nk[0] : 0.0);
       for (j = 0; j < R50_PITCH_NYBAR; ++j) {
         ybar_meas[j] = plant.ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0);
       }

@@ -9,11 +9,13 @@
  * Arrays are row-major: run (or controller) index first. Per run and step:
  * plant_p holds the true plant's parameters of each run (R50_PITCH_NP_PLANT, names in
  * design_record.json "plant"."parameter_names"; a non-NULL pointer even when there are none).
- * out_y, out_delta_c, out_delta_applied (1), out_diag (R50_PITCH_NDIAG, indices
- * R50_PITCH_DIAG_*), out_norms (R50_PITCH_NNORMS, indices R50_PITCH_W_NORM...); out_state is
- * the final state. settings holds one r50_pitch_run_settings per run (r50_pitch_plant_loop.h,
- * which runs the plant's side of each run). noise may be NULL, else (1 + R50_PITCH_NYBAR)
- * values per step. The return value is a r50_pitch_driver_status (R50_PITCH_OK = 0 on success).
+ * out_y (the true plant's output before the step; the controller measures it plus the
+ * output bias and disturbance of the settings and the noise), out_delta_c,
+ * out_delta_applied (1), out_diag (R50_PITCH_NDIAG, indices R50_PITCH_DIAG_*), out_norms
+ * (R50_PITCH_NNORMS, indices R50_PITCH_W_NORM...); out_state is the final state. settings holds one
+ * r50_pitch_run_settings per run (r50_pitch_plant_loop.h, which runs the plant's side of each
+ * run). noise may be NULL, else (1 + R50_PITCH_NYBAR) values per step. The return value is a
+ * r50_pitch_driver_status (R50_PITCH_OK = 0 on success).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef R50_PITCH_SIM_H

@@ -171,6 +171,7 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "plant_macros": interface.plant_macros(name, sizes),
         "sim_macros": interface.sim_macros(name),
         "settings_struct": interface.settings_struct(name, precision),
+        "settings_not_finite": interface.settings_not_finite("s"),
         "error_enum": interface.error_enum(name),
         "n_steps": min(int(round(MAIN_DURATION / ts)), MAIN_MAX_STEPS),
         "duration": f"{min(MAIN_DURATION, MAIN_MAX_STEPS * ts):g}",
@@ -181,8 +182,13 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "plant_params": _numbers([*plant.nominal_parameters, 0.0], precision),
         "magnitude": literal(spec.actuator.magnitude_limit),
         "rate": literal(spec.actuator.rate_limit),
-        "delay": delay_substeps(plant.input_delay, ts, spec.plant_substeps),
     }
+    p = values["P"]
+    values["settings_init"] = interface.settings_init("settings", {
+        "magnitude_limit": f"{p}_DEFAULT_MAGNITUDE_LIMIT", "rate_limit": f"{p}_DEFAULT_RATE_LIMIT",
+        "sample_time": f"{p}_SAMPLE_TIME",
+        "delay_substeps": str(delay_substeps(plant.input_delay, ts, spec.plant_substeps))},
+        precision)
     templates = resources.files("nacgen.codegen") / "templates"
     out = {}
     for template, file in (("controller.in.c", f"{name}_controller.c"),

@@ -9,7 +9,6 @@ Poles are written as a real number, or ``[re, im]`` for the pair re +- j im.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import re
 import tomllib
@@ -19,8 +18,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from nacgen.design import runtime_parameters
+from nacgen.design.true_plant import TruePlantSpec
 from nacgen.design.uncertainty import UncertaintySpec
-from nacgen.errors import DesignFileError
+from nacgen.errors import DesignFileError, closest  # closest: re-exported (0.2's home)
 
 #: The precisions of the generated C (``[codegen] precision``); the first is the default.
 PRECISIONS = ("double", "float")
@@ -56,10 +56,7 @@ def c_identifier(name: str) -> bool:
     return bool(_C_IDENTIFIER.fullmatch(name)) and name not in C_KEYWORDS
 
 
-def closest(name: str, known) -> str:
-    """`` (did you mean 'x'?)`` for the closest of ``known``, or empty."""
-    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
-    return f" (did you mean {match[0]!r}?)" if match else ""
+
 
 
 @dataclass(frozen=True)
@@ -245,6 +242,7 @@ class DesignSpec:
     operation: OperationSpec = OperationSpec()  # optional: scenario classes of operation
     tune: TuneSpec = TuneSpec()  # optional: what nacgen tune searches
     uncertainty: UncertaintySpec | None = None  # optional: what nacgen montecarlo samples
+    true_plant: TruePlantSpec = TruePlantSpec()  # optional: what the controller does not know
 
     @property
     def delay_samples(self) -> int:
@@ -478,6 +476,7 @@ def structural_dict(spec: DesignSpec) -> dict:
     table.pop("operation", None)  # scenarios only
     table.pop("tune", None)  # the tuner's search only
     table.pop("uncertainty", None)  # Monte Carlo campaigns only
+    table.pop("true_plant", None)  # the simulated runs only
     for section, keys in RUNTIME_KEYS.items():
         for key in keys:
             table[section].pop(key, None)

@@ -267,7 +267,8 @@ def plant_variables(prepared, precision: str) -> Interface:
                                f"command {u_name} to the real actuator, held over the sample",
                                0.0, unit=u_unit)])
     b.add("y", [Variable("y", "Float64", "output", "continuous",
-                         f"output {prepared.output.name} of the plant"
+                         f"output {prepared.output.name} of the plant as measured (with the "
+                         f"output bias and disturbance of its settings)"
                          f"{_signal_text(prepared.output, y_unit)}", initial="calculated",
                          unit=y_unit)])
     b.add("ybar", [Variable(n, "Float64", "output", "continuous",

@@ -12,13 +12,14 @@ import time
 
 import numpy as np
 
+from nacgen.codegen.interface import RUN_SETTINGS_FIELDS
 from nacgen.controller.step import ControllerStep
 from nacgen.design.spec import DesignSpec
 from nacgen.native.drivers import CompiledDrivers, FloatRunSettings, RunSettings
 from nacgen.plant.model import Plant
 from nacgen.simulation.history import History
 from nacgen.simulation.scenarios import Scenario
-from nacgen.simulation.setup import RunSetup, run_setup
+from nacgen.simulation.setup import RunSetup, output_disturbance, run_setup
 
 
 class CRunner:
@@ -60,19 +61,20 @@ class CRunner:
                 noise=np.stack([r.noise for r in group]))
             wall = (time.perf_counter() - start) / len(group)
             for j, i in enumerate(idx):
+                offsets = output_disturbance(runs[i])  # out.y is the true output
+                disturbed = bool(np.any(offsets))
                 histories[i] = History(
-                    runs[i].t, out.y[j], runs[i].y_c, out.delta_c[j], out.delta_applied[j],
+                    runs[i].t, out.y[j] + offsets if disturbed else out.y[j], runs[i].y_c,
+                    out.delta_c[j], out.delta_applied[j],
                     out.diag[j], out.norm("W_NORM")[j], out.norm("V_NORM")[j],
                     float(np.max(out.norm("W_MAX_ABS")[j])),
                     float(np.max(out.norm("V_MAX_ABS")[j])), wall, runs[i].w_bound,
-                    runs[i].v_bound, runs[i].magnitude_limit)
+                    runs[i].v_bound, y_true=out.y[j] if disturbed else None,
+                    magnitude_limit=runs[i].magnitude_limit)
         return histories
 
     def settings(self, run: RunSetup) -> RunSettings | FloatRunSettings:
-        """The driver's run settings (actuator, delay, sample time, disturbance) of a run."""
-        return self.drivers.settings_type(
-            magnitude_limit=run.magnitude_limit, rate_limit=run.rate_limit,
-            delay_substeps=run.delay_substeps, delay_fraction=run.delay_fraction,
-            sample_time=self.spec.sample_time, input_disturbance=run.input_disturbance,
-            input_gain=run.input_gain, actuator_bandwidth=run.actuator_bandwidth,
-            actuator_damping=run.actuator_damping)
+        """The driver's run settings of a run: every field of ``NAME_run_settings`` is a
+        field of the run set-up (:data:`nacgen.codegen.interface.RUN_SETTINGS_FIELDS`)."""
+        return self.drivers.settings_type(**{name: getattr(run, name)
+                                             for name, _, _ in RUN_SETTINGS_FIELDS})

@@ -138,20 +138,37 @@ static int plant_sample(${real}* x, ${real}* a, const ${real}* line, ${real} bef
   return flag;
 }
 
-/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0,
- * the delay within the line. */
+/* What the measurement adds to the true output at sample k (the measurement noise aside):
+ * the sinusoidal output disturbance from its start (0 before), through the first-order
+ * filter 1 / (T s + 1) when its time constant T is > 0 (gain = 1 - e^(-T_s / T), *f its
+ * state, f[k + 1] = f[k] + gain (d[k] - f[k])), plus the output bias. */
+static ${real} output_disturbance(const ${name}_run_settings* s, long long k, ${real} gain,
+    ${real}* f) {
+  const ${real} since = (((${real}) k) * s->sample_time) - s->output_disturbance_start;
+  ${real} d = 0.0${f};
+  if ((s->output_disturbance_amplitude != 0.0${f}) && (since >= 0.0${f})) {
+    d = s->output_disturbance_amplitude
+        * sin${f}((s->output_disturbance_frequency * since) + s->output_disturbance_phase);
+  }
+  if (s->output_disturbance_time_constant > 0.0${f}) {
+    const ${real} held = *f;
+    *f = held + (gain * (d - held));
+    d = held;
+  }
+  return d + s->output_bias;
+}
+
+/* 1 when the settings are usable: every ${real} finite, limits and sample time > 0, the
+ * unmodelled actuator's bandwidth and damping >= 0, the delay within the line. */
 static int settings_ok(const ${name}_run_settings* s) {
   int ok = 1;
-  if ((isfinite(s->magnitude_limit) == 0) || (isfinite(s->rate_limit) == 0)
-      || (isfinite(s->sample_time) == 0) || (isfinite(s->input_disturbance) == 0)) {
+  if (${settings_not_finite}) {
     ok = 0;
   }
   if ((s->magnitude_limit <= 0.0${f}) || (s->rate_limit <= 0.0${f}) || (s->sample_time <= 0.0${f})) {
     ok = 0;
   }
-  if ((isfinite(s->input_gain) == 0) || (isfinite(s->actuator_bandwidth) == 0)
-      || (isfinite(s->actuator_damping) == 0) || (s->actuator_bandwidth < 0.0${f})
-      || (s->actuator_damping < 0.0${f})) {
+  if ((s->actuator_bandwidth < 0.0${f}) || (s->actuator_damping < 0.0${f})) {
     ok = 0;
   }
   if (!((s->delay_fraction >= 0.0${f}) && (s->delay_fraction < 1.0${f}))) {
@@ -182,9 +199,16 @@ ${name}_driver_status ${name}_plant_loop_start(${name}_plant_loop* loop, const $
     for (j = 0; j <= ${P}_NYBAR_PLANT; ++j) {
       loop->ybar[j] = 0.0${f};
     }
+    loop->filtered = 0.0${f};
+    loop->filter_gain = (settings->output_disturbance_time_constant > 0.0${f})
+        ? -expm1${f}(-settings->sample_time / settings->output_disturbance_time_constant)
+        : 0.0${f};
+    loop->k = 0;
     if (call_output(loop->x, p, &loop->y, loop->ybar) != 0) {
       status = ${P}_ERR_PLANT;
     }
+    loop->y_measured = loop->y + output_disturbance(settings, loop->k, loop->filter_gain,
+        &loop->filtered);
   }
   return status;
 }
@@ -216,6 +240,9 @@ ${name}_driver_status ${name}_plant_loop_sample(${name}_plant_loop* loop, ${real
       for (j = 0; (j + ${P}_SUBSTEPS) < len; ++j) {
         loop->line[j] = loop->line[j + ${P}_SUBSTEPS];
       }
+      loop->k += 1;
+      loop->y_measured = loop->y + output_disturbance(settings, loop->k, loop->filter_gain,
+          &loop->filtered);
     }
   }
   return status;

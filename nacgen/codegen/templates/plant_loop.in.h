@@ -1,11 +1,13 @@
 ${banner}
 /* The true ${name} plant's side of a closed loop, one controller sample at a time: the
  * real actuator (rate limit, then magnitude limit), the input disturbance and gain, the
- * input delay line, an optional unmodelled second-order actuator and the RK4 plant.
+ * input delay line, an optional unmodelled second-order actuator and the RK4 plant, and the
+ * output bias and (filtered) sinusoidal output disturbance a sensor adds.
  * ${name}_sim runs it beside the controller; the plant FMU (nacgen fmu --plant) is it.
  *
  *   ${name}_plant_loop loop;
- *   ${name}_plant_loop_start(&loop, x0, p, &settings);      loop.y, loop.ybar: the outputs at x0
+ *   ${name}_plant_loop_start(&loop, x0, p, &settings);      loop.y, loop.ybar: the outputs at x0,
+ *                                             loop.y_measured: y as measured (bias, disturbance)
  *   each sample:
  *     ${name}_plant_loop_sample(&loop, delta_c, p, &settings, &applied);
  *                                             the plant one sample on; loop.y, loop.ybar at its end
@@ -35,6 +37,10 @@ typedef struct {
   ${real} before; /* input of the substep before line[0] */
   ${real} position; /* the real actuator's achieved command */
   ${real} y; /* output y at the current sample */
+  ${real} y_measured; /* y plus the output bias and disturbance: what a sensor reads, noise aside */
+  ${real} filtered; /* the output disturbance's first-order filter state */
+  ${real} filter_gain; /* 1 - exp(-T_s / T) of that filter (0 without one) */
+  long long k; /* the current sample's index (the disturbance's time) */
   ${real} ybar[${P}_NYBAR_PLANT + 1]; /* the further outputs (C99 has no empty arrays) */
 } ${name}_plant_loop;
 

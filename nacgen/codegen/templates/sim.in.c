@@ -44,7 +44,7 @@ static ${name}_driver_status one_run(long long n_steps, const ${real}* plant_x0,
     for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
       ${real}* diag = &out_diag[k * ${P}_NDIAG];
       const ${real}* nk = (noise != NULL) ? &noise[k * (${P}_NYBAR + 1)] : NULL;
-      const ${real} y_meas = plant.y + ((nk != NULL) ? nk[0] : 0.0${f});
+      const ${real} y_meas = plant.y_measured + ((nk != NULL) ? nk[0] : 0.0${f});
       for (j = 0; j < ${P}_NYBAR; ++j) {
         ybar_meas[j] = plant.ybar[j] + ((nk != NULL) ? nk[1 + j] : 0.0${f});
       }

@@ -55,7 +55,7 @@ static void parameters_of(const fmu_state* s, ${real}* p) {
 
 static void write_outputs(fmu_state* s) {
   long long i;
-  s->value[FMU_VR_Y] = (double) s->data.loop.y;
+  s->value[FMU_VR_Y] = (double) s->data.loop.y_measured;
   for (i = 0; i < ${P}_NYBAR_PLANT; ++i) {
     s->value[FMU_VR_YBAR + i] = (double) s->data.loop.ybar[i];
   }
