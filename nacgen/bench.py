@@ -154,7 +154,10 @@ def sample_inputs(step, base_state: np.ndarray, n: int, seed: int = 5,
     rng = np.random.default_rng(seed)
     states = np.tile(base_state, (n, 1))
     scale = {"x_rm": 0.3, "eta": 0.5, "E_hat": 0.5, "V": 0.3, "W": 1.0, "v_hist": 2.0,
-             "y_hist": 0.3, "ybar_hist": 1.0, "delta_c_hat": 0.0}
+             "y_hist": 0.3, "ybar_hist": 1.0, "delta_c_hat": 0.0,
+             # the options' state (docs/extensions.md): the timers and counter left at rest
+             "command_prev": 0.3, "hold_timer": 0.0, "q_sigma": 0.5, "q_delta": 1.0,
+             "cl_mu": 1.0, "cl_delta": 1.0, "cl_count": 0.0}
     for name, s in step.state_layout.slices().items():
         states[:, s] += scale[name] * rng.uniform(-1, 1, (n, s.stop - s.start))
     params = np.tile(step.default_params, (n, 1))

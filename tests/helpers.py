@@ -18,6 +18,7 @@ import numpy as np
 from nacgen import cli, pipeline
 from nacgen.bench import sample_inputs
 from nacgen.design.spec import DesignSpec, load_design
+from nacgen.tune.space import with_sizes
 
 ROOT = Path(__file__).resolve().parents[1]
 DESIGN_DIR = ROOT / "design"
@@ -110,6 +111,22 @@ def _ybar(samples: int, scale: float) -> Callable[[DesignSpec], DesignSpec]:
         spec.network, ybar_samples=samples, ybar_scale=scale))
 
 
+def with_options(compensator: dict | None = None, **adaptation
+                 ) -> Callable[[DesignSpec], DesignSpec]:
+    """A change of a design that sets options of the weight laws (``[adaptation]`` keys) and
+    of integral action (``compensator``), with the poles and Q entries they need."""
+    def change(spec: DesignSpec) -> DesignSpec:
+        spec = dataclasses.replace(
+            spec, adaptation=dataclasses.replace(spec.adaptation, **adaptation),
+            compensator=dataclasses.replace(spec.compensator, **(compensator or {})))
+        return with_sizes(spec)
+    return change
+
+
+#: Every option of the weight laws and of integral action on (docs/extensions.md).
+ALL_OPTIONS = with_options({"integral": True, "integral_freeze": True, "integral_bound": 0.5},
+                           limited="leak", hold_time=2.0, hold_ramp=0.5, damping="e",
+                           q_window=0.05, cl_points=3, cl_spacing=0.02)
 #: Variants of the committed designs that cover the step's other branches: name ->
 #: (committed design, change of its spec). Newton with few iterations falls back often.
 VARIANTS: dict[str, tuple[str, Callable[[DesignSpec], DesignSpec]]] = {
@@ -118,7 +135,18 @@ VARIANTS: dict[str, tuple[str, Callable[[DesignSpec], DesignSpec]]] = {
     "r50_pitch-ybar2": ("r50_pitch", _ybar(2, 0.5)),
     "pendulum-ybar3": ("pendulum", _ybar(3, 2.0)),
     **{f"{name}-extensions": (name, with_extensions) for name in DESIGNS},
+    # the options of the weight laws and of integral action, alone and together
+    "r50_pitch-freeze": ("r50_pitch", with_options(limited="freeze")),
+    "roll_rate-leak-e": ("roll_rate", with_options(limited="leak", damping="e")),
+    "pendulum-hold-q": ("pendulum", with_options(hold_time=2.0, hold_ramp=0.5, q_window=0.05)),
+    "r50_pitch-q-cl": ("r50_pitch", with_options(q_window=0.05, cl_points=3, cl_spacing=0.02)),
+    "roll_rate-integral-bound": ("roll_rate", with_options(
+        {"integral": True, "integral_freeze": True, "integral_bound": 0.5})),
+    "r50_pitch-options": ("r50_pitch", ALL_OPTIONS),
 }
+#: The variants whose every runtime parameter and state segment the guard pins cover
+#: (with the committed designs): every option's parameters and state.
+GUARD_VARIANTS = ("r50_pitch-options",)
 
 
 @functools.cache

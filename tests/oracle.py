@@ -8,7 +8,9 @@ part of nacgen. It reads of the prepared design only its *data*: the design file
 (``prepared.spec``), the linear design's matrices (``prepared.linear``) and the user's
 approximate model (``prepared.model``). Everything else is numpy here: layouts, V0, the
 reference model, compensator and observer, the network input (25) and output (21),
-the weight laws (27) with the smooth projection and the norm bounds, the inversion
+the weight laws (27) with the smooth projection and the norm bounds, the options of the
+weight laws (anti-windup, the hold pause, the e-modification, the Q-modification and
+concurrent learning) and of integral action, the inversion
 (exact (34), or Newton with its "best"/"hold" fallback), the actuator estimate, the
 hedge (35), the guard with its documented bounds, the status bits and the reset.
 
@@ -53,9 +55,20 @@ INPUT_REJECTED, UPDATE_REJECTED, ACTUATOR_LIMITED, INVERSION_FALLBACK, STATE_RES
 #: The diagnostics, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
                "status")
-#: Runtime parameters besides the model's estimates, in order.
+#: Runtime parameters of every design, in order (the options' follow, then the model's
+#: estimates).
 BASE_PARAMETERS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k",
                    "v_norm_bound", "w_norm_bound", "magnitude_limit", "rate_limit")
+#: The options' runtime parameters (docs/extensions.md), in order, each with whether a
+#: design has it.
+OPTION_PARAMETERS = (
+    ("limited_leak", lambda spec: spec.adaptation.limited == "leak"),
+    ("hold_time", lambda spec: spec.adaptation.hold_time > 0),
+    ("hold_ramp", lambda spec: spec.adaptation.hold_time > 0),
+    ("gamma_q", lambda spec: spec.adaptation.q_window > 0),
+    ("gamma_cl", lambda spec: spec.adaptation.cl_points > 0),
+    ("integral_bound", lambda spec: spec.compensator.integral_bound > 0),
+)
 
 
 @dataclass(frozen=True)
@@ -84,6 +97,11 @@ RANGES = {
        for gain in ("gamma_v", "gamma_w", "k")},
     **{limit: Range(0.0, False, PARAM_BOUND, True, "a limit or bound > 0")
        for limit in ("v_norm_bound", "w_norm_bound", "magnitude_limit", "rate_limit")},
+    # the options' (docs/extensions.md)
+    **{gain: Range(0.0, True, PARAM_BOUND, True, "a gain >= 0")
+       for gain in ("limited_leak", "gamma_q", "gamma_cl")},
+    **{limit: Range(0.0, False, PARAM_BOUND, True, "a limit or bound > 0")
+       for limit in ("hold_time", "hold_ramp", "integral_bound")},
 }
 #: The range of a model estimate (``M_q_hat``...): finite and within +-1e12, any sign.
 ESTIMATE = Range(-PARAM_BOUND, True, PARAM_BOUND, True, "an estimate within +-1e12")
@@ -120,11 +138,24 @@ def network_input_size(spec: DesignSpec, n_ybar: int) -> int:
     return 1 + (net.n1 - spec.relative_degree) + net.n1 + net.ybar_samples * n_ybar
 
 
+def samples_of(seconds: float, spec: DesignSpec) -> int:
+    """``seconds`` in samples of the design (0 for 0)."""
+    return int(round(seconds / spec.sample_time))
+
+
+def q_samples(spec: DesignSpec) -> int:
+    """N: samples of the Q window (0: off)."""
+    return samples_of(spec.adaptation.q_window, spec)
+
+
 def state_segments(spec: DesignSpec, n_ybar: int) -> tuple[tuple[str, int], ...]:
     """The documented state layout: ``(name, size)`` of each segment, in order.
 
     The v line holds v(k-1) ... v(k-1-(n1-r-1)d), the y line y(k-1) ... y(k-(n1-1)d),
-    the ybar line (only with ybar samples beyond the current one) whole ybar vectors.
+    the ybar line (only with ybar samples beyond the current one) whole ybar vectors;
+    then the options' state (docs/extensions.md): the previous command and the hold timer,
+    the Q window (N samples of sigma_bar, N of Delta_hat), the CL stack (p points of mu and
+    of Delta_hat) and its counter; the actuator estimate last.
     """
     r, net, d = spec.relative_degree, spec.network, delay_samples(spec)
     comp = spec.compensator
@@ -135,12 +166,23 @@ def state_segments(spec: DesignSpec, n_ybar: int) -> tuple[tuple[str, int], ...]
                 ("v_hist", (n_v - 1) * d + 1 if n_v > 0 else 0), ("y_hist", (net.n1 - 1) * d)]
     if net.ybar_samples > 1 and n_ybar:
         segments.append(("ybar_hist", (net.ybar_samples - 1) * d * n_ybar))
+    ad = spec.adaptation
+    if ad.hold_time > 0:
+        segments += [("command_prev", 1), ("hold_timer", 1)]
+    if q_samples(spec):
+        segments += [("q_sigma", q_samples(spec) * (net.n2 + 1)), ("q_delta", q_samples(spec))]
+    if ad.cl_points:
+        n_mu = network_input_size(spec, n_ybar)
+        segments += [("cl_mu", ad.cl_points * n_mu), ("cl_delta", ad.cl_points),
+                     ("cl_count", 1)]
     return (*segments, ("delta_c_hat", 1))
 
 
-def parameter_names(model: ApproximateModel) -> tuple[str, ...]:
-    """The documented parameter layout: the base parameters, then the model's estimates."""
-    return (*BASE_PARAMETERS, *model.parameter_names)
+def parameter_names(model: ApproximateModel, spec: DesignSpec) -> tuple[str, ...]:
+    """The documented parameter layout: the base parameters, those of the design's options,
+    then the model's estimates."""
+    options = tuple(name for name, present in OPTION_PARAMETERS if present(spec))
+    return (*BASE_PARAMETERS, *options, *model.parameter_names)
 
 
 def slices(segments: tuple[tuple[str, int], ...]) -> dict[str, slice]:
@@ -249,6 +291,7 @@ class Sample:
     e: float = 0.0
     delta_c: float = 0.0
     delta_c_hat: float = 0.0
+    hedged: float = 0.0  # the command after the limits the hedge reacts to
     inverted: bool = True
     hidden: tuple = ()  # z, sigma_bar and the diagonal of sigma' (28)
 
@@ -279,7 +322,7 @@ class OracleStep:
         self.n_ybar = int(prepared.model.ybar.numel())
         self.segments = state_segments(spec, self.n_ybar)
         self.sl = slices(self.segments)
-        self.parameter_names = parameter_names(prepared.model)
+        self.parameter_names = parameter_names(prepared.model, spec)
         estimates = tuple(prepared.model.parameter_names)
         self.ranges = [parameter_range(n, estimates) for n in self.parameter_names]
         self.p = {name: i for i, name in enumerate(self.parameter_names)}
@@ -288,6 +331,12 @@ class OracleStep:
         self.n_mu, self.n2 = self.v0.shape
         self.d = delay_samples(spec)
         self.r = spec.relative_degree
+        self.n_q = q_samples(spec)
+        if self.n_q:  # the left inverse of the innovation's DC gain (docs/extensions.md)
+            h0 = -lin.cbar @ np.linalg.solve(lin.abar - lin.k @ lin.cbar, lin.bbar)
+            self.h = canonical(h0.ravel() / dot(h0, h0))
+        cl_spacing = samples_of(spec.adaptation.cl_spacing, spec)
+        self.cl_spacing = cl_spacing if cl_spacing else self.n_q
 
     # -- layouts -----------------------------------------------------------------------
 
@@ -313,6 +362,8 @@ class OracleStep:
         parts["y_hist"][:] = y0
         parts["V"], parts["W"] = self.v0, self.w0
         parts["delta_c_hat"][0] = self.spec.actuator.safe_command
+        if "command_prev" in parts:
+            parts["command_prev"][0] = y0
         return self.join(parts)
 
     # -- the model and the inversion (3)/(34) --------------------------------------------
@@ -393,15 +444,67 @@ class OracleStep:
         return z, np.concatenate(([1.0], s)), a * s * (1.0 - s)
 
     def weight_rates(self, v_w: np.ndarray, w_w: np.ndarray, mu: np.ndarray, xi: float,
-                     hidden: tuple, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The right-hand sides of the weight laws (27)."""
+                     hidden: tuple, params: np.ndarray, k: float, fit: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """The right-hand sides of the weight laws (27) with training signal ``xi`` (gated),
+        damping gain ``k`` and the further training terms ``fit`` of W (Q, CL; gated)."""
         p = self.p
-        gamma_v, gamma_w, k = params[p["gamma_v"]], params[p["gamma_w"]], params[p["k"]]
+        gamma_v, gamma_w = params[p["gamma_v"]], params[p["gamma_w"]]
         z, sigma_bar, ds = hidden
         v_dot = -gamma_v * (np.outer(mu * xi, w_w[1:] * ds) + k * (v_w - self.v0))
         w_dot = -gamma_w * ((sigma_bar - np.concatenate(([0.0], ds * z))) * xi
                             + k * (w_w - self.w0))
-        return v_dot, w_dot
+        return v_dot, w_dot - gamma_w * fit
+
+    # -- the options of the weight laws (docs/extensions.md) ----------------------------
+
+    def limited(self, s: Sample, params: np.ndarray) -> bool:
+        """The weights are limited: the hedge's limits change delta_c, the network is on."""
+        return bool(s.hedged != s.delta_c and params[self.p["nn_enabled"]] > 0)
+
+    def hold(self, x: dict, y_c: float, params: np.ndarray) -> tuple[float, float]:
+        """The hold timer after this sample and the pause's gate."""
+        hold_time, ramp = params[self.p["hold_time"]], params[self.p["hold_ramp"]]
+        top = hold_time + ramp
+        timer = min(x["hold_timer"][0] + self.spec.sample_time, top) \
+            if y_c == x["command_prev"][0] else 0.0
+        return timer, clamp((top - timer) / nonzero(ramp), 0.0, 1.0)
+
+    def model_error(self, x: dict, s: Sample) -> float:
+        """Delta_hat = v_ad - h . nu, nu = [e; eta] - Cbar E_hat (the observer's innovation)."""
+        nu = np.concatenate(([s.e], x["eta"])) - self.lin.cbar @ x["E_hat"]
+        return s.v_ad - dot(self.h, nu)
+
+    def q_fit(self, x: dict, w_w: np.ndarray) -> np.ndarray:
+        """(W^T S - D) S with S, D the rectangle-rule integrals of the Q window."""
+        n = self.n2 + 1
+        sigma = x["q_sigma"].reshape((self.n_q, n))
+        s_int = self.spec.sample_time * np.sum(sigma, axis=0)
+        d_int = self.spec.sample_time * total(x["q_delta"])
+        return (dot(w_w, s_int) - d_int) * s_int
+
+    def cl_fit(self, x: dict, v_w: np.ndarray, w_w: np.ndarray) -> np.ndarray:
+        """sum_j m_j sigma_bar(V^T mu_j) (W^T sigma_bar(V^T mu_j) - Delta_j), m_j = mu_j[0]."""
+        stack = x["cl_mu"].reshape((self.spec.adaptation.cl_points, self.n_mu))
+        out = np.zeros(self.n2 + 1)
+        for mu_j, delta_j in zip(stack, x["cl_delta"], strict=True):
+            _, sigma_bar, _ = self.hidden(v_w, mu_j)
+            out = out + mu_j[0] * sigma_bar * (dot(w_w, sigma_bar) - delta_j)
+        return out
+
+    def cl_stack(self, x: dict, mu: np.ndarray) -> dict:
+        """The CL stack and counter after this sample: (mu, the Q window's mean Delta_hat)
+        pushed every ``cl_spacing`` samples when the window is full."""
+        count = x["cl_count"][0]
+        due = count + 1 >= self.cl_spacing
+        full = total(x["q_sigma"][::self.n2 + 1]) == self.n_q
+        out = {"cl_mu": x["cl_mu"], "cl_delta": x["cl_delta"],
+               "cl_count": [0.0 if due else count + 1]}
+        if due and full:
+            mean = total(x["q_delta"]) / self.n_q
+            out["cl_mu"] = np.concatenate((mu, x["cl_mu"][:-self.n_mu]))
+            out["cl_delta"] = np.concatenate(([mean], x["cl_delta"][:-1]))
+        return out
 
     def projection(self, theta: np.ndarray, rate: np.ndarray, bound: float) -> np.ndarray:
         """The smooth projection operator (docs/extensions.md) of ``rate`` at ``theta``."""
@@ -418,22 +521,54 @@ class OracleStep:
         norm = np.sqrt(dot(x, x))
         return x * (bound / nonzero(norm) if norm > bound else 1.0)
 
-    def weights(self, x: dict, mu: np.ndarray, hidden: tuple, params: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """(V, W) after one Euler step of (27) (frozen with the network off), each projected
-        onto its norm bound."""
-        p, lin = self.p, self.lin
+    def weights(self, x: dict, mu: np.ndarray, s: Sample, y_c: float, params: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, dict]:
+        """(V, W) after one Euler step of (27) with the design's options (frozen with the
+        network off), each projected onto its norm bound; and the options' next state."""
+        p, lin, ad = self.p, self.lin, self.spec.adaptation
         v_w = x["V"].reshape((self.n_mu, self.n2), order="F")
         w_w = x["W"]
         xi = float(np.ravel((x["E_hat"] @ lin.p) @ lin.bbar)[0])
-        v_dot, w_dot = self.weight_rates(v_w, w_w, mu, xi, hidden, params)
+        gate, options = 1.0, {}
+        if ad.hold_time > 0:
+            timer, gate = self.hold(x, y_c, params)
+            options.update(command_prev=[y_c], hold_timer=[timer])
+        limited = ad.limited != "none" and self.limited(s, params)
+        if limited:
+            gate = 0.0
+        k = params[p["k"]] * (abs(xi) if ad.damping == "e" else 1.0)
+        if ad.limited == "leak" and limited:
+            k = k * (1.0 + params[p["limited_leak"]])
+        fit = np.zeros(self.n2 + 1)
+        if self.n_q:
+            fit = fit + params[p["gamma_q"]] * self.q_fit(x, w_w)
+            options.update(q_sigma=np.concatenate((s.hidden[1], x["q_sigma"][:-self.n2 - 1])),
+                           q_delta=np.concatenate(([self.model_error(x, s)],
+                                                   x["q_delta"][:-1])))
+        if ad.cl_points:
+            fit = fit + params[p["gamma_cl"]] * self.cl_fit(x, v_w, w_w)
+            options.update(self.cl_stack(x, mu))
+        v_dot, w_dot = self.weight_rates(v_w, w_w, mu, gate * xi, s.hidden, params, k,
+                                         gate * fit)
         v_bound, w_bound = params[p["v_norm_bound"]], params[p["w_norm_bound"]]
         if self.spec.adaptation.projection == "smooth":
             v_dot = self.projection(v_w, v_dot, v_bound)
             w_dot = self.projection(w_w, w_dot, w_bound)
-        gate = params[p["nn_enabled"]] * self.spec.sample_time
-        return (self.onto_ball(v_w + gate * v_dot, v_bound),
-                self.onto_ball(w_w + gate * w_dot, w_bound))
+        step = params[p["nn_enabled"]] * self.spec.sample_time
+        return (self.onto_ball(v_w + step * v_dot, v_bound),
+                self.onto_ball(w_w + step * w_dot, w_bound), options)
+
+    def compensator(self, x: dict, s: Sample, params: np.ndarray) -> np.ndarray:
+        """eta(k+1) of (17); with integral action's options the integrator (eta[0]) keeps
+        its value while the weights are limited and is clamped to +-integral_bound."""
+        comp, spec = self.lin.compensator.discrete, self.spec.compensator
+        eta = comp.phi @ x["eta"] + comp.gamma @ np.array([s.e])
+        if spec.integral_freeze and self.limited(s, params):
+            eta[0] = x["eta"][0]
+        if spec.integral_bound > 0:
+            bound = params[self.p["integral_bound"]]
+            eta[0] = clamp(eta[0], -bound, bound)
+        return eta
 
     def actuator_estimate(self, delta_c: float, prev: float, params: np.ndarray) -> float:
         """delta_c_hat: delta_c after the rate limit (from the last estimate), then the
@@ -460,11 +595,11 @@ class OracleStep:
         limit = params[p["magnitude_limit"]]
         s.delta_c, s.inverted = self.invert(y, ybar, s.v, theta, prev, limit)
         s.delta_c_hat = self.actuator_estimate(s.delta_c, prev, params)
-        hedged = s.delta_c_hat
+        s.hedged = s.delta_c_hat
         if self.spec.actuator.hedge == "magnitude":
-            hedged = clamp(s.delta_c, -limit, limit)
+            s.hedged = clamp(s.delta_c, -limit, limit)
         s.v_h = params[p["hedging_enabled"]] * (self.g(y, ybar, s.delta_c, theta)
-                                                - self.g(y, ybar, hedged, theta))
+                                                - self.g(y, ybar, s.hedged, theta))
         return s, mu
 
     def update(self, x: dict, s: Sample, mu: np.ndarray, y: float, ybar: np.ndarray,
@@ -472,8 +607,8 @@ class OracleStep:
         """The next state: linear parts advanced by their discrete matrices, the weights,
         the delay lines and the actuator estimate."""
         lin = self.lin
-        rm, comp = lin.reference_model.discrete, lin.compensator.discrete
-        v_next, w_next = self.weights(x, mu, s.hidden, params)
+        rm = lin.reference_model.discrete
+        v_next, w_next, options = self.weights(x, mu, s, y_c, params)
 
         def shift(line: np.ndarray, sample) -> np.ndarray:
             sample = np.atleast_1d(np.asarray(sample, dtype=float))
@@ -482,12 +617,12 @@ class OracleStep:
 
         parts = {
             "x_rm": rm.phi @ x["x_rm"] + rm.gamma @ np.array([y_c, s.v_h]),
-            "eta": comp.phi @ x["eta"] + comp.gamma @ np.array([s.e]),
+            "eta": self.compensator(x, s, params),
             "E_hat": lin.observer.phi @ x["E_hat"]
             + lin.observer.gamma @ np.concatenate(([s.e], x["eta"])),
             "V": v_next, "W": w_next,
             "v_hist": shift(x["v_hist"], s.v), "y_hist": shift(x["y_hist"], y),
-            "delta_c_hat": [s.delta_c_hat]}
+            "delta_c_hat": [s.delta_c_hat], **options}
         if "ybar_hist" in x:
             parts["ybar_hist"] = shift(x["ybar_hist"], ybar)
         return self.join(parts)
@@ -501,9 +636,11 @@ class OracleStep:
 
     def intact(self, x: dict, params: np.ndarray, params_ok: bool) -> bool:
         """Whether the incoming state may be used (its documented ranges)."""
-        linear = np.concatenate([x[n] for n in ("x_rm", "eta", "E_hat", "v_hist",
-                                                "delta_c_hat")])
-        measured = np.concatenate([x["y_hist"], x.get("ybar_hist", np.zeros(0))])
+        options = ("hold_timer", "q_sigma", "q_delta", "cl_mu", "cl_delta", "cl_count")
+        linear = np.concatenate([x[n] for n in ("x_rm", "eta", "E_hat", "v_hist", *options,
+                                                "delta_c_hat") if n in x])
+        measured = np.concatenate([x[n] for n in ("y_hist", "ybar_hist", "command_prev")
+                                   if n in x])
         ss_v, ss_w = dot(x["V"], x["V"]), dot(x["W"], x["W"])
         # (the y and ybar lines are bounded on average: their 1-norm within 1e6 per entry)
         in_range = (one_norm(linear) <= STATE_BOUND

@@ -1,6 +1,7 @@
-"""Every check of the guard pinned, for every committed design: each runtime parameter and
-each input just inside and just outside each bound of its documented range, at NaN and at
-+-inf; the incoming state's integrity bounds likewise.
+"""Every check of the guard pinned, for every committed design and a variant with every
+option on (helpers.GUARD_VARIANTS: the options' parameters and state): each runtime
+parameter and each input just inside and just outside each bound of its documented range,
+at NaN and at +-inf; the incoming state's integrity bounds likewise.
 
 The cases are generated from the step's own parameter layout and inputs (``y``, each entry
 of ``ybar``, ``y_c``), with the documented ranges of tests/oracle.py (``RANGES``): a new
@@ -20,8 +21,11 @@ import pytest
 from nacgen import pipeline
 from nacgen.pipeline import PreparedDesign
 from tests import oracle
-from tests.helpers import DESIGNS, prepared
+from tests.helpers import DESIGNS, GUARD_VARIANTS, fresh_compiled, variant
 from tests.oracle import OracleError, OracleStep, Range
+
+#: The designs pinned: the committed ones and the variants with every option.
+PINNED = (*sorted(DESIGNS), *GUARD_VARIANTS)
 
 #: The documented range of each input (README: |y|, |ybar|, |y_c| <= 1e6).
 INPUT = Range(-oracle.INPUT_BOUND, True, oracle.INPUT_BOUND, True, "an input within +-1e6")
@@ -56,9 +60,9 @@ def guarded(cases_of, name: str, arity: int) -> list:
 
 def parameter_cases(name: str) -> list:
     """``pytest.param(design, parameter, label, value, accepted)`` for every runtime
-    parameter of the committed design ``name`` (one failing case for a parameter without a
+    parameter of the design ``name`` (one failing case for a parameter without a
     documented range)."""
-    design = prepared(name)
+    design = variant(name)
     estimates = tuple(design.model.parameter_names)
     cases = []
     for parameter in design.step.param_layout.names:
@@ -76,8 +80,8 @@ def parameter_cases(name: str) -> list:
 
 def input_cases(name: str) -> list:
     """``pytest.param(design, input, index, label, value, accepted)`` for y, each entry of
-    ybar and y_c of the committed design ``name``."""
-    design = prepared(name)
+    ybar and y_c of the design ``name``."""
+    design = variant(name)
     where = [("y", 0), *(("ybar", i) for i in range(design.step.function.numel_in(2))),
              ("y_c", 0)]
     return [pytest.param(name, what, i, label, value, accepted,
@@ -91,15 +95,16 @@ def _bits(x: np.ndarray) -> list[int]:
 
 @pytest.fixture(scope="module")
 def backends(fresh):
-    """Per committed design (by name, built on first use): its prepared design, oracle,
+    """Per pinned design (by name, built on first use): its prepared design, oracle,
     symbolic and compiled step."""
     built = {}
 
     def entry(name: str) -> tuple:
         if name not in built:
-            design = prepared(name)
+            design = variant(name)
+            compiled = fresh.compiled(design) if name in DESIGNS else fresh_compiled(name)
             built[name] = (design, OracleStep(design), pipeline.backend(design, "symbolic"),
-                           fresh.compiled(design))
+                           compiled)
         return built[name]
     return entry
 
@@ -161,16 +166,16 @@ def assert_accepted_or_held(outs: dict, state: np.ndarray, accepted: bool, what:
             assert not np.any(diag[:6]), f"{what}: the update's diagnostics not 0 ({backend})"
 
 
-@pytest.mark.parametrize("name", sorted(DESIGNS))
+@pytest.mark.parametrize("name", PINNED)
 def test_every_runtime_parameter_has_a_documented_range(name):
-    design = prepared(name)
+    design = variant(name)
     estimates = tuple(design.model.parameter_names)
     for parameter in design.step.param_layout.names:
         oracle.parameter_range(parameter, estimates)  # raises OracleError, naming it
 
 
 @pytest.mark.parametrize("name,parameter,label,value,accepted",
-                         [c for n in sorted(DESIGNS) for c in guarded(parameter_cases, n, 5)])
+                         [c for n in PINNED for c in guarded(parameter_cases, n, 5)])
 def test_runtime_parameter_range(backends, name, parameter, label, value, accepted):
     entry = backends(name)
     design = entry[0]
@@ -184,7 +189,7 @@ def test_runtime_parameter_range(backends, name, parameter, label, value, accept
 
 
 @pytest.mark.parametrize("name,where,index,label,value,accepted",
-                         [c for n in sorted(DESIGNS) for c in guarded(input_cases, n, 6)])
+                         [c for n in PINNED for c in guarded(input_cases, n, 6)])
 def test_input_range(backends, name, where, index, label, value, accepted):
     entry = backends(name)
     state, y, ybar, y_c, params = nominal(entry[0])
@@ -201,10 +206,14 @@ def test_input_range(backends, name, where, index, label, value, accepted):
     assert_as_the_oracle(entry, outs, state, y, ybar, y_c, params)
 
 
+#: The options' state segments in the linear group of the integrity check (1-norm <= 1e12).
+OPTION_LINEAR = ("hold_timer", "q_delta", "cl_count")
+
+
 def state_cases(name: str) -> list:
     """``pytest.param(design, label, change, intact)``: the incoming state at and beyond
     its documented integrity bounds, and NaN in each segment."""
-    design = prepared(name)
+    design = variant(name)
     slack, limit = oracle.SLACK, design.spec.actuator.magnitude_limit
     bounds = {"W": design.spec.adaptation.w_norm_bound, "V": design.spec.adaptation.v_norm_bound}
     cases = []
@@ -219,11 +228,13 @@ def state_cases(name: str) -> list:
                                      ("just beyond", np.nextafter(slack * bound, np.inf), False)):
             cases.append(pytest.param(name, f"||{segment}|| {label}", {segment: value}, intact,
                                       id=f"{name}-{segment}-{label}"))
-    for label, value, intact in (("at 1e12", oracle.STATE_BOUND, True),
-                                 ("just beyond", np.nextafter(oracle.STATE_BOUND, np.inf),
-                                  False)):
-        cases.append(pytest.param(name, f"|x_rm| {label}", {"x_rm": value}, intact,
-                                  id=f"{name}-x_rm-{label}"))
+    sizes = dict(design.step.state_layout.entries)
+    for segment in ("x_rm", *(s for s in OPTION_LINEAR if sizes.get(s))):
+        for label, value, intact in (("at 1e12", oracle.STATE_BOUND, True),
+                                     ("just beyond", np.nextafter(oracle.STATE_BOUND, np.inf),
+                                      False)):
+            cases.append(pytest.param(name, f"|{segment}| {label}", {segment: value}, intact,
+                                      id=f"{name}-{segment}-{label}"))
     for segment, n in design.step.state_layout.entries:
         if n:
             cases.append(pytest.param(name, f"NaN in {segment}", {segment: math.nan}, False,
@@ -232,7 +243,7 @@ def state_cases(name: str) -> list:
 
 
 @pytest.mark.parametrize("name,label,change,intact",
-                         [c for n in sorted(DESIGNS) for c in guarded(state_cases, n, 4)])
+                         [c for n in PINNED for c in guarded(state_cases, n, 4)])
 def test_state_integrity_bound(backends, name, label, change, intact):
     """A state within its integrity bounds is used; beyond them it is reset from y with
     the safe command (status 16)."""
@@ -241,9 +252,11 @@ def test_state_integrity_bound(backends, name, label, change, intact):
     state, y, ybar, y_c, params = nominal(design)
     sl = design.step.state_layout.slices()
     for segment, value in change.items():
-        if segment in ("x_rm", "W", "V"):  # one entry alone carries the segment's norm
+        if segment in ("x_rm", "W", "V", *OPTION_LINEAR):  # one entry carries the norm
             state[sl[segment]] = 0.0
             state[sl["delta_c_hat"]] = 0.0
+        if segment in OPTION_LINEAR:  # of the linear group, with the reference model's
+            state[sl["x_rm"]] = 0.0
         state[sl[segment].start] = np.ravel(value)[0]
     outs = run_all(entry, state, y, ybar, y_c, params)
     for backend, (state_next, delta_c, diag) in outs.items():

@@ -2,11 +2,14 @@
 against the symbolic and the compiled step, for every committed design and the variants
 that reach the other branches (helpers.VARIANTS): r = 1, 2, 3; exact inversion and Newton
 with its "best" and "hold" fallbacks; ybar samples in mu; integral action, measurement
-filter, smooth projection and magnitude-only hedge.
+filter, smooth projection and magnitude-only hedge; the options of the weight laws
+(anti-windup, the hold pause, e-, Q-modification, concurrent learning) and of integral
+action (conditional integration, the bound).
 
 The inputs are random states and parameters, states whose actuator estimate sits at and
 beyond the magnitude limit, unsaturated samples, zero control power, fractional flags,
-large demands, and a few rejected and reset samples. A failure names the output (state
+large demands, the options' samples (held commands, timers at the ramp's ends, full Q
+windows, CL points due), and a few rejected and reset samples. A failure names the output (state
 segment, diagnostic or delta_c) and the kind of input where the step and the oracle part.
 """
 
@@ -28,6 +31,8 @@ RTOL, ATOL = 1e-12, 1e-14
 N_RANDOM = 200
 #: Samples whose actuator estimate is next to the command (neither limit clips it).
 N_UNSATURATED = 24
+#: Samples that reach the options' branches (in designs that have options).
+N_OPTIONS = 60
 
 
 @pytest.fixture(scope="module", params=ALL)
@@ -87,10 +92,51 @@ class Cases:
             base[0][sl["delta_c_hat"]] = root + 1e-3 * base[4][pl["rate_limit"]] \
                 * design.spec.sample_time * rng.uniform(-1, 1)
             cases.add("unsaturated", *base)
+        if any(name in sl for name in OPTION_STATE) or any(name in pl for name in
+                                                           OPTION_RANGES):
+            for i in range(N_OPTIONS):
+                base = [np.copy(v) for v in cases.column(i)]
+                cases.add(_with_options(i, base, ref, rng), *base)
         for kind, mutate in _HELD.items():
             base = list(cases.column(0))
             cases.add(kind, *mutate(base, ref))
         return cases
+
+
+#: The options' state segments (docs/extensions.md) and the ranges their parameters are
+#: drawn from in the options' samples.
+OPTION_STATE = ("command_prev", "hold_timer", "q_sigma", "q_delta", "cl_mu", "cl_delta",
+                "cl_count")
+OPTION_RANGES = {"limited_leak": (0.0, 20.0), "hold_time": (0.05, 3.0),
+                 "hold_ramp": (0.01, 2.0), "gamma_q": (0.0, 50.0), "gamma_cl": (0.0, 50.0),
+                 "integral_bound": (0.01, 1.0)}
+
+
+def _with_options(i: int, base: list, ref: OracleStep, rng: np.random.Generator) -> str:
+    """A sample that reaches the options' branches (changed in place), and its kind: the
+    options' parameters drawn; a held command with the timer anywhere from 0 to beyond the
+    ramp's end (or a changed command); the Q window full (or not) with the CL counter due."""
+    state, params = base[0], base[4]
+    sl, pl = ref.sl, ref.p
+    for name, (lo, hi) in OPTION_RANGES.items():
+        if name in pl:
+            params[pl[name]] = rng.uniform(lo, hi)
+    kind = "options"
+    if "command_prev" in sl:
+        top = params[pl["hold_time"]] + params[pl["hold_ramp"]]
+        held = i % 4 != 0
+        state[sl["command_prev"]] = base[3] if held else base[3] + 0.01
+        state[sl["hold_timer"]] = [0.0, top - 0.5 * ref.spec.sample_time, top,
+                                   rng.uniform(0.0, 1.2 * top)][i % 4]
+        kind += ", held command" if held else ", changed command"
+    if "q_sigma" in sl:
+        full = i % 2 == 0
+        state[sl["q_sigma"]][::ref.n2 + 1] = 1.0 if full else 0.0
+        kind += ", full Q window" if full else ", Q window filling"
+    if "cl_count" in sl:
+        state[sl["cl_count"]] = ref.cl_spacing - 1 if i % 3 else 0.0
+        state[sl["cl_mu"]][::ref.n_mu] = rng.integers(0, 2, ref.spec.adaptation.cl_points)
+    return kind
 
 
 def _root(ref: OracleStep, base: list) -> float:
@@ -121,10 +167,10 @@ def _perturbed(i: int, state: np.ndarray, params: np.ndarray, ref: OracleStep,
     elif kind == "beyond the integrity bound":
         state[sl["delta_c_hat"]] = sign * np.nextafter(oracle.SLACK * limit, np.inf)
     elif kind == "no control power":  # each estimate of the model zero in turn
-        names = ref.parameter_names[len(oracle.BASE_PARAMETERS):]
+        names = [ref.parameter_names[i] for i in ref.theta]
         params[pl[names[(i // len(kinds)) % len(names)]]] = 0.0
     elif kind == "weak control power":  # the estimates scaled down: Newton converges slowly
-        names = ref.parameter_names[len(oracle.BASE_PARAMETERS):]
+        names = [ref.parameter_names[i] for i in ref.theta]
         for name in names:
             params[pl[name]] *= 10.0 ** -rng.uniform(0.0, 7.0)
     elif kind == "fractional flags":
@@ -144,6 +190,8 @@ def _diverging_update(base: list, ref: OracleStep) -> list:
     for name in ("gamma_v", "gamma_w", "v_norm_bound", "w_norm_bound"):
         params[ref.p[name]] = 1e12
     params[ref.p["nn_enabled"]] = 1.0
+    for name in ("magnitude_limit", "rate_limit"):  # not limited: anti-windup would stop it
+        params[ref.p[name]] = 1e6
     return [state, base[1], base[2], base[3], params]
 
 
@@ -254,3 +302,29 @@ def test_the_inputs_reach_every_branch(case, expected):
         fell_back = (status & oracle.INVERSION_FALLBACK) != 0
         assert np.sum(accepted & ~fell_back) >= N_UNSATURATED // 2, \
             f"{name}: too few converged samples"
+
+
+def test_the_inputs_reach_every_option_branch(case, expected):
+    """In a design with options: limited and unlimited samples with the network on; hold
+    gates at 1, 0 and between; CL points recorded and not; the integrator at its bound."""
+    name, design, ref, cases = case
+    spec, sl, pl = design.spec, ref.sl, ref.p
+    status = expected[2][-1].astype(int)
+    accepted = (status & (oracle.INPUT_REJECTED | oracle.UPDATE_REJECTED
+                          | oracle.STATE_RESET)) == 0
+    nn_on = cases.params[pl["nn_enabled"]] > 0
+    if spec.adaptation.limited != "none" or spec.compensator.integral_freeze:
+        limited = accepted & nn_on & ((status & oracle.ACTUATOR_LIMITED) != 0)
+        assert limited.sum() >= 5 and (accepted & nn_on & ~limited).sum() >= 5, name
+    if "hold_timer" in sl:
+        top = cases.params[pl["hold_time"]] + cases.params[pl["hold_ramp"]]
+        gate = np.clip((top - expected[0][sl["hold_timer"]][0]) / cases.params[pl["hold_ramp"]],
+                       0.0, 1.0)[accepted]
+        assert np.any(gate == 1.0) and np.any(gate == 0.0), name
+        assert np.any((gate > 0.0) & (gate < 1.0)), name
+    if "cl_mu" in sl:
+        recorded = np.any(expected[0][sl["cl_mu"]] != cases.states[sl["cl_mu"]], axis=0)
+        assert recorded[accepted].sum() >= 5 and (~recorded[accepted]).sum() >= 5, name
+    if "integral_bound" in pl:
+        at_bound = np.abs(expected[0][sl["eta"].start]) == cases.params[pl["integral_bound"]]
+        assert at_bound[accepted].sum() >= 5, name

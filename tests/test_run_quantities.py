@@ -3,7 +3,9 @@
 Each test walks the declaration (``nacgen.design.run_quantities``,
 ``nacgen.design.runtime_parameters``), so a quantity added there is tested here
 without a new test: that it reaches a run from every place it may vary in, that its
-domain is enforced there, and that the C settings carry it.
+domain is enforced there, and that the C settings carry it. The runtime parameters' run
+on R-50 with every option on (``helpers.VARIANTS["r50_pitch-options"]``), which has every
+declared parameter.
 """
 
 import ast
@@ -25,6 +27,7 @@ from nacgen.montecarlo.model import CampaignModel
 from nacgen.native.drivers import RunSettings
 from nacgen.simulation.batch import CRunner
 from nacgen.simulation.setup import RunSetup, run_setup
+from tests.helpers import variant
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -134,28 +137,61 @@ def test_the_main_program_sets_every_field(r50, fresh):
         assert f"settings.{field.name} = " in main
 
 
+#: A design with every declared runtime parameter.
+EVERY = "r50_pitch-options"
+
+
+@pytest.fixture(scope="module")
+def every():
+    """R-50 with every option on."""
+    return variant(EVERY)
+
+
+def test_the_design_has_every_parameter_in_declared_order(every, r50):
+    names = every.step.param_layout.names
+    assert names[:len(rp.NAMES)] == rp.NAMES
+    assert r50.step.param_layout.names[:len(rp.names(r50.spec))] == rp.names(r50.spec)
+    assert len(rp.names(r50.spec)) < len(rp.NAMES)  # the committed design has no option's
+
+
 @pytest.mark.parametrize("param", [p for p in rp.RUNTIME_PARAMETERS if p.design_key],
                          ids=lambda p: p.name)
-def test_a_refused_default_names_its_design_key(r50, param):
+def test_a_refused_default_names_its_design_key(every, param):
     bad = -1.0 if param.rule != "flag" else 2.0
-    params = r50.step.default_params.copy()
-    params[r50.step.param_layout.slices()[param.name]] = bad
+    params = every.step.default_params.copy()
+    params[every.step.param_layout.slices()[param.name]] = bad
     with pytest.raises(DesignCheckError, match=rf"^{param.design_key} = -1 is"):
-        checks.check_defaults(dataclasses.replace(r50.step, default_params=params))
+        checks.check_defaults(dataclasses.replace(every.step, default_params=params))
 
 
 @pytest.mark.parametrize("param", rp.RUNTIME_PARAMETERS, ids=lambda p: p.name)
-def test_a_default_comes_from_its_key_and_leaves_the_code_alone(r50, param):
-    assert r50.step.params()[r50.step.param_layout.slices()[param.name]][0] == \
-        param.default(r50.spec)
+def test_a_default_comes_from_its_key_and_leaves_the_code_alone(every, param):
+    spec = every.spec
+    assert every.step.params()[every.step.param_layout.slices()[param.name]][0] == \
+        param.default(spec)
     if param.design_key is None:
-        assert param.default(r50.spec) == 1.0
+        assert param.default(spec) == 1.0
         return
     section, key = param.design_key.split(".")
-    changed = dataclasses.replace(r50.spec, **{section: dataclasses.replace(
-        getattr(r50.spec, section), **{key: 2 * getattr(getattr(r50.spec, section), key)})})
-    assert param.default(changed) == 2 * param.default(r50.spec)
-    assert structural_dict(changed) == structural_dict(r50.spec)
+    changed = dataclasses.replace(spec, **{section: dataclasses.replace(
+        getattr(spec, section), **{key: 2 * getattr(getattr(spec, section), key)})})
+    assert param.default(changed) == 2 * param.default(spec)
+    assert structural_dict(changed) == structural_dict(spec)
+
+
+@pytest.mark.parametrize("param", [p for p in rp.RUNTIME_PARAMETERS if p.when],
+                         ids=lambda p: p.name)
+def test_an_options_parameter_exists_only_with_its_option(every, r50, param):
+    assert param.present(every.spec) and not param.present(r50.spec)
+    assert param.name in every.step.param_layout.names
+    assert param.name not in r50.step.param_layout.names
+
+
+@pytest.mark.parametrize("param", rp.switches(), ids=lambda p: p.name)
+def test_a_switch_is_recorded_as_on_not_by_its_value(every, r50, param):
+    section, key = param.design_key.split(".")
+    assert structural_dict(every.spec)[section][key] is True
+    assert key not in structural_dict(r50.spec).get(section, {})
 
 
 def _imports(path: Path, modules: set[str]) -> set[str]:

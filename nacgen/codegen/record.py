@@ -12,7 +12,7 @@ import numpy as np
 from nacgen import __version__
 from nacgen.controller.status import Status
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
-from nacgen.design.linear import LinearDesign
+from nacgen.design.linear import LinearDesign, model_error_estimator
 from nacgen.design.spec import DesignSpec, structural_dict
 from nacgen.errors import GenerationError
 from nacgen.plant.model import Plant, Signal
@@ -75,6 +75,8 @@ def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: Contr
         "Q": _matrix(lin.q), "P": _matrix(lin.p), "P_eig": _eig(lin.p),
         "observer": {"Phi": _matrix(lin.observer.phi), "Gamma": _matrix(lin.observer.gamma)},
         "network": {"V0": _matrix(step.v0), "W0": _matrix(step.w0)},
+        **({"q_modification": {"h": _matrix(model_error_estimator(lin))}}
+           if spec.adaptation.q_window > 0 else {}),
         "step": {"function": step.name, "n_instructions": int(step.function.n_instructions()),
                  "state_layout": step.state_layout.to_record(),
                  "param_layout": step.param_layout.to_record(),

@@ -106,13 +106,13 @@ def parameter_violation(name: str, value: float) -> str | None:
 
 def parameters_in_range(p: dict) -> ca.SX:
     """Runtime parameters finite and within :data:`PARAM_BOUND`, flags in [0, 1],
-    gains >= 0, limits and bounds > 0."""
+    gains >= 0, limits and bounds > 0 (those of ``p``: a step has its options' only)."""
     ok = all_within(ca.vertcat(*p.values()), PARAM_BOUND)
-    for flag in FLAGS:
+    for flag in (name for name in FLAGS if name in p):
         ok = ca.logic_and(ok, ca.logic_and(p[flag] >= 0, p[flag] <= 1))
-    for gain in GAINS:
+    for gain in (name for name in GAINS if name in p):
         ok = ca.logic_and(ok, p[gain] >= 0)
-    for limit in LIMITS:
+    for limit in (name for name in LIMITS if name in p):
         ok = ca.logic_and(ok, p[limit] > 0)
     return ok
 
@@ -128,20 +128,27 @@ def update_ok(state_next, delta_c) -> ca.SX:
     return ca.logic_and(one_norm(state_next) <= STATE_BOUND, all_within(delta_c, COMMAND_BOUND))
 
 
+#: State segments that hold past measurements or commands (checked as inputs are).
+MEASURED = ("y_hist", "ybar_hist", "command_prev")
+#: State segments checked by their own norm bounds.
+WEIGHTS = ("V", "W")
+
+
 def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
     """1 when the incoming state may be used (0 for NaN, inf or an entry out of range).
 
-    Ranges: the 1-norm of the reference model, compensator, observer, v history and
-    actuator estimate within :data:`STATE_BOUND` (what an update may reach), of the
-    y (and ybar) history within :data:`INPUT_BOUND` per entry (what a measurement may be),
+    Ranges: the 1-norm of the reference model, compensator, observer, v history, the
+    options' state (timer, windows, stack) and actuator estimate within
+    :data:`STATE_BOUND` (what an update may reach), of the y (and ybar) history and the
+    previous command within :data:`INPUT_BOUND` per entry (what a measurement may be),
     ``||V||_F`` and ``||W||_F`` within :data:`STATE_BOUND`; and, when the runtime
     parameters are valid (``params_ok``), ``||V||_F``, ``||W||_F`` within
     :data:`INTEGRITY_SLACK` times their norm bounds and the actuator estimate
     within :data:`INTEGRITY_SLACK` times the magnitude limit. (With invalid
     parameters the step is rejected and the state held; they do not reset it.)
     """
-    linear = ca.vertcat(x["x_rm"], x["eta"], x["E_hat"], x["v_hist"], x["delta_c_hat"])
-    measured = ca.vertcat(x["y_hist"], x["ybar_hist"]) if "ybar_hist" in x else x["y_hist"]
+    linear = ca.vertcat(*(x[n] for n in x if n not in MEASURED + WEIGHTS))
+    measured = ca.vertcat(*(x[n] for n in x if n in MEASURED))
     n_y = measured.numel()
     ss_v, ss_w = ca.sumsqr(x["V"]), ca.sumsqr(x["W"])
     in_range = ca.logic_and(

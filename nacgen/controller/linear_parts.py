@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from nacgen.controller.guard import clamp
 from nacgen.design.linear import Compensator, LinearDesign, ReferenceModel
 
 
@@ -35,6 +36,18 @@ def compensator_output(comp: Compensator, eta, e):
 def compensator_update(comp: Compensator, eta, e):
     """eta(k+1) of (17): ``eta' = A_c eta + b_c e``, discretised."""
     return ca.mtimes(ca.DM(comp.discrete.phi), eta) + ca.mtimes(ca.DM(comp.discrete.gamma), e)
+
+
+def integrator_update(eta_next, eta, frozen=None, bound=None):
+    """eta(k+1) with integral action's options: the integrator (eta's first entry, xi' = e)
+    keeps its value while ``frozen`` (conditional integration) and is clamped to
+    ``+-bound`` (when given) after the update."""
+    integrator = eta_next[0]
+    if frozen is not None:
+        integrator = ca.if_else(frozen, eta[0], integrator)
+    if bound is not None:
+        integrator = clamp(integrator, -bound, bound)
+    return ca.vertcat(integrator, *[eta_next[i] for i in range(1, eta_next.numel())])
 
 
 def observer_update(lin: LinearDesign, e_hat, e, eta):

@@ -20,9 +20,11 @@ the pseudo-control it is computing.
 The hedge (35) is computed after the actuator estimate and enters the
 reference model's update from k to k+1, so v_rm(k) does not depend on v_h(k).
 
-Extensions (docs/extensions.md, off by default): integral action and a measurement
-filter in the compensator, the smooth projection operator on the weight rates, a hedge of the
-magnitude limit only.
+Extensions (docs/extensions.md, off by default): integral action (with its conditional
+integration and bound) and a measurement filter in the compensator, the smooth projection
+operator on the weight rates, a hedge of the magnitude limit only, and the options of the
+weight laws (:mod:`nacgen.controller.adaptation`: anti-windup of the weights, a pause on a
+sustained command, the e-modification, the Q-modification, concurrent learning).
 
 Inversion (34): exact when the model is affine in u; otherwise a fixed
 number of Newton iterations from the last achievable command. When there is
@@ -52,19 +54,19 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from nacgen.controller import guard, inversion, linear_parts, network
+from nacgen.controller import adaptation, guard, inversion, linear_parts, network
 from nacgen.controller.layout import Layout
 from nacgen.design import runtime_parameters
-from nacgen.design.linear import LinearDesign, canonical
-from nacgen.design.spec import LIMITS, DesignSpec
+from nacgen.design.linear import LinearDesign, canonical, model_error_estimator
+from nacgen.design.spec import LIMITS, DesignSpec, window_samples
 from nacgen.errors import DesignCheckError
 from nacgen.plant.model import ApproximateModel
 
 #: Options of the step's Function: common-subexpression elimination (the same values,
 #: computed once; 4036 -> 3587 operations on the committed r = 3 design).
 FUNCTION_OPTIONS = {"cse": True}
-#: Runtime parameters besides the model's own estimates, in order
-#: (:mod:`nacgen.design.runtime_parameters`).
+#: Runtime parameters besides the model's own estimates, in order: all declared ones; a
+#: design has those of its options (:mod:`nacgen.design.runtime_parameters`).
 BASE_PARAMS = runtime_parameters.NAMES
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
@@ -130,6 +132,8 @@ class ControllerStep:
         parts["V"] = self.v0
         parts["W"] = self.w0
         parts["delta_c_hat"][0] = self.safe_command
+        if "command_prev" in parts:
+            parts["command_prev"][0] = y0
         return self.state_layout.join(parts)
 
     def params(self, **overrides: float) -> np.ndarray:
@@ -161,8 +165,35 @@ def ybar_history(spec: DesignSpec, n_ybar: int) -> int:
     return (samples - 1) * spec.delay_samples * n_ybar if samples > 1 and n_ybar else 0
 
 
+def q_samples(spec: DesignSpec) -> int:
+    """Samples N of the Q-modification's window (0: off)."""
+    return window_samples(spec.adaptation.q_window, spec.sample_time) or 0
+
+
+def cl_spacing_samples(spec: DesignSpec) -> int:
+    """Samples between the recorded points of concurrent learning (0: the Q window's)."""
+    spacing = window_samples(spec.adaptation.cl_spacing, spec.sample_time)
+    return spacing or q_samples(spec)
+
+
+def option_segments(spec: DesignSpec, n_mu: int) -> list[tuple[str, int]]:
+    """The state of the weight laws' options: the previous command and the hold timer; the
+    Q window (N samples of sigma_bar and of the model error); the stack of concurrent
+    learning (p points of mu and of the model error) and its counter."""
+    ad, n2 = spec.adaptation, spec.network.n2
+    out = []
+    if ad.hold_time > 0:
+        out += [("command_prev", 1), ("hold_timer", 1)]
+    if q_samples(spec):
+        out += [("q_sigma", q_samples(spec) * (n2 + 1)), ("q_delta", q_samples(spec))]
+    if ad.cl_points:
+        out += [("cl_mu", ad.cl_points * n_mu), ("cl_delta", ad.cl_points), ("cl_count", 1)]
+    return out
+
+
 def state_layout(spec: DesignSpec, n_ybar: int = 0) -> Layout:
-    """Layout of the controller state (a ``ybar_hist`` segment only when it is needed)."""
+    """Layout of the controller state (a ``ybar_hist`` segment and the options' state only
+    when they are needed; the actuator estimate last)."""
     r, n2 = spec.relative_degree, spec.network.n2
     n_eta = r - 1 + spec.compensator.extra_states
     _, n_mu, n_vh, n_yh = network_sizes(spec, n_ybar)
@@ -170,7 +201,7 @@ def state_layout(spec: DesignSpec, n_ybar: int = 0) -> Layout:
                ("W", n2 + 1), ("v_hist", n_vh), ("y_hist", n_yh)]
     if ybar_history(spec, n_ybar):
         entries.append(("ybar_hist", ybar_history(spec, n_ybar)))
-    return Layout((*entries, ("delta_c_hat", 1)))
+    return Layout((*entries, *option_segments(spec, n_mu), ("delta_c_hat", 1)))
 
 
 def initial_weights(spec: DesignSpec, n_ybar: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -189,6 +220,8 @@ def rest_state(layout: Layout, y, v0: np.ndarray, w0: np.ndarray, safe_command: 
     parts["y_hist"] = ca.repmat(y, parts["y_hist"].numel(), 1)
     parts["V"], parts["W"] = ca.DM(v0), ca.DM(w0)
     parts["delta_c_hat"] = ca.DM(safe_command)
+    if "command_prev" in parts:
+        parts["command_prev"] = y
     return layout.join_sx(parts)
 
 
@@ -207,7 +240,8 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     model.check()
     n_ybar = int(model.ybar.numel())
     s_layout = state_layout(spec, n_ybar)
-    p_layout = Layout(tuple((n, 1) for n in BASE_PARAMS + model.parameter_names))
+    p_layout = Layout(tuple((n, 1) for n in runtime_parameters.names(spec)
+                            + model.parameter_names))
     v0, w0 = initial_weights(spec, n_ybar)
     if v0.size + w0.size > LIMITS["weights"]:
         raise DesignCheckError(f"network: {v0.size + w0.size} weights (with the ybar samples) "
@@ -251,23 +285,25 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         hedged = guard.clamp(delta_c, -p["magnitude_limit"], p["magnitude_limit"])
     v_h = p["hedging_enabled"] * inversion.hedge(g_hat, y, ybar, delta_c, hedged, p_hat)
     e_hat = x["E_hat"]
-    xi = linear_parts.training_signal(lin, e_hat)
-    v_dot, w_dot = network.weight_rates(v_w, w_w, mu, xi, ca.DM(v0), ca.DM(w0), p["gamma_v"],
-                                        p["gamma_w"], p["k"], net.activation_potential)
-    if spec.adaptation.projection == "smooth":
-        eps = spec.adaptation.projection_tolerance
-        v_dot = network.smooth_projection(v_w, v_dot, p["v_norm_bound"], eps)
-        w_dot = network.smooth_projection(w_w, w_dot, p["w_norm_bound"], eps)
-    v_next, w_next = network.weight_update(v_w, w_w, v_dot, w_dot, p["nn_enabled"] * ts,
-                                           p["v_norm_bound"], p["w_norm_bound"])
+    limited = None
+    if spec.adaptation.limited != "none" or spec.compensator.integral_freeze:
+        limited = adaptation.weights_limited(delta_c, hedged, p["nn_enabled"])
+    v_next, w_next, options_next = weights_next(spec, lin, x, p, mu, y_c, e, v_ad, limited,
+                                                v0, w0)
+    eta_next = linear_parts.compensator_update(comp, eta, e)
+    if spec.compensator.integral_freeze or spec.compensator.integral_bound > 0:
+        eta_next = linear_parts.integrator_update(
+            eta_next, eta, limited if spec.compensator.integral_freeze else None,
+            p["integral_bound"] if spec.compensator.integral_bound > 0 else None)
     state_next = s_layout.join_sx({
         "x_rm": linear_parts.reference_model_update(rm, x_rm, y_c, v_h),
-        "eta": linear_parts.compensator_update(comp, eta, e),
+        "eta": eta_next,
         "E_hat": linear_parts.observer_update(lin, e_hat, e, eta),
         "V": v_next, "W": w_next,
         "v_hist": network.shift_in(x["v_hist"], v),
         "y_hist": network.shift_in(x["y_hist"], y),
         **({"ybar_hist": network.shift_in(x["ybar_hist"], ybar)} if "ybar_hist" in x else {}),
+        **options_next,
         "delta_c_hat": delta_c_hat,
     })
 
@@ -301,6 +337,63 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
                           ["state"])
     return ControllerStep(fn, initial, s_layout, p_layout, v0, w0,
                           default_params(spec, model, p_layout), spec.delay_samples, safe)
+
+
+def weights_next(spec: DesignSpec, lin: LinearDesign, x: dict, p: dict, mu, y_c, e, v_ad,
+                 limited, v0: np.ndarray, w0: np.ndarray) -> tuple[ca.SX, ca.SX, dict]:
+    """(V, W) after the weight laws (27) with the design's options, and the options' state.
+
+    The training terms (those with xi, and the Q and CL fits) are multiplied by the gate:
+    the hold pause's, and 0 while ``limited`` with anti-windup; the damping ``k (W - W0)``
+    (``k |xi|`` with the e-modification, times ``1 + limited_leak`` while limited with
+    ``"leak"``) is not. The Q and CL fits enter the law of W only (docs/extensions.md).
+    """
+    ad, net, ts = spec.adaptation, spec.network, spec.sample_time
+    a = net.activation_potential
+    v_w = ca.reshape(x["V"], v0.shape[0], net.n2)
+    w_w = x["W"]
+    xi = linear_parts.training_signal(lin, x["E_hat"])
+    state, gate = {}, None
+    if ad.hold_time > 0:
+        timer = adaptation.hold_timer(x["hold_timer"][0], x["command_prev"][0], y_c,
+                                      p["hold_time"], p["hold_ramp"], ts)
+        state.update(command_prev=y_c, hold_timer=timer)
+        gate = adaptation.hold_gate(timer, p["hold_time"], p["hold_ramp"])
+    if ad.limited != "none":  # arithmetic, not if_else: CasADi would push a select into
+        stop = 1.0 - limited  # every product of the gate (one per weight)
+        gate = stop if gate is None else stop * gate
+    k = adaptation.damping(p["k"], xi, ad.damping, limited if ad.limited == "leak" else None,
+                           p.get("limited_leak"))
+    v_dot, w_dot = network.weight_rates(v_w, w_w, mu, xi if gate is None else gate * xi,
+                                        ca.DM(v0), ca.DM(w0), p["gamma_v"], p["gamma_w"], k, a)
+    fits = []
+    if q_samples(spec):
+        n_sigma = net.n2 + 1
+        sigma_bar, _ = network.hidden(v_w, mu, a)
+        delta_hat = adaptation.model_error_sample(model_error_estimator(lin), e, x["eta"],
+                                                  x["E_hat"], lin.cbar, v_ad)
+        s, d = adaptation.window_sums(x["q_sigma"], x["q_delta"], n_sigma, ts)
+        fits.append(p["gamma_q"] * adaptation.q_fit_rate(w_w, s, d))
+        state.update(q_sigma=network.shift_in(x["q_sigma"], sigma_bar),
+                     q_delta=network.shift_in(x["q_delta"], delta_hat))
+    if ad.cl_points:
+        full = adaptation.window_full(x["q_sigma"], net.n2 + 1)
+        mean = ca.sum1(x["q_delta"]) / q_samples(spec)
+        cl_mu, cl_delta, count = adaptation.cl_record(x["cl_mu"], x["cl_delta"],
+                                                      x["cl_count"][0], mu, mean,
+                                                      cl_spacing_samples(spec), full)
+        fits.append(p["gamma_cl"] * adaptation.cl_rate(v_w, w_w, x["cl_mu"], x["cl_delta"], a))
+        state.update(cl_mu=cl_mu, cl_delta=cl_delta, cl_count=count)
+    if fits:
+        fit = fits[0] if len(fits) == 1 else fits[0] + fits[1]
+        w_dot = w_dot - p["gamma_w"] * (fit if gate is None else gate * fit)
+    if ad.projection == "smooth":
+        eps = ad.projection_tolerance
+        v_dot = network.smooth_projection(v_w, v_dot, p["v_norm_bound"], eps)
+        w_dot = network.smooth_projection(w_w, w_dot, p["w_norm_bound"], eps)
+    v_next, w_next = network.weight_update(v_w, w_w, v_dot, w_dot, p["nn_enabled"] * ts,
+                                           p["v_norm_bound"], p["w_norm_bound"])
+    return v_next, w_next, state
 
 
 def default_params(spec: DesignSpec, model: ApproximateModel, layout: Layout) -> np.ndarray:

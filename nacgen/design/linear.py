@@ -258,6 +258,33 @@ def _require_lhp(poles, what: str) -> None:
         raise DesignCheckError(f"{what}: pole {bad[0]:.4g} is not in the open left half plane")
 
 
+#: Smallest accepted ``||H0||`` of :func:`model_error_estimator` relative to ``||bbar||``.
+ESTIMATOR_TOLERANCE = 1e-12
+
+
+def model_error_estimator(lin: LinearDesign) -> np.ndarray:
+    """The row ``h`` with ``h . nu`` an estimate of ``v_ad - Delta`` from the observer's
+    innovation ``nu = z - Cbar E_hat`` (the Q-modification, docs/extensions.md).
+
+    The observer's error ``eps = E - E_hat`` obeys ``eps' = (Abar - K Cbar) eps + bbar
+    (v_ad - Delta)`` by (18)-(19), and ``nu = Cbar eps``: at DC, ``nu = H0 (v_ad - Delta)``
+    with ``H0 = -Cbar (Abar - K Cbar)^-1 bbar``; ``h = H0^T / (H0^T H0)`` is its least-squares
+    left inverse (``h H0 = 1``), rounded as every design matrix.
+
+    Raises
+    ------
+    DesignCheckError
+        ``H0`` is (numerically) zero: the innovation does not see the model error.
+    """
+    h0 = -lin.cbar @ np.linalg.solve(lin.abar - lin.k @ lin.cbar, lin.bbar)
+    size = float(np.linalg.norm(h0))
+    if not size > ESTIMATOR_TOLERANCE * float(np.linalg.norm(lin.bbar)):
+        raise DesignCheckError("adaptation.q_window: the observer's innovation does not see "
+                               "the model error (its DC gain H0 is 0): the Q-modification "
+                               "cannot estimate it")
+    return canonical(h0.T / (size * size))
+
+
 def linear_design(spec: DesignSpec) -> LinearDesign:
     """Design every linear part of ``spec`` and check it (see :func:`_linear_design`).
 

@@ -12,10 +12,17 @@ Every runtime parameter may vary in a scenario (``params``, or the field ``scena
 names), in ``[uncertainty.params]`` and by ``--set NAME=VALUE``. The model's estimates
 (``M_q_hat``...) follow these in the layout; the plant module declares them
 (:class:`~nacgen.plant.ApproximateModel`), each any finite number.
+
+A parameter of an option of the step (docs/extensions.md) exists only in a design that
+switches the option on (its ``when``): a design that uses none of the options keeps the
+parameter layout, and so the generated code, it had before they existed. A ``switch``
+parameter's design-file key also switches its option (0: off), so the design record keeps
+only whether it is on (:func:`nacgen.design.spec.structural_dict`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 #: The guard's rules: (lowest value, lowest excluded, highest value or None); every
@@ -41,6 +48,12 @@ class RuntimeParameter:
     meaning : str
     scenario : str
         The Scenario field that sets it (``nn``, ``hedging``, ``actuator``), else ``params``.
+    when : callable or None
+        ``when(spec)``: whether the design has this parameter (its option is on); None:
+        every design has it.
+    switch : bool
+        Its design-file key is also the option's switch (0: off, so the parameter, a limit
+        > 0, is absent).
     """
 
     name: str
@@ -49,6 +62,12 @@ class RuntimeParameter:
     design_key: str | None
     meaning: str
     scenario: str = "params"
+    when: Callable | None = None
+    switch: bool = False
+
+    def present(self, spec) -> bool:
+        """Whether the design ``spec`` has this parameter."""
+        return self.when is None or bool(self.when(spec))
 
     def default(self, spec) -> float:
         """Its default for the design ``spec``: the design-file key's value, or 1."""
@@ -76,16 +95,46 @@ RUNTIME_PARAMETERS: tuple[RuntimeParameter, ...] = (
                      "the hedge's estimate of the actuator's magnitude limit (35)", "actuator"),
     RuntimeParameter("rate_limit", "input/s", "limit", "actuator.rate_limit",
                      "the hedge's estimate of the actuator's rate limit (35)", "actuator"),
+    # the options' parameters (docs/extensions.md), each only where its option is on
+    RuntimeParameter("limited_leak", "", "gain", "adaptation.limited_leak",
+                     "anti-windup: the damping k times (1 + this) while limited",
+                     when=lambda spec: spec.adaptation.limited == "leak"),
+    RuntimeParameter("hold_time", "s", "limit", "adaptation.hold_time",
+                     "adaptation pauses after the command has been held this long",
+                     when=lambda spec: spec.adaptation.hold_time > 0, switch=True),
+    RuntimeParameter("hold_ramp", "s", "limit", "adaptation.hold_ramp",
+                     "the pause's ramp: training fades to 0 over this",
+                     when=lambda spec: spec.adaptation.hold_time > 0),
+    RuntimeParameter("gamma_q", "", "gain", "adaptation.gamma_q",
+                     "Q-modification: the gain of the window's fit in the law of W",
+                     when=lambda spec: spec.adaptation.q_window > 0),
+    RuntimeParameter("gamma_cl", "", "gain", "adaptation.gamma_cl",
+                     "concurrent learning: the gain of the recorded points in the law of W",
+                     when=lambda spec: spec.adaptation.cl_points > 0),
+    RuntimeParameter("integral_bound", "output s", "limit", "compensator.integral_bound",
+                     "|integrator state| after each update is at most this",
+                     when=lambda spec: spec.compensator.integral_bound > 0, switch=True),
 )
 
-#: The base parameters' names, in order.
+#: Every declared parameter's name, in order (a design has those of :func:`names`).
 NAMES = tuple(p.name for p in RUNTIME_PARAMETERS)
+
+
+def present(spec) -> tuple[RuntimeParameter, ...]:
+    """The parameters the design ``spec`` has, in the order of the step's ``params``."""
+    return tuple(p for p in RUNTIME_PARAMETERS if p.present(spec))
+
+
+def names(spec) -> tuple[str, ...]:
+    """The names of the parameters the design ``spec`` has, in order."""
+    return tuple(p.name for p in present(spec))
 
 
 def with_rule(rule: str) -> tuple[str, ...]:
     """The names of the parameters the guard checks by ``rule``, in the order of their
     design-file keys (the flags first, as declared): the order of the checks in every
-    generated step since nacgen 0.1 (another order is another expression, other C)."""
+    generated step since nacgen 0.1 (another order is another expression, other C).
+    Every declared parameter: the guard checks those a step has."""
     if rule not in RULES:
         raise ValueError(f"unknown rule {rule!r}: one of {tuple(RULES)}")
     chosen = [p for p in RUNTIME_PARAMETERS if p.rule == rule]
@@ -106,6 +155,11 @@ def runtime_keys() -> dict[str, tuple[str, ...]]:
     return out
 
 
+def switches() -> tuple[RuntimeParameter, ...]:
+    """The parameters whose design-file key also switches their option."""
+    return tuple(p for p in RUNTIME_PARAMETERS if p.switch)
+
+
 def defaults(spec) -> dict[str, float]:
-    """Name -> default of every base parameter for the design ``spec``."""
-    return {p.name: p.default(spec) for p in RUNTIME_PARAMETERS}
+    """Name -> default of every parameter the design ``spec`` has."""
+    return {p.name: p.default(spec) for p in present(spec)}

@@ -28,6 +28,11 @@ PRECISIONS = ("double", "float")
 PROJECTIONS = ("norm", "smooth")
 #: What the hedge (35) reacts to (``[actuator] hedge``); the first is the default.
 HEDGES = ("full", "magnitude")
+#: Anti-windup of the weights while the actuator is limited (``[adaptation] limited``).
+LIMITED = ("none", "freeze", "leak")
+#: The damping of (27) (``[adaptation] damping``): the paper's constant k (a
+#: sigma-modification) or k |xi| (the e-modification).
+DAMPINGS = ("sigma", "e")
 
 Poles = tuple[complex, ...]
 
@@ -41,6 +46,8 @@ LIMITS = {
     "weights": 20_000,  # entries of V and W together
     "delay_line": 10_000,  # samples held in the network's delay lines
     "newton_iterations": 50,
+    "q_window": 1000,  # samples of the Q-modification's window
+    "cl_points": 50,  # recorded points of concurrent learning
 }
 #: The keywords of C99 (no design name may be one: it prefixes C symbols).
 C_KEYWORDS = frozenset({
@@ -78,8 +85,10 @@ class ReferenceModelSpec:
 class CompensatorSpec:
     """Compensator (17) of order r-1: state-feedback poles (r) and reduced-observer poles (r-1).
 
-    Two extensions (docs/extensions.md), off by default: ``integral = true`` adds integral
-    action on the tracking error (one more state, r + 1 feedback poles);
+    Extensions (docs/extensions.md), off by default: ``integral = true`` adds integral
+    action on the tracking error (one more state, r + 1 feedback poles), with
+    ``integral_freeze`` (the integrator stops while the weights are limited) and
+    ``integral_bound`` (its state clamped, a runtime parameter);
     ``filter_time_constant > 0`` puts a first-order filter on the measured error in the
     compensator's path (one more state), included in Abar, P and the observer.
     """
@@ -88,6 +97,8 @@ class CompensatorSpec:
     observer_poles: Poles
     integral: bool = False
     filter_time_constant: float = 0.0  # s; 0: no measurement filter
+    integral_freeze: bool = False  # the integrator stops while the weights are limited
+    integral_bound: float = 0.0  # |integrator| <= this after each update; 0: none
 
     @property
     def extra_states(self) -> int:
@@ -136,6 +147,16 @@ class AdaptationSpec:
     w_norm_bound: float  # ||W||_F after each update is at most this
     projection: str = "norm"  # "norm": the bound only; "smooth": also the projection operator
     projection_tolerance: float = 0.2  # epsilon of the smooth projection's boundary layer
+    limited: str = "none"  # anti-windup while limited: "none", "freeze", "leak"
+    limited_leak: float = 10.0  # "leak": k times (1 + this) while limited
+    hold_time: float = 0.0  # s: adaptation pauses on a command held this long; 0: never
+    hold_ramp: float = 1.0  # s: the pause's ramp
+    damping: str = "sigma"  # "sigma": k (W - W0) as (27); "e": k |xi| (W - W0)
+    q_window: float = 0.0  # s: the Q-modification's window; 0: none
+    gamma_q: float = 1.0  # the Q-modification's gain
+    cl_points: int = 0  # concurrent learning: recorded points; 0: none
+    cl_spacing: float = 0.0  # s between recorded points; 0: the Q window's length
+    gamma_cl: float = 1.0  # concurrent learning's gain
 
 
 @dataclass(frozen=True)
@@ -400,6 +421,7 @@ def _validate(spec: DesignSpec) -> None:
          f"got {ad.projection_tolerance}")
     need(spec.actuator.hedge in HEDGES, f"actuator.hedge must be one of "
          f"{', '.join(repr(h) for h in HEDGES)}, got {spec.actuator.hedge!r}")
+    _validate_options(spec, need)
     need(ad.gamma_v >= 0 and ad.gamma_w >= 0 and ad.k >= 0, "adaptation gains must be >= 0")
     need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
     need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
@@ -419,6 +441,44 @@ def _validate(spec: DesignSpec) -> None:
              for v in spec.tune.targets.values()), "tune.targets: each must be a number > 0")
     need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
          f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
+
+
+def window_samples(seconds: float, sample_time: float) -> int | None:
+    """``seconds`` in samples when it is a positive multiple of ``sample_time``, else None."""
+    ratio = seconds / sample_time
+    return int(round(ratio)) if seconds > 0 and abs(ratio - round(ratio)) < 1e-9 else None
+
+
+def _validate_options(spec: DesignSpec, need) -> None:
+    """Checks of the options of the weight laws and of integral action (docs/extensions.md)."""
+    ad, comp, ts = spec.adaptation, spec.compensator, spec.sample_time
+
+    def choice(key: str, value: str, choices: tuple[str, ...]) -> None:
+        need(value in choices, f"adaptation.{key} must be one of "
+             f"{', '.join(repr(c) for c in choices)}, got {value!r}")
+
+    choice("limited", ad.limited, LIMITED)
+    choice("damping", ad.damping, DAMPINGS)
+    need(ad.limited_leak >= 0, f"adaptation.limited_leak must be >= 0, got {ad.limited_leak}")
+    need(ad.hold_time >= 0, f"adaptation.hold_time must be >= 0 (0: off), got {ad.hold_time}")
+    need(ad.hold_ramp > 0, f"adaptation.hold_ramp must be > 0, got {ad.hold_ramp}")
+    need(ad.gamma_q >= 0 and ad.gamma_cl >= 0, "adaptation.gamma_q and gamma_cl must be >= 0")
+    n_q = window_samples(ad.q_window, ts)
+    need(ad.q_window == 0 or n_q is not None, f"adaptation.q_window must be 0 (off) or a "
+         f"positive multiple of sample_time, got {ad.q_window}")
+    need(ad.q_window == 0 or n_q <= LIMITS["q_window"], f"adaptation.q_window = "
+         f"{ad.q_window} s is {n_q} samples, above the limit {LIMITS['q_window']}")
+    need(0 <= ad.cl_points <= LIMITS["cl_points"], f"adaptation.cl_points must be "
+         f"0..{LIMITS['cl_points']}, got {ad.cl_points}")
+    need(ad.cl_points == 0 or ad.q_window > 0, "adaptation.cl_points > 0 needs q_window > 0: "
+         "concurrent learning records the Q window's estimate of the model error")
+    need(ad.cl_spacing == 0 or window_samples(ad.cl_spacing, ts) is not None,
+         f"adaptation.cl_spacing must be 0 (the Q window) or a positive multiple of "
+         f"sample_time, got {ad.cl_spacing}")
+    need(comp.integral_bound >= 0, f"compensator.integral_bound must be >= 0 (0: none), got "
+         f"{comp.integral_bound}")
+    need(comp.integral or not (comp.integral_freeze or comp.integral_bound),
+         "compensator.integral_freeze and integral_bound need integral = true")
 
 
 def _validate_operation(op: OperationSpec, need) -> None:
@@ -454,14 +514,20 @@ RUNTIME_KEYS: dict[str, tuple[str, ...]] = runtime_parameters.runtime_keys()
 #: that a design without them keeps the identity and code it had before they existed.
 EXTENSION_DEFAULTS = {
     ("compensator", "integral"): False, ("compensator", "filter_time_constant"): 0.0,
-    ("adaptation", "projection"): "norm", ("actuator", "hedge"): "full"}
+    ("adaptation", "projection"): "norm", ("actuator", "hedge"): "full",
+    ("adaptation", "limited"): "none", ("adaptation", "hold_time"): 0.0,
+    ("adaptation", "damping"): "sigma", ("adaptation", "q_window"): 0.0,
+    ("adaptation", "cl_points"): 0, ("adaptation", "cl_spacing"): 0.0,
+    ("compensator", "integral_freeze"): False, ("compensator", "integral_bound"): 0.0}
 
 
 def structural_dict(spec: DesignSpec) -> dict:
     """The design file's values that the generated code depends on (runtime defaults left out).
 
     Poles as ``[re, im]``; the runtime keys (:data:`RUNTIME_KEYS`) are not in it, so
-    changing a gain in the design file does not make the generated files stale.
+    changing a gain in the design file does not make the generated files stale; a key that
+    also switches an option (``hold_time``, ``integral_bound``: 0 is off) is ``true`` when
+    the option is on.
     """
     def plain(obj):
         if isinstance(obj, complex):
@@ -482,6 +548,10 @@ def structural_dict(spec: DesignSpec) -> dict:
             table[section].pop(key, None)
         if not table[section]:
             table.pop(section, None)
+    for param in runtime_parameters.switches():
+        if param.present(spec):
+            section, key = param.design_key.split(".")
+            table.setdefault(section, {})[key] = True
     if spec.adaptation.projection == "norm":  # the tolerance has no effect then
         table["adaptation"].pop("projection_tolerance", None)
     for (section, key), default in EXTENSION_DEFAULTS.items():
