@@ -17,7 +17,7 @@ from nacgen.tune.evaluate import Candidate, evaluate
 from nacgen.tune.objective import normalisers, score
 from nacgen.tune.output import tuned_text
 from nacgen.tune.search import search
-from nacgen.tune.space import Parameter, Space, space_of
+from nacgen.tune.space import Parameter, Space, space_of, with_sizes
 from tests.helpers import design_path, run_cli, write_design
 
 ROLL = design_path("roll_rate")
@@ -173,3 +173,24 @@ def test_a_target_matching_no_scenario_is_refused(tmp_path):
     with pytest.raises(NacgenError, match="tune.targets 'nomnal' match no scenario"):
         tune(path, 1, out=tmp_path / "t.toml")
     assert not (tmp_path / "t.toml").exists()
+
+
+def test_tune_space_offers_the_options_and_keeps_a_candidate_consistent():
+    spec = load_design(design_path("roll_rate"))
+    keys = {p.key for p in space_of(spec).parameters}
+    assert {"adaptation.limited", "adaptation.hold_time", "adaptation.damping",
+            "adaptation.q_window", "adaptation.cl_points", "adaptation.gamma_q",
+            "adaptation.gamma_cl", "adaptation.limited_leak",
+            "compensator.integral_freeze"} <= keys
+    cl_alone = with_sizes(dataclasses.replace(spec, adaptation=dataclasses.replace(
+        spec.adaptation, cl_points=5)))
+    assert cl_alone.adaptation.q_window == pytest.approx(10 * spec.sample_time)
+    freeze_alone = with_sizes(dataclasses.replace(spec, compensator=dataclasses.replace(
+        spec.compensator, integral_freeze=True, integral_bound=1.0)))
+    assert not freeze_alone.compensator.integral_freeze
+    assert freeze_alone.compensator.integral_bound == 0.0
+    ranged = dataclasses.replace(spec, tune=dataclasses.replace(
+        spec.tune, parameters=("compensator.integral_bound",),
+        ranges={"compensator.integral_bound": [0.0, 2.0]}))
+    (param,) = space_of(ranged).parameters
+    assert (param.kind, param.low, param.high) == ("linear", 0.0, 2.0)

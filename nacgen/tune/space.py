@@ -12,7 +12,8 @@ optimiser (:mod:`nacgen.tune.search`) works on the unit cube. Kinds:
 
 A design's ``[tune]`` section names the parameters and may narrow their ranges; without it
 :func:`default_parameters` applies (gains, pole speeds, the hidden layer, the options of
-docs/extensions.md, the network's input window n1 and its sample spacing d).
+docs/extensions.md with their gains, the network's input window n1 and its sample
+spacing d). Another key is tuned within the range ``[tune] ranges`` gives it.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nacgen.design.spec import HEDGES, PROJECTIONS, DesignSpec
+from nacgen.design.spec import DAMPINGS, HEDGES, LIMITED, PROJECTIONS, DesignSpec
 from nacgen.errors import DesignFileError
 
 KINDS = ("log", "linear", "int", "scale", "choice")
@@ -105,14 +106,26 @@ def set_value(spec: DesignSpec, key: str, value) -> DesignSpec:
                                                                      **{name: value})})
 
 
+#: The Q window a candidate with concurrent learning and no window gets, in samples.
+CL_WINDOW_SAMPLES = 10
+
+
 def with_sizes(spec: DesignSpec) -> DesignSpec:
-    """``spec`` with as many poles and Q entries as its extensions need (docs/extensions.md).
+    """``spec`` with as many poles and Q entries as its extensions need, and the options
+    another option needs (docs/extensions.md).
 
     Switching integral action or the measurement filter on or off changes the order of the
     compensator: a missing feedback pole is added at half the slowest one (the integrator's
     mode, slow), a missing observer pole beyond the fastest (times 1.1), a missing Q entry as
-    1; surplus ones are dropped from the end.
+    1; surplus ones are dropped from the end. Without integral action its options are off;
+    concurrent learning without a Q window gets one of :data:`CL_WINDOW_SAMPLES` samples.
     """
+    if not spec.compensator.integral:
+        spec = dataclasses.replace(spec, compensator=dataclasses.replace(
+            spec.compensator, integral_freeze=False, integral_bound=0.0))
+    if spec.adaptation.cl_points and not spec.adaptation.q_window:
+        spec = set_value(spec, "adaptation.q_window",
+                         rounded(CL_WINDOW_SAMPLES * spec.sample_time))
     r, comp = spec.relative_degree, spec.compensator
     n_fb, n_e = r + int(comp.integral), 2 * r - 1 + comp.extra_states
 
@@ -132,6 +145,11 @@ def with_sizes(spec: DesignSpec) -> DesignSpec:
         lyapunov=dataclasses.replace(spec.lyapunov, q_diag=q))
 
 
+def _with_start(choices: tuple, start) -> tuple:
+    """``choices`` and the starting design's value, in order."""
+    return tuple(sorted({*choices, start}))
+
+
 def default_parameters(spec: DesignSpec) -> tuple[Parameter, ...]:
     """The parameters tuned when the design names none: around the starting design."""
     ad, net = spec.adaptation, spec.network
@@ -143,6 +161,20 @@ def default_parameters(spec: DesignSpec) -> tuple[Parameter, ...]:
            Parameter("adaptation.projection", "choice", choices=PROJECTIONS),
            Parameter("actuator.hedge", "choice", choices=HEDGES),
            Parameter("compensator.integral", "choice", choices=(False, True)),
+           Parameter("compensator.integral_freeze", "choice", choices=(False, True)),
+           Parameter("adaptation.limited", "choice", choices=LIMITED),
+           Parameter("adaptation.limited_leak", "log", 1.0, 100.0),
+           Parameter("adaptation.hold_time", "choice",
+                     choices=_with_start((0.0, 2.0, 5.0, 10.0), ad.hold_time)),
+           Parameter("adaptation.hold_ramp", "log", 0.2, 5.0),
+           Parameter("adaptation.damping", "choice", choices=DAMPINGS),
+           Parameter("adaptation.q_window", "choice", choices=_with_start(
+               (0.0, rounded(10 * spec.sample_time), rounded(50 * spec.sample_time)),
+               ad.q_window)),
+           Parameter("adaptation.gamma_q", "log", ad.gamma_q / 100, ad.gamma_q * 100),
+           Parameter("adaptation.cl_points", "choice", choices=_with_start((0, 5, 10),
+                                                                          ad.cl_points)),
+           Parameter("adaptation.gamma_cl", "log", ad.gamma_cl / 100, ad.gamma_cl * 100),
            Parameter("compensator.filter_time_constant", "choice",
                      choices=(0.0, 3 * spec.sample_time, 6 * spec.sample_time)),
            Parameter("compensator.feedback_poles", "scale", 0.5, 2.0),
@@ -203,7 +235,7 @@ def space_of(spec: DesignSpec) -> Space:
             raise DesignFileError(f"tune.ranges: {key!r} is not among tune.parameters")
     params = []
     for key in keys:
-        base = defaults.get(key) or _extra(spec, key)
+        base = defaults.get(key) or _extra(spec, key, ranges.get(key))
         if key in ranges:
             value = ranges[key]
             if not isinstance(value, list) or (base.kind != "choice" and len(value) != 2):
@@ -216,9 +248,17 @@ def space_of(spec: DesignSpec) -> Space:
     return Space(spec, tuple(params))
 
 
-def _extra(spec: DesignSpec, key: str) -> Parameter:
-    """A parameter outside the defaults: a number by its current value (log around it)."""
+def _extra(spec: DesignSpec, key: str, given=None) -> Parameter:
+    """A parameter outside the defaults: by the range ``given`` in tune.ranges (two numbers:
+    linear between them; another list: its choices), else a number by its current value
+    (log around it)."""
     value = get_value(spec, key)
+    if isinstance(given, list) and given:
+        numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in given)
+        if numbers and len(given) == 2 and not isinstance(value, bool):
+            return Parameter(key, "int" if isinstance(value, int) else "linear",
+                             float(given[0]), float(given[1]))
+        return Parameter(key, "choice", choices=tuple(given))
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
         raise DesignFileError(f"tune: {key!r} has no default range: give one in tune.ranges")
     kind = "int" if isinstance(value, int) else "log"
