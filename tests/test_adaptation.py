@@ -320,3 +320,21 @@ def test_freeze_keeps_the_weights_from_learning_while_saturated():
             assert np.max(deviation) <= 1e-12 * max(1.0, np.max(np.abs(w)))
         else:
             assert np.max(deviation) > 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("level", [3.0, 6.0])
+def test_hold_pause_recovers_r50_after_a_saturating_hold(level):
+    """R-50, a command beyond its reach held 60 s, then 0 for 120 s (issue 18's latch-up:
+    the committed design ends at the actuator's limit, theta at -2.7 deg): with
+    hold_time = 5 s the actuator is off its limit from 10 s after the return and theta back
+    at 0 over the last 30 s."""
+    base = variant("r50_pitch")
+    design = pipeline.prepare_spec(with_options(hold_time=5.0)(base.spec),
+                                   design_path("r50_pitch").resolve())
+    runner = pipeline.c_runner(design, pipeline.fresh_drivers(design))
+    history = runner.run([Scenario("latch", "", 180.0, StepCommand([1.0, 61.0], [level, 0.0]))])[0]
+    t, limit = history.t, design.spec.actuator.magnitude_limit
+    saturated = np.abs(history.delta_applied) >= 0.999 * limit
+    assert not np.any(saturated[t > 71.0])  # off the limit within 10 s of the return
+    assert np.degrees(np.sqrt(np.mean(history.y[t >= 150.0] ** 2))) <= 0.3

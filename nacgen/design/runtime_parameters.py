@@ -86,7 +86,7 @@ RUNTIME_PARAMETERS: tuple[RuntimeParameter, ...] = (
     RuntimeParameter("gamma_v", "", "gain", "adaptation.gamma_v", "learning rate of V (27)"),
     RuntimeParameter("gamma_w", "", "gain", "adaptation.gamma_w", "learning rate of W (27)"),
     RuntimeParameter("k", "", "gain", "adaptation.k",
-                     "e-modification: damping towards (V0, W0) (27)"),
+                     "damping towards (V0, W0) (27): a sigma-modification"),
     RuntimeParameter("v_norm_bound", "", "limit", "adaptation.v_norm_bound",
                      "||V||_F after each update is at most this"),
     RuntimeParameter("w_norm_bound", "", "limit", "adaptation.w_norm_bound",

@@ -142,7 +142,7 @@ class AdaptationSpec:
 
     gamma_v: float
     gamma_w: float
-    k: float  # e-modification-like damping towards (V0, W0)
+    k: float  # damping towards (V0, W0): sigma-modification (k |xi| with damping = "e")
     v_norm_bound: float  # ||V||_F after each update is at most this (norm projection)
     w_norm_bound: float  # ||W||_F after each update is at most this
     projection: str = "norm"  # "norm": the bound only; "smooth": also the projection operator
