@@ -15,8 +15,9 @@ The options' gains are derived from the design, so one table serves every design
 in the variant's label): with ``c = -bbar^T Abar^-T P bbar``, the training signal xi per
 unit of constant model error (``xi = c (v_ad - Delta)`` at DC), the Q-modification's
 ``gamma_q = c / (10 T_q^2)`` and concurrent learning's ``gamma_cl = c / (10 p)`` give their
-fits a tenth of the xi term's DC gain (at the full gain R-50 loses its delay floor: Q
-objective 87.6, CL 16.6; at a tenth 9.54 and 8.56); the e-modification's ``k`` is the
+fits a tenth of the xi term's DC gain (at the full gain R-50 lost its delay floor and
+more, before issue 18's verdict: Q objective 87.6, CL 16.6; at a tenth 9.54 and 8.56, as
+committed 7.2); the e-modification's ``k`` is the
 committed k over the mean |xi| of the nominal run (the same mean damping there); the
 integrator's bound lets its share of v_dc reach the pseudo-control of the full actuator
 deflection.
