@@ -17,7 +17,7 @@ from nacgen.tune.evaluate import Candidate, evaluate
 from nacgen.tune.objective import normalisers, score
 from nacgen.tune.output import tuned_text
 from nacgen.tune.search import search
-from nacgen.tune.space import Parameter, Space, space_of, with_sizes
+from nacgen.tune.space import Parameter, Space, sized_changes, space_of, with_sizes
 from tests.helpers import design_path, run_cli, write_design
 
 ROLL = design_path("roll_rate")
@@ -194,3 +194,28 @@ def test_tune_space_offers_the_options_and_keeps_a_candidate_consistent():
         ranges={"compensator.integral_bound": [0.0, 2.0]}))
     (param,) = space_of(ranged).parameters
     assert (param.kind, param.low, param.high) == ("linear", 0.0, 2.0)
+
+
+def test_a_tuned_file_carries_what_the_tuned_options_need(tmp_path):
+    """Integral action and concurrent learning switched on by the tuner, with no pole, Q
+    entry or window among the tuned keys: the file written gets those with_sizes set, and
+    loads."""
+    source = design_path("roll_rate")
+    spec = load_design(source)
+    tuned = {"compensator.integral": True, "compensator.integral_freeze": True,
+             "adaptation.cl_points": 5}
+    candidate = spec
+    for key, value in tuned.items():
+        candidate = dataclasses.replace(candidate, **{key.split(".")[0]: dataclasses.replace(
+            getattr(candidate, key.split(".")[0]), **{key.split(".")[1]: value})})
+    candidate = with_sizes(candidate)
+    sized = sized_changes(spec, candidate)
+    assert set(sized) - set(tuned) == {"compensator.feedback_poles", "observer.poles",
+                                       "lyapunov.q_diag", "adaptation.q_window"}
+    text = tuned_text(source.read_text(), {**tuned, **sized})
+    path = tmp_path / "tuned.toml"
+    path.write_text(text.replace('"roll_rate_plant.py', f'"{source.parent.as_posix()}/'
+                                 'roll_rate_plant.py'))
+    loaded = load_design(path)
+    assert loaded.compensator.integral_freeze and loaded.adaptation.cl_points == 5
+    assert len(loaded.compensator.feedback_poles) == 2

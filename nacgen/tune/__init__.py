@@ -28,7 +28,7 @@ from nacgen.tune.objective import FAILED, Evaluation, matches, normalisers
 from nacgen.tune.output import table, tuned_text, write_tuned
 from nacgen.tune.parallel import evaluator
 from nacgen.tune.search import search
-from nacgen.tune.space import space_of
+from nacgen.tune.space import sized_changes, space_of
 
 __all__ = ["TuneReport", "tune", "default_out"]
 
@@ -121,9 +121,12 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     if result.start.objective >= FAILED:
         raise NacgenError(f"the starting design cannot be evaluated: {result.start.error}")
     values_before = space.values(prepared.spec)
-    values_after = space.values(space.decode(result.best_z))
+    best = space.decode(result.best_z)
+    values_after = space.values(best)
     original = design.read_text(encoding="utf-8")
     changed = {k: v for k, v in values_after.items() if v != values_before[k]}
+    changed.update({k: v for k, v in sized_changes(prepared.spec, best).items()
+                    if k not in changed})  # what the tuned options need (with_sizes)
     text_values = _relocated(changed, prepared.spec, design, out)
     tuned_text(original, text_values)  # a value TOML cannot hold fails before writing
     written = write_tuned(out, original, text_values)

@@ -108,6 +108,17 @@ def set_value(spec: DesignSpec, key: str, value) -> DesignSpec:
 
 #: The Q window a candidate with concurrent learning and no window gets, in samples.
 CL_WINDOW_SAMPLES = 10
+#: The keys :func:`with_sizes` may change: a tuned file writes them when they changed.
+SIZED_KEYS = ("compensator.feedback_poles", "observer.poles", "lyapunov.q_diag",
+              "compensator.integral_freeze", "compensator.integral_bound",
+              "adaptation.q_window")
+
+
+def sized_changes(start: DesignSpec, spec: DesignSpec) -> dict:
+    """``{key: value}`` of the :data:`SIZED_KEYS` whose value in ``spec`` is not the start's
+    (what :func:`with_sizes` changed besides the tuned keys)."""
+    return {key: get_value(spec, key) for key in SIZED_KEYS
+            if get_value(spec, key) != get_value(start, key)}
 
 
 def with_sizes(spec: DesignSpec) -> DesignSpec:
