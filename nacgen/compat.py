@@ -125,12 +125,17 @@ DEPRECATED_METRICS = {"rms_error_deg": "rms_error", "max_error_deg": "max_error"
                       "rms_command_error_deg": "rms_command_error"}
 
 
-def deprecated_metric_aliases(model_units: dict[str, float]) -> dict[str, float]:
+def deprecated_metric_aliases(model_units: dict[str, float], output) -> dict[str, float]:
     """The ``*_deg`` keys of 0.1 for one release: ``math.degrees`` of the value in model units.
 
     ``model_units`` maps the new key to its value in the model's unit, as 0.1
     took it (for a plant computing in radians, the old key equals the new one
-    shown in degrees).
+    shown in degrees). Only for an ``output`` computed in radians and shown in degrees
+    (:meth:`~nacgen.plant.model.Signal.degrees`, also 0.1's convention for a plant that
+    declares none), the only plants 0.1's keys described; none for any other unit, where
+    "degrees" of a metre or of a plain number would be meaningless.
     """
+    if not output.in_degrees:
+        return {}
     return {old: math.degrees(model_units[new]) for old, new in DEPRECATED_METRICS.items()
             if new in model_units}

@@ -5,7 +5,6 @@ the units in summary.md and the figures' labels are the plant's own."""
 
 import dataclasses
 import json
-import math
 import re
 
 import numpy as np
@@ -97,8 +96,8 @@ def test_simulate_in_the_outputs_own_unit(user_project):
     assert with_nn["unit"] == "rad" and with_nn["healthy"]
     assert with_nn["rms_error"] < without["rms_error"]  # the network helps
     assert with_nn["rms_error"] < 0.1  # radians: commands of 0.5 rad were typed as 0.5
-    assert "rms_error_deg" in with_nn  # 0.1's key, deprecated: degrees of the radians
-    assert with_nn["rms_error_deg"] == pytest.approx(math.degrees(with_nn["rms_error"]))
+    # 0.1's deprecated *_deg keys only for an output shown in degrees: not for one in rad
+    assert not [key for key in with_nn if key.endswith("_deg")]
 
 
 def test_set_overrides_a_gain_by_name(user_project):

@@ -1,9 +1,12 @@
 """Plant facts of READING-NOTES.md for the R-50 pitch channel (9)-(10)."""
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
 
+from nacgen.compat import deprecated_metric_aliases
 from nacgen.errors import DesignCheckError, NacgenDeprecationWarning
 from nacgen.plant import Signal, relative_degree
 from nacgen.plant.model import LEGACY_OUTPUT, ApproximateModel, Plant
@@ -62,6 +65,19 @@ def test_signals_convert_between_model_and_shown_units():
     assert deg.label == "theta, deg" and Signal("x").label == "x"
     with pytest.raises(DesignCheckError, match="scale must be finite and > 0"):
         Signal("x", "m", 0.0)
+
+
+def test_deprecated_deg_keys_only_for_an_output_shown_in_degrees():
+    values = {"rms_error": 0.5, "max_error": 1.0, "rms_command_error": 2.0}
+    for signal in (Signal.degrees("theta"), Signal.degrees("p", per_second=True),
+                   LEGACY_OUTPUT):
+        assert signal.in_degrees
+        aliases = deprecated_metric_aliases(values, signal)
+        assert aliases == {"rms_error_deg": math.degrees(0.5), "max_error_deg":
+                           math.degrees(1.0), "rms_command_error_deg": math.degrees(2.0)}
+    for signal in (Signal("y"), Signal("phi", "rad"), Signal("h", "m"), Signal("a", "deg"),
+                   Signal("a", "deg/s", 2.0)):
+        assert not signal.in_degrees and deprecated_metric_aliases(values, signal) == {}
 
 
 def test_a_plant_without_signals_keeps_the_0_1_convention_with_a_warning():

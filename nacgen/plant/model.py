@@ -51,6 +51,11 @@ class Signal:
         """A signal computed in radians (or rad/s) and shown in degrees (or deg/s)."""
         return cls(name, "deg/s" if per_second else "deg", 180.0 / math.pi)
 
+    @property
+    def in_degrees(self) -> bool:
+        """Computed in radians (rad/s) and shown in degrees (deg/s), as :meth:`degrees` makes."""
+        return self.unit in ("deg", "deg/s") and self.scale == 180.0 / math.pi
+
     def shown(self, value):
         """``value`` (model units) in the unit shown."""
         return value * self.scale

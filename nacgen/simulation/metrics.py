@@ -64,7 +64,8 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
     ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``; ``lost_reference``
     (:func:`~nacgen.simulation.health.lost_reference`, also a reason of ``healthy``). ``reach``
     (the true plant's DC gain and the reference model's settling time) enables the latch-up
-    reason. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated).
+    reason. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated), for an
+    output shown in degrees only (:func:`~nacgen.compat.deprecated_metric_aliases`).
     ``y_ideal`` may pass the ideal response already computed (by
     :func:`~nacgen.simulation.health.ideal_responses` for a batch: the same numbers).
     """
@@ -103,7 +104,7 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
         "reasons": reasons,
         "steps": int(history.t.size),
         "wall_s": history.wall_s,
-        **deprecated_metric_aliases(model_units),
+        **deprecated_metric_aliases(model_units, output),
     }
 
 
