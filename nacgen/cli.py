@@ -200,7 +200,7 @@ def cmd_demo(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from nacgen.validation import markdown, unexpected_failures, validate
+    from nacgen.validation import failures_text, markdown, unexpected_failures, validate
 
     design = _design(args)
     rows = validate(design, args.out, duration=args.duration,
@@ -210,8 +210,7 @@ def cmd_validate(args) -> int:
     print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
     failures = unexpected_failures(design, rows)
     if failures and not args.allow_unhealthy:
-        print(f"nacgen: {len(failures)} unhealthy run(s): {' | '.join(failures)} "
-              "(--allow-unhealthy to exit 0)", file=sys.stderr)
+        print(failures_text(failures), file=sys.stderr)
         return 1
     return 0
 

@@ -7,7 +7,8 @@ runs of equal length), and writes into ``out_dir``:
 
 * ``<scenario>.png`` - y, y_rm, y_c, the error, delta_c, v_ad, v_h, ||W||, ||V||;
 * ``summary.png`` - rms tracking error of every run, NN on/off, hedging on/off;
-* ``summary.json`` - a list of ``simulate --json`` objects (with ``nn``, ``hedging``);
+* ``summary.json`` - a list of ``simulate --json`` objects (with ``nn``, ``hedging``), each
+  with its scenario's one-line ``description``;
 * ``summary.md`` - the same as a table.
 
 A design generated in float (``[codegen] precision = "float"``) runs the campaign
@@ -30,7 +31,7 @@ from nacgen.simulation.metrics import scored_error
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
 
-COLUMNS = ("scenario", "nn", "hedging", "rms_error", "max_error", "rms_ideal_error",
+COLUMNS = ("scenario", "description", "nn", "hedging", "rms_error", "max_error", "rms_ideal_error",
            "rms_ideal_error_window", "rms_command_error", "late_early_ratio", "wrong_side_s",
            "lost_reference", "network_worse", "max_abs_delta_c", "max_abs_W", "max_abs_V",
            "time_at_weight_bound_s", "healthy",
@@ -68,7 +69,7 @@ def markdown(rows: list[dict], unit: str = "") -> str:
     def cell(v):
         if v is None:
             return "-"
-        return f"{v:.3g}" if isinstance(v, float) else str(v)
+        return f"{v:.3g}" if isinstance(v, float) else str(v).replace("|", "\\|")
     columns = COLUMNS + ((FLOAT_COLUMN,) if rows and FLOAT_COLUMN in rows[0] else ())
     heads = [f"{c} ({unit})" if unit and c in ERROR_COLUMNS else c for c in columns]
     lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(columns)]
@@ -92,7 +93,8 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
             _progress(i, len(plan), plan[i].name)
         for scenario, (history, summary) in zip(
                 plan[i:i + 2], pipeline.run(design, runner, plan[i:i + 2]), strict=True):
-            rows.append(summary)
+            rows.append({"scenario": scenario.name, "description": scenario.description,
+                         **summary})
             label = "NN on" if scenario.nn else "NN off"
             histories.setdefault(scenario.name, {})[label] = history
     judge_network(design.scenarios, rows)
@@ -176,3 +178,11 @@ def unexpected_failures(design, rows: list[dict]) -> list[str]:
     """``"scenario (NN on): reasons"`` of every unhealthy run whose scenario expects health."""
     return [f"{r['scenario']} (NN {'on' if r['nn'] else 'off'}): {'; '.join(r['reasons'])}"
             for r in rows if not r["healthy"] and design.scenarios[r["scenario"]].expect_healthy]
+
+
+def failures_text(failures: list[str]) -> str:
+    """What ``validate`` prints on stderr for :func:`unexpected_failures`: a line that counts
+    them, then one line per run (scenario, network, reasons)."""
+    lines = [f"nacgen: {len(failures)} unhealthy run(s) of scenarios expected healthy "
+             "(--allow-unhealthy to exit 0):"]
+    return "\n".join([*lines, *(f"  {failure}" for failure in failures)])

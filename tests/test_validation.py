@@ -1,6 +1,7 @@
 """The validation campaign: files and finiteness on a short horizon, regressions, weight bound."""
 
 import json
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -8,7 +9,7 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.validation import all_finite, validate
-from tests.helpers import ROOT
+from tests.helpers import ROOT, run_cli
 
 COMMITTED = ROOT / "docs" / "validation" / "r50_pitch" / "summary.json"
 #: A headline run fails when its rms error exceeds the committed value by more than this.
@@ -31,6 +32,13 @@ def test_validate_short_horizon_writes_every_file(r50, fresh, tmp_path):
     for f in ("summary.png", "summary.json", "summary.md"):
         assert (tmp_path / f).stat().st_size > 0
     assert json.loads((tmp_path / "summary.json").read_text()) == rows
+    assert all(r["description"] == r50.scenarios[r["scenario"]].description for r in rows)
+    table = (tmp_path / "summary.md").read_text().splitlines()
+    assert table[0].startswith("| scenario | description | nn |")
+    hedged = next(ln for ln in table if ln.startswith("| limits-hedged |"))
+    # the description's own |...| escaped, so the row keeps its columns
+    assert hedged.split(" | ")[1] == r50.scenarios["limits-hedged"].description.replace(
+        "|", "\\|")
     assert all_finite(rows)
     assert {(r["nn"], r["hedging"]) for r in rows} == {(True, True), (False, True),
                                                       (True, False), (False, False)}
@@ -108,3 +116,19 @@ def test_weight_bound_one_step(r50, compiled):
     state[sl["W"]] = 2.0 * bound / np.sqrt(n_w)  # ||W|| = twice the bound
     state_next, _, _ = compiled.step(state, 0.0, [0.0], 0.0, step.params())
     assert np.linalg.norm(state_next[sl["W"]]) == pytest.approx(bound, rel=1e-14)
+
+
+def test_cli_validate_names_each_unhealthy_run_on_its_own_line(fresh, tmp_path):
+    """Weights held at a tiny norm bound: every run with the network is unhealthy; stderr
+    counts them, then one line per run with its reasons."""
+    result = run_cli("validate", fresh.design_file("roll_rate"), "--out", tmp_path / "v",
+                     "--duration", "2", "--set", "w_norm_bound=1e-6")
+    assert result.returncode == 1
+    lines = [ln for ln in result.stderr.split("\n")
+             if ln and not ln.lstrip("\r").startswith(("[", "nacgen: warning"))]
+    head, runs = lines[0], lines[1:]
+    assert head.startswith(f"nacgen: {len(runs)} unhealthy run(s) of scenarios expected healthy")
+    assert len(runs) >= 5
+    for line in runs:
+        assert re.fullmatch(r"  [\w%.-]+ \(NN (on|off)\): .*weights at their norm bound.*",
+                            line), line
