@@ -247,7 +247,8 @@ def cmd_tune(args) -> int:
               file=sys.stderr, flush=True)
 
     report = tune(args.design, args.budget, workers=args.workers, scheduler=args.scheduler,
-                  out=args.out, seed=args.seed, progress=None if args.json else progress)
+                  out=args.out, seed=args.seed, progress=None if args.json else progress,
+                  name=args.name)
     if args.json:
         print(json_text(report.as_dict(), indent=1))
     else:
@@ -479,6 +480,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="the tuned design file (default: DESIGN.tuned.toml beside "
                                  "the design file; the design file itself is never changed "
                                  "unless named here)")
+    p.add_argument("--name", help="the tuned design's name, its generated/NAME (default: the "
+                                  "--out file's stem when it is a C identifier, else "
+                                  "NAME_tuned), so the original's generated code is kept")
     p.add_argument("--seed", type=int, default=1, help="seed of the search (default 1)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_tune)

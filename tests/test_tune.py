@@ -1,10 +1,12 @@
 """nacgen tune: the search improves a deliberately detuned design, reproducibly from its seed;
-a repeated candidate is never re-evaluated nor rebuilt; the tuned file keeps its comments."""
+a repeated candidate is never re-evaluated nor rebuilt; the tuned file keeps its comments and
+has its own name."""
 
 from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,13 +14,13 @@ import pytest
 from nacgen.design.spec import TuneSpec, load_design
 from nacgen.errors import NacgenError
 from nacgen.native.library import build_dir
-from nacgen.tune import tune
+from nacgen.tune import tune, tuned_name
 from nacgen.tune.evaluate import Candidate, evaluate
 from nacgen.tune.objective import normalisers, score
 from nacgen.tune.output import tuned_text
 from nacgen.tune.search import search
 from nacgen.tune.space import Parameter, Space, space_of
-from tests.helpers import design_path, run_cli, write_design
+from tests.helpers import assert_one_line_error, design_path, run_cli, write_design
 
 ROLL = design_path("roll_rate")
 #: Detuned: a network that hardly learns; only its two gains are searched.
@@ -59,8 +61,9 @@ def test_tuned_file_keeps_comments_and_every_other_key(tuned, detuned):
     before, after = detuned.read_text().splitlines(), out.read_text().splitlines()
     assert len(before) == len(after)
     changed = [(a, b) for a, b in zip(before, after, strict=True) if a != b]
-    assert len(changed) == 2 and all(b.split("=")[0] in ("gamma_v ", "gamma_w ")
+    assert len(changed) == 3 and all(b.split("=")[0] in ("name ", "gamma_v ", "gamma_w ")
                                      for _, b in changed)
+    assert load_design(out).name == "tuned"  # its own name (the file's stem), its own C
     assert any("# k = 0.1 pins W near W0" in line for line in after)
 
 
@@ -154,6 +157,38 @@ def test_tuned_text_writes_poles_as_the_design_file_does():
     text = "[compensator]\nfeedback_poles = [-6.0, [-2.0, 1.5]]  # kept\n"
     out = tuned_text(text, {"compensator.feedback_poles": (-7.0 + 0j, -3 + 2j, -3 - 2j)})
     assert out == "[compensator]\nfeedback_poles = [-7.0, [-3.0, 2.0]]  # kept\n"
+
+
+@pytest.mark.parametrize("out, name, expected", [
+    ("design/roll_rate.tuned.toml", None, "roll_rate_tuned"),
+    ("design/roll_v2.toml", None, "roll_v2"), ("elsewhere/roll_rate.toml", None, "roll_rate"),
+    ("design/2nd.toml", None, "roll_rate_tuned"), ("design/int.toml", None, "roll_rate_tuned"),
+    ("design/roll_rate.tuned.toml", "roll_fast", "roll_fast")])
+def test_the_tuned_design_has_its_own_name(out, name, expected):
+    assert tuned_name("roll_rate", Path(out), name) == expected
+
+
+def test_a_bad_tuned_name_is_refused_before_the_search(detuned, tmp_path):
+    result = run_cli("tune", str(detuned), "--budget", "1", "--out", tmp_path / "t.toml",
+                     "--name", "9lives")
+    assert_one_line_error(result, "--name '9lives' must be a C identifier")
+    assert not (tmp_path / "t.toml").exists()
+
+
+def test_generating_the_default_tuned_file_keeps_the_originals_generated_code(tmp_path):
+    """``tune`` without --out, then ``generate`` of its file: generated/NAME_tuned beside
+    the original's generated/NAME, which is left as it was."""
+    design = write_design(tmp_path, DETUNED, TUNE, source=ROLL)
+    assert run_cli("generate", design).returncode == 0
+    original = design.parent / "generated" / "roll_rate"
+    before = {f.name: f.read_bytes() for f in original.iterdir()}
+    result = run_cli("tune", design, "--budget", "1")
+    assert result.returncode == 0, result.stderr
+    tuned = design.with_name("d.tuned.toml")
+    assert load_design(tuned).name == "roll_rate_tuned"
+    assert run_cli("generate", tuned).returncode == 0
+    assert (design.parent / "generated" / "roll_rate_tuned" / "roll_rate_tuned_step.c").is_file()
+    assert {f.name: f.read_bytes() for f in original.iterdir()} == before
 
 
 def test_cli_tune_json_and_bad_budget(detuned, tmp_path):

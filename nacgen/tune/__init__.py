@@ -15,13 +15,14 @@ A staged pipeline, one module a stage:
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from nacgen import pipeline
-from nacgen.design.spec import load_design
+from nacgen.design.spec import c_identifier, load_design
 from nacgen.errors import NacgenError
 from nacgen.tune.evaluate import Candidate, evaluate
 from nacgen.tune.objective import FAILED, Evaluation, matches, normalisers
@@ -30,7 +31,7 @@ from nacgen.tune.parallel import evaluator
 from nacgen.tune.search import search
 from nacgen.tune.space import space_of
 
-__all__ = ["TuneReport", "tune", "default_out"]
+__all__ = ["TuneReport", "tune", "default_out", "tuned_name"]
 
 REFERENCES = ("plant", "model", "scenarios")
 
@@ -67,6 +68,25 @@ def default_out(design: Path) -> Path:
     return design.with_name(f"{design.stem}.tuned.toml")
 
 
+def tuned_name(original: str, out: Path, name: str | None = None) -> str:
+    """The ``name`` of the tuned design file ``out``: ``name`` when given, else the file's stem
+    when it is a C identifier (``--out design/pitch_v2.toml``: ``pitch_v2``), else
+    ``ORIGINAL_tuned`` (the default ``NAME.tuned.toml``), so that generating the tuned design
+    does not overwrite the original's ``generated/NAME``.
+
+    Raises
+    ------
+    NacgenError
+        ``name`` is not a C identifier.
+    """
+    if name is not None:
+        if not c_identifier(name):
+            raise NacgenError(f"--name {name!r} must be a C identifier (ASCII letters, digits, "
+                              f"_; not starting with a digit, no C keyword)")
+        return name
+    return out.stem if c_identifier(out.stem) else f"{original}_tuned"
+
+
 def _relocated(values: dict, spec, design: Path, out: Path) -> dict:
     """The plant/model/scenarios references rewritten relative to ``out``'s folder."""
     if out.parent.resolve() == design.parent.resolve():
@@ -83,11 +103,14 @@ def _relocated(values: dict, spec, design: Path, out: Path) -> dict:
 
 def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | None = None,
          out: str | Path | None = None, seed: int = 1,
-         progress: Callable[[int, float], None] | None = None) -> TuneReport:
+         progress: Callable[[int, float], None] | None = None,
+         name: str | None = None) -> TuneReport:
     """Search the design's ``[tune]`` space with ``budget`` evaluations and write the best.
 
-    The tuned file is the design file's text with the tuned values (6 significant digits),
-    everything else kept; it is evaluated once more as written ("after").
+    The tuned file is the design file's text with the tuned values (6 significant digits)
+    and its own ``name`` (:func:`tuned_name`), everything else kept; it is evaluated once
+    more as written ("after"; under the original's name, which changes no number, so the
+    search's build of it is reused).
 
     Raises
     ------
@@ -107,6 +130,7 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
                           f"scenario (the library: {', '.join(prepared.scenarios)})")
     space = space_of(prepared.spec)
     out = Path(out) if out is not None else default_out(design)
+    new_name = tuned_name(prepared.spec.name, out, name)
     norms: dict = {}  # after the start: each scenario's scale (its target, or the start's)
 
     def evaluate_many(run, zs):
@@ -125,9 +149,12 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     original = design.read_text(encoding="utf-8")
     changed = {k: v for k, v in values_after.items() if v != values_before[k]}
     text_values = _relocated(changed, prepared.spec, design, out)
+    if new_name != prepared.spec.name:
+        text_values["name"] = new_name
     tuned_text(original, text_values)  # a value TOML cannot hold fails before writing
     written = write_tuned(out, original, text_values)
-    after = evaluate(Candidate(load_design(written), str(written.resolve()), norms or None))
+    as_written = dataclasses.replace(load_design(written), name=prepared.spec.name)
+    after = evaluate(Candidate(as_written, str(written.resolve()), norms or None))
     return TuneReport(written, result.start, after, len(result.history), result.repeats, seed,
                       budget, values_before, values_after,
                       table(result.start, after, values_before, values_after,
