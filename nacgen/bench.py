@@ -189,18 +189,19 @@ def _callgrind_total(program: Path, n: int, folder: Path) -> int:
 
 
 def callgrind_instructions(prepared, state, y, ybar, y_c, params, n1: int = 1000,
-                           n2: int = 6000) -> dict:
+                           n2: int = 6000, generated: str | Path | None = None) -> dict:
     """Instructions per step of ``NAME_step_loop`` under callgrind, start-up removed.
 
     A small C program (the generated step and drivers, compiled with the
     library's flags minus ``-shared``) runs the loop n1 and n2 times;
-    ``(I(n2) - I(n1)) / (n2 - n1)``. Returns ``instructions_per_step`` (None
-    with a ``reason`` when valgrind is missing or fails).
+    ``(I(n2) - I(n1)) / (n2 - n1)``, of the generated C in ``generated`` (default: the
+    design's generated folder). Returns ``instructions_per_step`` (None with a ``reason``
+    when valgrind is missing or fails).
     """
     if shutil.which("valgrind") is None:
         return {"instructions_per_step": None, "reason": "valgrind not on PATH"}
     name = prepared.spec.name
-    gen = pipeline.generated_dir(prepared)
+    gen = Path(generated) if generated is not None else pipeline.generated_dir(prepared)
 
     def numbers(values) -> str:
         return ", ".join(repr(float(v)) for v in values) or "0.0"
@@ -290,7 +291,7 @@ def scenario_steps(prepared, duration: float) -> int:
 def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 20000,
               batch: int = 1000, duration: float = 20.0, closed_loop_repeats: int = 5,
               batched_runs: int = 50, callgrind: bool = True,
-              baselines: dict | None = None) -> dict:
+              baselines: dict | None = None, generated: str | Path | None = None) -> dict:
     """Time the step and the closed loop of ``prepared`` in every backend; one JSON-ready dict.
 
     Parameters
@@ -312,6 +313,8 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     baselines : dict, optional
         Further step backends to time, by name; ``"numpy"`` is reported as
         ``numpy_step_us`` (see :func:`project_baselines`).
+    generated : path, optional
+        The generated folder of the compiled backends (default: the design's).
     """
     counts = {"repeats": repeats, "calls": calls, "loop_steps": loop_steps, "batch": batch,
               "closed_loop_repeats": closed_loop_repeats, "batched_runs": batched_runs}
@@ -321,10 +324,10 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     started = time.perf_counter()
     load_before = _load_average()
     step = prepared.step
-    compiled = pipeline.backend(prepared, "compiled")
+    compiled = pipeline.backend(prepared, "compiled", generated)
     symbolic = pipeline.backend(prepared, "symbolic")
     reference = (baselines or {}).get("numpy")
-    drivers = pipeline.drivers(prepared)
+    drivers = pipeline.drivers(prepared, generated)
 
     # One representative input: the state after 300 steps towards a command of 10 in the
     # output's unit shown, with y = 0.02 and ybar = 0.05 in model units.
@@ -374,7 +377,7 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     result["n_instructions"] = int(step.function.n_instructions())
 
     machine = machine_info()
-    grind = (callgrind_instructions(prepared, *inputs) if callgrind
+    grind = (callgrind_instructions(prepared, *inputs, generated=generated) if callgrind
              else {"instructions_per_step": None, "reason": "callgrind=False"})
     ips, mhz = grind["instructions_per_step"], machine.get("cpu_mhz")
     result["instructions_per_step"] = ips

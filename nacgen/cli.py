@@ -183,8 +183,9 @@ def cmd_montecarlo(args) -> int:
 
 def cmd_demo(args) -> int:
     design = pipeline.prepare(args.design or default_design())
-    print(f"generated {pipeline.generate(design)}")
-    controller = pipeline.backend(design, "compiled")
+    generated = pipeline.generate(design, args.generated)
+    print(f"generated {generated}")
+    controller = pipeline.backend(design, "compiled", generated)
     print(f"built {controller.compiled.library.name}")
     runs, rows = {}, []
     for nn in (True, False):
@@ -219,7 +220,8 @@ def cmd_bench(args) -> int:
     from nacgen.bench import format_report, project_baselines, run_bench
 
     design = pipeline.prepare(args.design)
-    result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design))
+    result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design),
+                       generated=args.generated)
     print(json_text(result, indent=2) if args.json else format_report(result))
     return 0
 
@@ -440,6 +442,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "process (debugging)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    with_generated(p)
     p.set_defaults(func=cmd_montecarlo)
 
     p = with_design("validate", "run the scenario library (NN on/off) and write figures")
@@ -456,6 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_design("bench", "time the step and the closed loop in every backend")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
+    with_generated(p)
     p.set_defaults(func=cmd_bench)
 
     p = with_design("target", "cross-build for a Cortex-M core: size, stack, PIL under QEMU")
@@ -535,6 +539,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_design("demo", "generate, build, run nominal with and without the NN",
                     optional=True)
     p.add_argument("--out", default="demo-out", help="folder for the figure")
+    with_generated(p)
     p.set_defaults(func=cmd_demo)
     return parser
 

@@ -15,11 +15,12 @@ def _positive(value) -> bool:
 
 
 def test_run_bench_reports_every_key(r50, fresh):
-    """(On the design read from a fresh project: the bench builds its default generated/.)"""
-    result = bench.run_bench(fresh.relocated(r50), repeats=1, calls=3, loop_steps=10, batch=4,
+    """(On the generated code of a fresh project: ``--generated``.)"""
+    result = bench.run_bench(r50, repeats=1, calls=3, loop_steps=10, batch=4,
                              duration=0.2,
                              closed_loop_repeats=1, batched_runs=2,
-                             baselines=bench.project_baselines(r50))
+                             baselines=bench.project_baselines(r50),
+                             generated=fresh.generated(r50.spec.name))
     for key in bench.TIMING_KEYS:
         assert _positive(result[key]), key
     for key in bench.CALLGRIND_KEYS:

@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-from nacgen import pipeline
+from nacgen import cli, pipeline
 from nacgen.errors import NacgenError
 from tests.helpers import R50, assert_one_line_error, run_cli, run_cli_process, write_design
 
@@ -108,3 +108,34 @@ def test_unwritable_output_folder(tmp_path):
 def test_demo_default_design_comes_from_the_project_file(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert_one_line_error(run_cli("demo"), "default-design")
+
+
+#: Commands that read or write a design's generated folder (target and tune build from a
+#: fresh generation of their own and read none).
+GENERATED_COMMANDS = ("generate", "check", "simulate", "validate", "margin", "montecarlo",
+                      "bench", "demo")
+
+
+@pytest.mark.parametrize("command", GENERATED_COMMANDS)
+def test_every_command_reading_generated_code_takes_generated(command):
+    args = cli.build_parser().parse_args([command, "d.toml", "--generated", "elsewhere/g"])
+    assert args.generated == "elsewhere/g"
+
+
+def test_montecarlo_and_demo_use_the_generated_folder_given(tmp_path):
+    """A design file whose own generated folder does not exist: montecarlo runs on the one
+    --generated names; demo generates into it."""
+    design = write_design(tmp_path, {"scenario": '"nominal"\nduration = 0.5'})
+    elsewhere = tmp_path / "elsewhere"
+    assert run_cli("generate", design, "--generated", elsewhere).returncode == 0
+    missing = run_cli("montecarlo", design, "--runs", 2, "--inline", "--quiet",
+                      "--out", tmp_path / "mc0")
+    assert_one_line_error(missing, "generated files are missing or stale")
+    result = run_cli("montecarlo", design, "--runs", 2, "--inline", "--quiet", "--json",
+                     "--out", tmp_path / "mc", "--generated", elsewhere)
+    assert result.returncode == 0, result.stderr
+    assert json.loads(result.stdout)["runs_computed"] == 2
+    demo = run_cli("demo", design, "--out", tmp_path / "demo", "--generated", tmp_path / "g")
+    assert demo.returncode == 0, demo.stderr
+    assert (tmp_path / "g" / "r50_pitch_step.c").is_file()
+    assert not (design.parent / "generated").exists()

@@ -53,7 +53,7 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     chunk = args.chunk_size or manifest.get("chunk_size", CHUNK_SIZE)
     cluster = ClusterOptions(workers=args.workers, scheduler=args.scheduler, ship=args.ship,
                              inline=args.inline)
-    spec = campaign_spec(prepared, n_runs, seed, chunk)
+    spec = campaign_spec(prepared, n_runs, seed, chunk, generated=args.generated)
     prepare_s = time.perf_counter() - t0
     result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
                           progress=not args.quiet)

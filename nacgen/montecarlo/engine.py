@@ -52,8 +52,9 @@ def design_files(prepared) -> list[Path]:
     return files
 
 
-def task_spec(prepared) -> TaskSpec:
-    """The task of a design's campaign, from the client: the library checked current and built.
+def task_spec(prepared, generated: str | Path | None = None) -> TaskSpec:
+    """The task of a design's campaign, from the client: the library of the generated folder
+    ``generated`` (default: the design's) checked current and built.
 
     Raises
     ------
@@ -63,18 +64,20 @@ def task_spec(prepared) -> TaskSpec:
         No or a bad ``[uncertainty]`` section.
     """
     model = CampaignModel(prepared)
-    library = pipeline.drivers(prepared).library.resolve()
+    folder = Path(generated) if generated is not None else pipeline.generated_dir(prepared)
+    library = pipeline.drivers(prepared, folder).library.resolve()
     files = [*design_files(prepared), library]
     return TaskSpec(design=str(files[0]), library=str(library),
                     files=tuple((str(p), file_sha256(p)) for p in files),
-                    fingerprint=record_fingerprint(pipeline.generated_dir(prepared)),
+                    fingerprint=record_fingerprint(folder),
                     model_sha256=model.digest())
 
 
-def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE
-                  ) -> CampaignSpec:
-    """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design."""
-    return CampaignSpec(task_spec(prepared), n_runs, seed, chunk_size)
+def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE,
+                  generated: str | Path | None = None) -> CampaignSpec:
+    """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design (its generated
+    C in ``generated``, default the design's generated folder)."""
+    return CampaignSpec(task_spec(prepared, generated), n_runs, seed, chunk_size)
 
 
 #: What the workers' timings add up to: seconds sampling and setting up the runs, in the C
