@@ -20,10 +20,10 @@ from nacgen.controller.checks import FLOAT_NEWTON_TOLERANCE
 from nacgen.design.spec import load_design
 from nacgen.errors import BuildError, DesignCheckError, DesignFileError
 from nacgen.native.loader import CompiledFunction
-from nacgen.native.toolchain import run_checked
+from nacgen.native.toolchain import HARDENED_FLAGS, compile_c, run_checked
 from nacgen.validation import FLOAT_COLUMN, validate
 from nacgen.verify import hardening
-from tests.helpers import assert_one_line_error, random_inputs, run_cli, write_design
+from tests.helpers import ROOT, assert_one_line_error, random_inputs, run_cli, write_design
 
 EPS_FLOAT = float(np.finfo(np.float32).eps)
 #: Float step against the symbolic (double) step, per output: every entry i within
@@ -265,3 +265,24 @@ def test_validate_of_a_float_design_adds_the_float_column(tmp_path):
     assert all(abs(r[FLOAT_COLUMN]) < RMS_ERROR_BOUND for r in rows)
     assert any(r[FLOAT_COLUMN] != 0 for r in rows)
     assert FLOAT_COLUMN in (tmp_path / "out" / "summary.md").read_text().splitlines()[0]
+
+
+def test_the_readme_firmware_snippet_compiles_against_a_float_generation(r50, tmp_path):
+    """The README's "Taking the controller into a firmware project" snippet, its file-scope
+    lines as they are and its statements in a function, compiled against the float C under
+    the strict flags: every header, macro and call it names exists."""
+    readme = (ROOT / "README.md").read_text()
+    start = readme.index("**Taking the controller into a firmware project**")
+    block = readme[readme.index("```c", start) + 4:readme.index("```", readme.index("```c",
+                                                                                 start) + 4)]
+    lines = [ln.strip() for ln in block.splitlines() if ln.strip()]
+    top = [ln for ln in lines if ln.startswith(("#include", "static"))]
+    body = [ln for ln in lines if ln not in top]
+    source = "\n".join([*top, "void firmware_task(float y, const float *ybar, float y_c);",
+                        "void firmware_task(float y, const float *ybar, float y_c) {",
+                        *body, "(void) diag;", "}"]) + "\n"
+    (tmp_path / "firmware.c").write_text(source)
+    folder = pipeline.generate(r50, tmp_path / "gen", "float")
+    compile_c([tmp_path / "firmware.c"], tmp_path / "firmware.o",
+              (*HARDENED_FLAGS, "-O2", f"-I{folder}", "-c"), "the README's snippet", libs=())
+    assert (tmp_path / "firmware.o").stat().st_size > 0
