@@ -4,17 +4,20 @@ float and double, the bit-exact mode, the Cortex-M7), and the parsers behind the
 import dataclasses
 import json
 import os
+import re
 
 import numpy as np
 import pytest
 
+from nacgen import pipeline
 from nacgen.errors import BuildError
 from nacgen.native.toolchain import HARDENED_FLAGS
 from nacgen.target import pil, stack
+from nacgen.target import report as report_module
 from nacgen.target.mcu import PACKAGES, missing_tools
 from nacgen.target.report import STACK_LIMIT, failures, target_report
 from nacgen.target.size import double_symbols, footprint, maths_symbols, parse_sizes
-from tests.helpers import R50, assert_one_line_error, run_cli
+from tests.helpers import R50, assert_one_line_error, design_path, run_cli
 
 #: The report's keys the issue asks for.
 KEYS = ("mcu", "precision", "text_bytes", "rodata_bytes", "data_bytes", "bss_bytes",
@@ -98,12 +101,14 @@ def test_stack_is_bounded_and_below_3_kb(m4f_float):
 
 
 @pytest.mark.slow
-def test_pil_float_equals_the_host_float_build_within_the_bound(m4f_float):
+def test_pil_float_equals_the_host_float_build_within_the_tolerance(m4f_float):
     report, _ = m4f_float
-    assert report["pil_within_bound"]
-    assert max(report["pil_max_eps_of_range"].values()) <= pil.PIL_BOUND
-    eps = float(np.finfo(np.float32).eps)
-    assert report["pil_max_abs_diff_per_output"]["delta_c"] <= pil.PIL_BOUND * eps * 0.5
+    assert report["pil_within_bound"] and report["pil_first_beyond"] is None
+    assert report["pil_bound_eps"] == pytest.approx(pil.PIL_ULPS * np.sqrt(SAMPLES))
+    # measured at most 1.1 eps of the entries' scales: far inside the tolerance (89)
+    assert max(report["pil_max_eps_of_scale"].values()) <= 8.0
+    assert report["pil_worst"]["eps_of_scale"] == max(report["pil_max_eps_of_scale"].values())
+    assert report["pil_max_abs_diff_per_output"]["delta_c"] <= 1e-6  # rad: a few float ulps
     assert report["pil_max_abs_diff"] == max(report["pil_max_abs_diff_per_output"].values())
     instructions = report["instructions_per_step_detail"]
     assert instructions["instructions_per_tick"] == 40.0
@@ -120,11 +125,68 @@ def test_float_closed_loop_within_a_hundredth_of_a_degree(m4f_float):
 
 
 @pytest.mark.slow
-def test_pil_double_equals_the_host_double_build_within_the_bound(m4f_double):
-    assert m4f_double["pil_within_bound"], m4f_double["pil_max_eps_of_range"]
+def test_pil_double_equals_the_host_double_build_within_the_tolerance(m4f_double):
+    assert m4f_double["pil_within_bound"], m4f_double["pil_explanation"]
     assert m4f_double["pil_samples"] == SAMPLES
     assert "__aeabi_dadd" in m4f_double["double_symbols"]  # soft double on the M4F
     assert m4f_double["stack"]["controller_step"]["unbounded"] == []
+
+
+def _perturbed_literal(source: str, value: float, factor: float) -> str:
+    """``source`` with the C literal ``aN=<value>;`` (double or float) times ``factor``."""
+    for match in re.finditer(r"(a\d+=)(-?[0-9.]+(?:e[-+]?\d+)?)(f?);", source):
+        if np.float32(float(match.group(2))) == np.float32(value):
+            new = float(np.float32(value * factor)) if match.group(3) else value * factor
+            return (source[:match.start()] + f"{match.group(1)}{new!r}{match.group(3)};"
+                    + source[match.end():])
+    raise AssertionError(f"no literal {value} in the step's C")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_a_changed_constant_in_the_target_build_fails_naming_the_entry(r50, monkeypatch,
+                                                                       precision, tmp_path):
+    """The target's step with one literal (the compensator's Phi[0, 0], (17)) a 1e-4 part
+    off, the host's as generated: the PIL fails, and the message names the entry, the
+    sample and both values (and no libm)."""
+    _require_tools()
+    phi = float(r50.linear.compensator.discrete.phi[0, 0])
+    build = report_module.build_images
+
+    def perturbed(name, core, src, programs, out, wrap_exp):
+        step = src / f"{name}_step.c"
+        step.write_text(_perturbed_literal(step.read_text(), phi, 1.0 + 1e-4))
+        return build(name, core, src, programs, out, wrap_exp)
+
+    monkeypatch.setattr(report_module, "build_images", perturbed)
+    result = run_cli("target", R50, "--precision", precision, "--out", tmp_path / "t")
+    assert result.returncode == 1
+    message = [ln for ln in result.stderr.splitlines() if ln.startswith("nacgen: target")]
+    assert len(message) == 1 and "beyond what rounding explains" in message[0]
+    assert re.search(r"first (delta_c|diag \w+|state \w+\[\d+\]) at sample \d+ \(t = "
+                     r"[0-9.]+ s\): target -?[0-9.e+-]+, host -?[0-9.e+-]+, \|diff\|",
+                     message[0]), message[0]
+    assert "exp" not in message[0]
+    report = json.loads((tmp_path / "t" / "report.json").read_text())
+    first = report["pil_first_beyond"]
+    assert first["diff"] > 10 * first["tolerance"] and report["pil_entries_beyond"] > 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("design, precision, overrides", [
+    ("pendulum", "double", ()), ("roll_rate", "float", ()), ("roll_rate", "double", ()),
+    ("r50_pitch", "float", ("--set", "magnitude_limit=0.0855"))])
+def test_the_default_pil_of_every_committed_design_passes(design, precision, overrides,
+                                                          tmp_path):
+    """(R-50 float and double: the fixtures above.) R-50 with its limit just below the
+    nominal peak: the near-zero hedge that nacgen 0.2 scored at 838 eps of its own range."""
+    _require_tools()
+    result = run_cli("target", design_path(design), "--precision", precision, "--json",
+                     "--out", tmp_path / "t", *overrides)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["pil_within_bound"] and report["pil_first_beyond"] is None
+    assert report["pil_worst"]["eps_of_scale"] < report["pil_bound_eps"] / 8
 
 
 @pytest.mark.slow
@@ -166,19 +228,88 @@ def _run_of(rec: pil.Recording, dtype=np.float32) -> pil.PilRun:
                       rec.state.astype(dtype), (0, 0, 0), (2, 0), None)
 
 
-def test_compare_states_bits_and_epsilons_and_fails_beyond_the_bound():
+#: Entry names of :func:`_recording`'s outputs (a two-entry diagnostic, the status word last).
+NAMES = ["delta_c", "diag v", "diag status", "state a[0]", "state a[1]", "state b[0]"]
+
+
+def test_entry_names_follow_the_layouts(r50):
+    names = pil.entry_names(r50.step.state_layout)
+    assert names[:3] == ["delta_c", "diag v", "diag v_rm"] and "diag status" in names
+    assert names[11:14] == ["state x_rm[0]", "state x_rm[1]", "state x_rm[2]"]
+    assert "state W[10]" in names and names[-1] == "state delta_c_hat[0]"
+    assert len(names) == 1 + r50.step.function.numel_out(2) + r50.step.state_layout.size
+
+
+def test_compare_states_bits_and_epsilons_and_names_the_entry_beyond_its_tolerance():
     rec = _recording()
     rec = dataclasses.replace(rec, **{k: getattr(rec, k).astype(np.float32).astype(float)
                                       for k in pil.OUTPUTS})
-    same = pil.compare(_run_of(rec), rec, "float")
+    rec = dataclasses.replace(rec, diag=np.column_stack([rec.diag[:, 0], [0.0, 4.0, 0, 4]]))
+    scales = np.max(np.abs(pil.entries(rec)), axis=0)
+    same = pil.compare(_run_of(rec), rec, "float", scales, NAMES)
     assert same["bit_identical"] and same["first_differing_sample"] is None
+    assert same["within_tolerance"] and same["worst"] is None
+    eps, rho = float(np.finfo(np.float32).eps), pil.tolerance_ulps(4)
+    assert rho == 4.0  # 2 ulps, sqrt(4 samples)
     run = _run_of(rec)
-    scale = np.max(np.abs(rec.state[:, 1]))
-    run.state[2, 1] += np.float32(100 * np.finfo(np.float32).eps * scale)
-    differing = pil.compare(run, rec, "float")
-    assert not differing["bit_identical"] and differing["first_differing_sample"] == 2
-    assert differing["max_eps_of_range"]["state"] == pytest.approx(100, rel=0.01)
-    assert differing["max_eps_of_range"]["delta_c"] == 0.0
+    run.state[2, 1] += np.float32(3 * eps * scales[4])  # 3 eps of its scale: within
+    within = pil.compare(run, rec, "float", scales, NAMES)
+    assert not within["bit_identical"] and within["first_differing_sample"] == 2
+    assert within["within_tolerance"] and within["first_beyond"] is None
+    assert within["max_eps_of_scale"]["state"] == pytest.approx(3, rel=0.1)
+    assert within["worst"]["entry"] == "state a[1]" and within["worst"]["sample"] == 2
+    run.state[3, 2] += np.float32(100 * eps * scales[5])  # 100 eps: beyond
+    beyond = pil.compare(run, rec, "float", scales, NAMES)
+    assert not beyond["within_tolerance"] and beyond["samples_beyond"] == 1
+    first = beyond["first_beyond"]
+    assert (first["entry"], first["sample"]) == ("state b[0]", 3)
+    assert first["target"] == float(run.state[3, 2]) and first["host"] == rec.state[3, 2]
+    assert first["diff"] > first["tolerance"] == pytest.approx(
+        rho * eps * (scales[5] + abs(rec.state[3, 2])))
+    assert pil.describe(first, 0.01).startswith("state b[0] at sample 3 (t = 0.03 s): target ")
+    assert beyond["max_eps_of_scale"]["delta_c"] == 0.0
+
+
+def test_the_status_word_is_compared_exactly():
+    rec = _recording()
+    rec = dataclasses.replace(rec, diag=np.column_stack([rec.diag[:, 0], [0.0, 4.0, 0, 4]]))
+    scales = np.max(np.abs(pil.entries(rec)), axis=0) + 1e6  # a scale would hide it
+    run = _run_of(rec, np.float64)
+    run.diag[2, 1] = 4.0  # ACTUATOR_LIMITED on the target only
+    result = pil.compare(run, rec, "double", scales, NAMES)
+    assert result["first_beyond"]["entry"] == "diag status"
+    assert result["first_beyond"]["tolerance"] == 0.0
+
+
+def test_a_near_zero_diagnostic_is_judged_against_its_operands(r50, compiled):
+    """R-50 with its magnitude limit just below the nominal run's peak command: the hedge
+    v_h is 0 but at a few samples, where it is a difference of two pseudo-controls of about
+    3. A one-ulp difference of those (what a libm's exp makes) is about 900 eps of v_h's own
+    range (nacgen 0.2's measure failed the design at 838), but within the tolerance of the
+    operand scale; a difference a thousand times larger is beyond it, naming v_h."""
+    design = pipeline.with_overrides(r50, {"magnitude_limit": 0.0855})
+    rec = pil.record(design, compiled, dataclasses.replace(design.scenario("nominal"),
+                                                           duration=12.0))
+    names = pil.entry_names(design.step.state_layout)
+    scales = pil.operand_scales(design.step.function, rec)
+    i_vh = names.index("diag v_h")
+    hedged = np.flatnonzero(rec.diag[:, 4] != 0)
+    assert 0 < hedged.size < rec.samples // 20  # almost always 0
+    # its scale is that of the pseudo-controls it is the difference of, not its own range
+    assert np.max(np.abs(rec.diag[:, 4])) < 0.01 < 1.0 < scales[i_vh]
+    run = pil.PilRun(rec.output("delta_c"), rec.diag.copy(), rec.state.copy(), (0, 0, 0),
+                     (1, 0), None)
+    ulp = np.spacing(np.abs(rec.diag[hedged, 0]))  # one ulp of v at those samples
+    run.diag[hedged, 4] += ulp
+    own_range = np.max(ulp) / (np.finfo(float).eps * np.max(np.abs(rec.diag[:, 4])))
+    assert own_range > 100  # what nacgen 0.2 scored against its bound of 16
+    result = pil.compare(run, rec, "double", scales, names)
+    assert result["within_tolerance"], result["first_beyond"]
+    assert result["worst"]["entry"] == "diag v_h" and result["worst"]["eps_of_scale"] < 2
+    run.diag[hedged, 4] += 1000 * ulp
+    result = pil.compare(run, rec, "double", scales, names)
+    assert result["first_beyond"]["entry"] == "diag v_h"
+    assert result["first_beyond"]["sample"] == hedged[0]
 
 
 def test_parse_output_refuses_an_incomplete_run():

@@ -15,11 +15,39 @@ correctly rounded on both sides). newlib's Cortex-M4F ``expf``/``exp`` (fdlibm) 
 glibc's differ by one unit in the last place on some arguments (a trace of every call
 during the prototyping of this module found the first on the committed r = 3 design's nominal run at
 ``expf(-0.15067841)``: newlib 0.86012423, glibc 0.86012429, the nearest float), and the
-adaptive weights carry that bit to every later sample. The bound
-(:data:`PIL_BOUND`) is in float or double epsilons of each output's range over the
-run. The bit-exact mode (``exact``) links the same portable exp
-(``templates/portable_exp.in.c``) on both sides with ``-Wl,--wrap``: then any
-difference at all fails.
+adaptive weights carry that bit to every later sample. The bit-exact mode (``exact``)
+links the same portable exp (``templates/portable_exp.in.c``) on both sides with
+``-Wl,--wrap``: then any difference at all fails.
+
+The tolerance (:func:`tolerances`), per output entry ``i`` (delta_c, each diagnostic,
+each state entry) and sample ``k``::
+
+    |target_i(k) - host_i(k)| <= atol_i + rtol |host_i(k)|,
+    rtol = rho eps,  atol_i = rho eps S_i,  rho = PIL_ULPS sqrt(N),
+
+with eps the precision's machine epsilon and N the samples replayed. Its derivation:
+
+* every operation but exp is correctly rounded on both sides, so the two builds differ
+  only by what exp's results differ (at most :data:`PIL_ULPS` ulps: each libm is within
+  one ulp of the exact value) and what the state carries on from earlier samples;
+* the number of operations between an exp and an output is not known (so no ``n eps``
+  bound of a chain of roundings); what is known is each output's sensitivity to its
+  operands: ``S_i`` (:func:`operand_scales`) is, over the run, the largest first-order
+  change of output i when every input of the sample (the incoming state, y, ybar, y_c)
+  moves by one relative unit, ``sum_j |d out_i / d in_j| |in_j| + |out_i|`` (CasADi's
+  exact Jacobian of the step at the recorded inputs). A difference of a few ulps in the
+  operands moves an output by a few eps S_i, however small the output itself: a
+  diagnostic that is almost always 0 (the hedge, a difference of two pseudo-controls) is
+  judged against the pseudo-controls it is computed from, not its own near-zero range;
+* differences of earlier samples stay in the state; summed over N samples of independent
+  sign they grow as sqrt(N) (a random walk), hence ``rho = PIL_ULPS sqrt(N)`` (89 for
+  the 2000 samples of R-50's nominal run; measured on the committed designs' default
+  runs at most 1.7 eps S, and 56 over R-50's 12,000 saturated samples of
+  ``hold-infeasible``).
+
+The status word is compared exactly (a flag is a decision, not a rounding). A changed
+constant in the target build moves the outputs by its relative change times their
+sensitivity, orders of magnitude above ``rho eps`` (tested with one perturbed literal).
 """
 
 from __future__ import annotations
@@ -31,22 +59,20 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from nacgen import pipeline
 from nacgen.codegen import interface
 from nacgen.codegen.generate import banner
 from nacgen.codegen.precision import c_literal, template_values
+from nacgen.controller.step import DIAGNOSTICS
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.loader import REAL_DTYPES
 
-#: The target's outputs may differ from the host's by this many epsilons (of the
-#: precision) of each output's range over the run (eps * max |host value| of that
-#: entry). Measured on the committed r = 3 design's nominal run on the Cortex-M4F: at
-#: most 1.7 (float) and 1.4 (double); 0 on the Cortex-M7 and in the bit-exact mode. The
-#: module docstring says why it is not 0; ten times the measured leaves room for other
-#: scenarios.
-PIL_BOUND = 16.0
+#: Units in the last place two faithful exps (each within one ulp of the exact value) may
+#: differ by: what one sample may add to the difference of the two builds (module docstring).
+PIL_ULPS = 2.0
 #: The outputs compared.
 OUTPUTS = ("delta_c", "diag", "state")
 
@@ -245,9 +271,91 @@ def parse_output(text: str) -> PilRun:
                   extra["calib"], None if stack == 0xFFFFFFFF else stack)
 
 
-def compare(run: PilRun, rec: Recording, precision: str) -> dict:
-    """The target's outputs against the host's: per output the largest absolute difference
-    and the largest in epsilons of the entry's range, bit identity, first differing sample.
+def entry_names(state_layout, diagnostics: tuple[str, ...] = DIAGNOSTICS) -> list[str]:
+    """Names of the compared entries, in the order of :meth:`Recording.entries`:
+    ``delta_c``, ``diag <name>`` of each diagnostic, ``state <segment>[i]`` of each state
+    entry (``state W[3]``)."""
+    return (["delta_c"] + [f"diag {name}" for name in diagnostics]
+            + [f"state {segment}[{i}]" for segment, n in state_layout.entries
+               for i in range(n)])
+
+
+def entries(outputs) -> np.ndarray:
+    """``delta_c``, ``diag`` and ``state`` of a :class:`Recording` or :class:`PilRun` side by
+    side: samples in rows, the entries of :func:`entry_names` in columns."""
+    return np.hstack([outputs.output(name) for name in OUTPUTS])
+
+
+def operand_scales(function, rec: Recording) -> np.ndarray:
+    """``S_i``: over the run, the largest ``sum_j |d out_i / d in_j| |in_j| + |out_i|`` of
+    every entry (module docstring), at the recorded inputs, in model units.
+
+    ``in`` are the sample's incoming state (``state0``, then the state after the sample
+    before), y, ybar and y_c; ``out`` the entries of :func:`entries`. A sample where the
+    Jacobian is not finite (a norm's derivative at exactly zero) does not count; the
+    entry's own largest ``|host value|`` is the least its scale can be.
+    """
+    x = ca.SX.sym("x", function.size1_in(0))
+    y, y_c = ca.SX.sym("y"), ca.SX.sym("y_c")
+    ybar, params = ca.SX.sym("ybar", function.size1_in(2)), ca.SX.sym("p", function.size1_in(4))
+    state_next, delta_c, diag = function(x, y, ybar, y_c, params)
+    out, inputs = ca.vertcat(delta_c, diag, state_next), ca.vertcat(x, y, ybar, y_c)
+    scale = ca.mtimes(ca.fabs(ca.jacobian(out, inputs)), ca.fabs(inputs)) + ca.fabs(out)
+    batch = ca.Function("pil_scale", [x, y, ybar, y_c, params], [scale]).map(rec.samples)
+    incoming = np.vstack([rec.state0[None, :], rec.state[:-1]])
+    values = np.array(batch(incoming.T, rec.y[None, :], rec.ybar.T, rec.y_c[None, :],
+                            np.repeat(rec.params[:, None], rec.samples, axis=1))).T
+    values = np.where(np.isfinite(values), values, 0.0)
+    return np.maximum(np.max(values, axis=0), np.max(np.abs(entries(rec)), axis=0))
+
+
+def tolerance_ulps(samples: int) -> float:
+    """``rho = PIL_ULPS sqrt(N)``: the tolerance in eps of each entry's scale (docstring)."""
+    return PIL_ULPS * math.sqrt(samples)
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """One entry at one sample: the two values, their difference and its tolerance."""
+
+    entry: str
+    sample: int
+    target: float
+    host: float
+    diff: float
+    tolerance: float
+    scale: float
+    eps_of_scale: float
+    precision: str
+
+    def to_record(self) -> dict:
+        """JSON-ready."""
+        return dict(vars(self))
+
+
+def describe(mismatch: dict, sample_time: float | None = None) -> str:
+    """A :class:`Mismatch` record in words: ``state W[3] at sample 148 (t = 1.48 s): target
+    0.12345679, host 0.12345678, |diff| 7.5e-09 > tolerance 3.7e-10 (...)``."""
+    digits = 9 if mismatch["precision"] == "float" else 17
+    at = f" (t = {mismatch['sample'] * sample_time:.6g} s)" if sample_time else ""
+    return (f"{mismatch['entry']} at sample {mismatch['sample']}{at}: target "
+            f"{mismatch['target']:.{digits}g}, host {mismatch['host']:.{digits}g}, |diff| "
+            f"{mismatch['diff']:.3g} against a tolerance of {mismatch['tolerance']:.3g} "
+            f"({mismatch['eps_of_scale']:.3g} eps of the entry's scale {mismatch['scale']:.3g})")
+
+
+def compare(run: PilRun, rec: Recording, precision: str, scales: np.ndarray,
+            names: list[str]) -> dict:
+    """The target's outputs against the host's, entry by entry, within :func:`tolerance_ulps`
+    eps of each entry's scale (``scales``, :func:`operand_scales`; ``names``,
+    :func:`entry_names`); the status word exactly.
+
+    Returns per output the largest absolute difference and the largest in eps of the
+    entries' scales, bit identity, the first differing sample, ``within_tolerance`` and
+    ``first_beyond`` (the first sample where an entry is beyond its tolerance, that
+    entry: a :meth:`Mismatch.to_record`, or None) and ``worst`` (the largest difference
+    relative to its tolerance) and ``first_difference`` (the first sample that is not bit for
+    bit, its largest difference).
 
     Raises
     ------
@@ -256,25 +364,54 @@ def compare(run: PilRun, rec: Recording, precision: str) -> dict:
     """
     dtype = REAL_DTYPES[precision]
     eps = float(np.finfo(dtype).eps)
-    result: dict = {"max_abs_diff": {}, "max_eps_of_range": {}}
-    differing = np.zeros(rec.samples, dtype=bool)
     for name in OUTPUTS:
-        target, host = run.output(name), rec.output(name).astype(dtype)
-        if target.shape != host.shape:
-            raise BuildError(f"PIL: target {name} is {target.shape}, host {host.shape}")
-        same_bits = (target.view(f"u{dtype.itemsize}") == host.view(f"u{dtype.itemsize}"))
-        differing |= ~np.all(same_bits, axis=1)
-        diff = np.abs(target.astype(float) - host.astype(float))
-        diff[same_bits] = 0.0
-        scale = eps * np.max(np.abs(host.astype(float)), axis=0)
-        relative = np.divide(diff, scale, out=np.where(diff > 0, np.inf, 0.0),
-                             where=scale > 0)
-        result["max_abs_diff"][name] = float(np.max(diff))
-        result["max_eps_of_range"][name] = float(np.max(relative))
-    first = np.flatnonzero(differing)
-    result.update(bit_identical=not first.size, differing_samples=int(first.size),
-                  first_differing_sample=int(first[0]) if first.size else None)
-    return result
+        if run.output(name).shape != rec.output(name).shape:
+            raise BuildError(f"PIL: target {name} is {run.output(name).shape}, host "
+                             f"{rec.output(name).shape}")
+    target, host = entries(run), entries(rec).astype(dtype)
+    bits = f"u{dtype.itemsize}"
+    same = target.view(bits) == host.view(bits)
+    diff = np.where(same, 0.0, np.abs(target.astype(float) - host.astype(float)))
+    rho = tolerance_ulps(rec.samples)
+    exact = np.array([name == "diag status" for name in names])
+    tolerance = np.where(exact, 0.0, rho * eps * (scales[None, :] + np.abs(host.astype(float))))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        of_scale = np.where(diff > 0, diff / (eps * scales[None, :]), 0.0)
+        over = np.where(diff > 0, diff / tolerance, 0.0)
+    own = eps * np.max(np.abs(host.astype(float)), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        of_range = np.where(diff > 0, diff / own[None, :], 0.0)
+    columns = np.cumsum([0] + [rec.output(name).shape[1] for name in OUTPUTS])
+
+    def mismatch(k: int, i: int) -> dict:
+        return Mismatch(names[i], k, float(target[k, i]), float(host[k, i]),
+                        float(diff[k, i]), float(tolerance[k, i]), float(scales[i]),
+                        float(of_scale[k, i]), precision).to_record()
+
+    beyond = diff > tolerance
+    first_k = np.flatnonzero(np.any(beyond, axis=1))
+    first = None
+    if first_k.size:
+        k = int(first_k[0])
+        first = mismatch(k, int(np.argmax(over[k])))
+    worst_k, worst_i = np.unravel_index(int(np.argmax(over)), over.shape)
+    differing = np.flatnonzero(~np.all(same, axis=1))
+    section = {name: slice(columns[j], columns[j + 1]) for j, name in enumerate(OUTPUTS)}
+    return {
+        "max_abs_diff": {n: float(np.max(diff[:, c], initial=0.0)) for n, c in section.items()},
+        "max_eps_of_scale": {n: float(np.max(of_scale[:, c], initial=0.0))
+                             for n, c in section.items()},
+        "max_eps_of_range": {n: float(np.max(of_range[:, c], initial=0.0))
+                             for n, c in section.items()},
+        "tolerance_eps": rho, "within_tolerance": first is None,
+        "entries_beyond": int(np.count_nonzero(np.any(beyond, axis=0))),
+        "samples_beyond": int(first_k.size), "first_beyond": first,
+        "worst": mismatch(int(worst_k), int(worst_i)) if differing.size else None,
+        "first_difference": (mismatch(int(differing[0]), int(np.argmax(diff[differing[0]])))
+                             if differing.size else None),
+        "bit_identical": not differing.size, "differing_samples": int(differing.size),
+        "first_differing_sample": int(differing[0]) if differing.size else None,
+    }
 
 
 def instructions_per_step(run: PilRun) -> tuple[dict | None, str]:

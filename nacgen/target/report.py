@@ -65,15 +65,25 @@ def float_vs_double(prepared, scenario, backends: dict) -> dict:
             "healthy_float": s_f["healthy"], "healthy_double": s_d["healthy"]}
 
 
-def _explanation(precision: str, comparison: dict, exact: bool) -> str:
+def _explanation(precision: str, comparison: dict, exact: bool, sample_time: float) -> str:
     if comparison["bit_identical"]:
         return "the target computes the host's bits: every output bit for bit equal"
     if exact:
-        return "exp is the same portable C on both sides, yet the bits differ: a real mismatch"
-    return (f"not bit for bit: the target's {pil.exp_symbol(precision)} (newlib) and the "
-            f"host's differ in the last place on some arguments, and the adaptive state "
-            f"carries the bit on; bounded by {pil.PIL_BOUND:g} epsilons of each output's range "
-            f"(--exact links one portable exp on both sides: bit for bit)")
+        return ("exp is the same portable C on both sides, yet the bits differ: a real "
+                f"mismatch, first {pil.describe(comparison['first_difference'], sample_time)}")
+    first = comparison["first_beyond"]
+    if first is not None:
+        return (f"the target differs from the host beyond what rounding explains: first "
+                f"{pil.describe(first, sample_time)}; {comparison['entries_beyond']} entries "
+                f"beyond their tolerance at {comparison['samples_beyond']} samples")
+    worst = comparison["worst"]
+    return (f"not bit for bit: the largest difference, {worst['entry']} at sample "
+            f"{worst['sample']}, is {worst['eps_of_scale']:.3g} eps of its scale, within the "
+            f"tolerance of {comparison['tolerance_eps']:.3g} (nacgen/target/pil.py: "
+            f"{pil.PIL_ULPS:g} ulps of exp summed over sqrt(samples)); the target's "
+            f"{pil.exp_symbol(precision)} (newlib) and the host's differ in the last place on "
+            f"some arguments, and the adaptive state carries the bit on (--exact links one "
+            f"portable exp on both sides: bit for bit)")
 
 
 @dataclass(frozen=True)
@@ -165,13 +175,14 @@ def target_report(prepared, mcu_name: str = "cortex-m4f", precision: str | None 
                              f"qemu-system-arm -M {core.machine} on {images.pil.name}",
                              timeout=QEMU_TIMEOUT).stdout
         run = pil.parse_output(output)
-        comparison = pil.compare(run, recording, precision)
+        comparison = pil.compare(run, recording, precision,
+                                 pil.operand_scales(prepared.step.function, recording),
+                                 pil.entry_names(prepared.step.state_layout))
         instructions, instructions_note = pil.instructions_per_step(run)
         closed_loop = closed_loop_report(prepared, run_scenario, precision,
                                          None if exact else host)
         names = size.symbol_names(images.firmware) | size.symbol_names(images.pil)
-        within = (comparison["bit_identical"] if exact else
-                  max(comparison["max_eps_of_range"].values()) <= pil.PIL_BOUND)
+        within = comparison["bit_identical"] if exact else comparison["within_tolerance"]
         report = {
             "design": name, "mcu": core.name, "board": core.machine,
             "description": core.description, "precision": precision, "scenario": scenario,
@@ -187,12 +198,19 @@ def target_report(prepared, mcu_name: str = "cortex-m4f", precision: str | None 
             "pil_samples": run.samples, "pil_exp": "portable" if exact else "libm",
             "pil_max_abs_diff": max(comparison["max_abs_diff"].values()),
             "pil_max_abs_diff_per_output": comparison["max_abs_diff"],
+            "pil_max_eps_of_scale": comparison["max_eps_of_scale"],
             "pil_max_eps_of_range": comparison["max_eps_of_range"],
-            "pil_bound_eps": 0.0 if exact else pil.PIL_BOUND,
+            "pil_bound_eps": 0.0 if exact else comparison["tolerance_eps"],
             "pil_within_bound": within, "pil_bit_identical": comparison["bit_identical"],
             "pil_differing_samples": comparison["differing_samples"],
             "pil_first_differing_sample": comparison["first_differing_sample"],
-            "pil_explanation": _explanation(precision, comparison, exact),
+            "pil_first_difference": comparison["first_difference"],
+            "pil_first_beyond": comparison["first_beyond"],
+            "pil_worst": comparison["worst"],
+            "pil_entries_beyond": comparison["entries_beyond"],
+            "pil_samples_beyond": comparison["samples_beyond"],
+            "pil_explanation": _explanation(precision, comparison, exact,
+                                            prepared.spec.sample_time),
             "float_vs_double_rms_error_diff": closed_loop["rms_error_diff"],
             "float_vs_double": closed_loop,
             "instructions_per_step": instructions["mean"] if instructions else None,
@@ -211,7 +229,7 @@ def failures(report: dict) -> list[str]:
     stack above the limit or not bounded."""
     out = []
     if not report["pil_within_bound"]:
-        out.append(f"PIL: target and host differ beyond the bound ({report['pil_explanation']})")
+        out.append(f"PIL: {report['pil_explanation']}")
     if report["precision"] == "float" and report["double_symbols"]:
         out.append(f"double routines in the float image: {', '.join(report['double_symbols'])}")
     if report["stack_bytes"] >= STACK_LIMIT:
