@@ -166,10 +166,10 @@ def test_a_changed_constant_in_the_target_build_fails_naming_the_entry(r50, monk
     assert re.search(r"first (delta_c|diag \w+|state \w+\[\d+\]) at sample \d+ \(t = "
                      r"[0-9.]+ s\): target -?[0-9.e+-]+, host -?[0-9.e+-]+, \|diff\|",
                      message[0]), message[0]
-    assert "exp" not in message[0]
+    assert not re.search(r"\bexpf?\b|newlib|libm", message[0])  # no blame of the libm
     report = json.loads((tmp_path / "t" / "report.json").read_text())
-    first = report["pil_first_beyond"]
-    assert first["diff"] > 10 * first["tolerance"] and report["pil_entries_beyond"] > 1
+    worst = report["pil_worst"]
+    assert worst["diff"] > 10 * worst["tolerance"] and report["pil_entries_beyond"] > 10
 
 
 @pytest.mark.slow
