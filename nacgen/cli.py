@@ -1,4 +1,9 @@
-"""The nacgen command line: a thin layer over nacgen.pipeline."""
+"""The nacgen command line: a thin layer over nacgen.pipeline.
+
+Each command imports the stages it runs when it runs (``nacgen --help`` and the parser
+need none of CasADi, python-control, matplotlib or Dask); the parser's choices come from
+light modules.
+"""
 
 from __future__ import annotations
 
@@ -11,10 +16,9 @@ import tomllib
 import traceback
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from nacgen import pipeline
-from nacgen.codegen.generate import RECORD_FILE
-from nacgen.design.spec import PRECISIONS
+from nacgen.choices import BACKENDS, PRECISIONS
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
@@ -23,15 +27,19 @@ from nacgen.errors import (
 )
 from nacgen.fileio import json_text, write_folder
 from nacgen.montecarlo.spec import CHUNK_SIZE
-from nacgen.simulation.plot import plot_runs, render_runs
 from nacgen.target.mcu import MCUS
+
+if TYPE_CHECKING:
+    from nacgen.pipeline import PreparedDesign
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
 
 
-def _design(args) -> pipeline.PreparedDesign:
+def _design(args) -> PreparedDesign:
     """The design of the command, with ``--set`` overrides applied."""
+    from nacgen import pipeline
+
     design = pipeline.prepare(args.design)
     overrides = dict(getattr(args, "set", None) or [])
     return pipeline.with_overrides(design, overrides) if overrides else design
@@ -39,6 +47,8 @@ def _design(args) -> pipeline.PreparedDesign:
 
 def _generated(args, design) -> Path:
     """The generated folder: ``--generated``, else (generate/check) ``--out``, else the default."""
+    from nacgen import pipeline
+
     folder = getattr(args, "generated", None)
     return Path(folder) if folder else pipeline.generated_dir(design)
 
@@ -76,6 +86,8 @@ def default_design(folder: Path | None = None) -> Path:
 
 
 def cmd_generate(args) -> int:
+    from nacgen import pipeline
+
     design = pipeline.prepare(args.design)
     out = pipeline.generate(design, _generated(args, design), args.precision)
     print(f"wrote {out}")
@@ -93,6 +105,9 @@ def cmd_generate(args) -> int:
 
 
 def cmd_check(args) -> int:
+    from nacgen import pipeline
+    from nacgen.codegen.generate import RECORD_FILE
+
     design = pipeline.prepare(args.design)
     folder = _generated(args, design)
     if not (folder / RECORD_FILE).is_file():
@@ -111,6 +126,8 @@ def cmd_check(args) -> int:
 
 def _simulate_out(args) -> Path | None:
     """simulate's results folder; 0.1's ``--out GENERATED`` moves to ``--generated``."""
+    from nacgen.codegen.generate import RECORD_FILE
+
     if args.out and (Path(args.out) / RECORD_FILE).is_file() and not args.generated:
         warnings.warn("simulate --out GENERATED_DIR is deprecated (removed in nacgen 0.3): "
                       "use --generated; --out now names the results folder",
@@ -121,6 +138,7 @@ def _simulate_out(args) -> Path | None:
 
 def _simulate_case(args, design):
     """``--case DIR:INDEX``: one run of a campaign again, in the C loop the campaign used."""
+    from nacgen import pipeline
     from nacgen.montecarlo.replay import parse_case, replay
 
     if args.scenario is not None or args.no_nn or args.duration is not None \
@@ -134,6 +152,8 @@ def _simulate_case(args, design):
 
 
 def cmd_simulate(args) -> int:
+    from nacgen import pipeline
+
     out = _simulate_out(args)
     design = _design(args)
     if args.case is not None:
@@ -145,6 +165,8 @@ def cmd_simulate(args) -> int:
                                       args.precision)
         history, summary = pipeline.simulate(design, scenario, controller)
     title = f"{design.spec.name}: {scenario.name}"
+    if args.plot or out is not None:  # matplotlib only for a figure
+        from nacgen.simulation.plot import plot_runs, render_runs
     if args.plot:
         plot_runs({args.backend: history}, args.plot, design.output, design.plant.input_signal,
                   title=title)
@@ -182,6 +204,9 @@ def cmd_montecarlo(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    from nacgen import pipeline
+    from nacgen.simulation.plot import plot_runs
+
     design = pipeline.prepare(args.design or default_design())
     generated = pipeline.generate(design, args.generated)
     print(f"generated {generated}")
@@ -217,6 +242,7 @@ def cmd_validate(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    from nacgen import pipeline
     from nacgen.bench import format_report, project_baselines, run_bench
 
     design = pipeline.prepare(args.design)
@@ -261,6 +287,7 @@ def cmd_tune(args) -> int:
 
 
 def cmd_margin(args) -> int:
+    from nacgen import pipeline
     from nacgen.margins import margins, report
 
     design = _design(args)
@@ -402,7 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = with_design("simulate", "run one closed-loop scenario")
     p.add_argument("--scenario", help="a scenario of the design's library (default: nominal)")
-    p.add_argument("--backend", default="compiled", choices=pipeline.BACKENDS)
+    p.add_argument("--backend", default="compiled", choices=BACKENDS)
     p.add_argument("--no-nn", action="store_true", help="switch the network off")
     p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -32,15 +32,15 @@ from typing import Literal
 import numpy as np
 
 from nacgen import codegen, compat
+from nacgen.choices import BACKENDS as BACKENDS  # noqa: F401  (re-exported)
+from nacgen.choices import check_kind
 from nacgen.codegen.generate import GenerationInputs
 from nacgen.controller import checks, inversion
 from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
-from nacgen.margins.loop import critical_crossover
-from nacgen.native.backends import BACKENDS as BACKENDS  # noqa: F401  (the CLI's choices)
-from nacgen.native.backends import CompiledStep, check_kind, make_backend
+from nacgen.native.backends import CompiledStep, make_backend
 from nacgen.native.drivers import CompiledDrivers
 from nacgen.plant import checks as plant_checks
 from nacgen.plant.checks import InputMap
@@ -205,6 +205,8 @@ def operation_sizing(design: PreparedDesign) -> Sizing:
     the true plant, the loop's critical crossover (the linear loop of the nominal run with the
     network off, :func:`nacgen.margins.loop.critical_crossover`) and the nominal run's
     unmodelled actuator."""
+    from nacgen.margins.loop import critical_crossover  # the analysis, only when sizing
+
     nominal = design.scenarios["nominal"]
     run = run_setup(design.spec, design.plant, design.step, nominal)
     actuator = ((run.actuator_bandwidth, run.actuator_damping) if run.actuator_bandwidth > 0

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+from importlib.metadata import version
 
 import casadi as ca
-import control as ct
 import numpy as np
 
 from nacgen import __version__
@@ -51,7 +51,7 @@ def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: Contr
         **({"precision": precision} if precision != "double" else {}),
         "generated_by": f"nacgen {__version__}: do not edit; regenerate with 'nacgen generate'",
         "name": spec.name,
-        "versions": {"casadi": ca.__version__, "control": ct.__version__},
+        "versions": {"casadi": ca.__version__, "control": version("control")},
         "spec": structural_dict(spec),
         "runtime": {"step_parameters": list(step.param_layout.names),
                     "plant_parameters": list(plant.parameter_names),
@@ -62,8 +62,7 @@ def design_record(spec: DesignSpec, plant: Plant, lin: LinearDesign, step: Contr
                   "state_names": list(plant.state_names), "output": _signal(output),
                   "parameter_names": list(plant.parameter_names),
                   "input": _signal(plant.input_signal)},
-        "g_d": {"num": _matrix(np.ravel(lin.g_d.num[0][0])),
-                "den": _matrix(np.ravel(lin.g_d.den[0][0]))},
+        "g_d": {"num": _matrix(np.array([lin.b0], dtype=float)), "den": _matrix(lin.g_d_den)},
         "reference_model": {"alpha": _matrix(rm.alpha), "A": _matrix(rm.a), "B": _matrix(rm.b),
                             "Phi": _matrix(rm.discrete.phi), "Gamma": _matrix(rm.discrete.gamma),
                             "eig": _eig(rm.a)},

@@ -8,6 +8,10 @@ discretised for the sample time (zero-order hold on its inputs).
 Every matrix handed on is rounded to 12 significant digits, so that the
 generated C does not change with the last bits of a LAPACK build; the checks
 run on the rounded matrices.
+
+python-control is imported by the functions that use it: with scipy.signal and
+matplotlib it costs seconds of start-up, which a command whose linear design comes
+from the preparation cache (:mod:`nacgen.prepared`) does not pay.
 """
 
 from __future__ import annotations
@@ -15,7 +19,6 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 
 from nacgen.design.spec import DesignSpec
@@ -48,6 +51,8 @@ def place(a: np.ndarray, b: np.ndarray, poles, what: str) -> np.ndarray:
         columns, a placement too ill-conditioned to succeed) or gives a
         non-finite gain; the message names the design-file key.
     """
+    import control as ct
+
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
@@ -87,6 +92,8 @@ class Discrete:
 
 def discretise(a: np.ndarray, b: np.ndarray, ts: float) -> Discrete:
     """Zero-order-hold discretisation of ``xdot = a x + b u`` (python-control ``c2d``)."""
+    import control as ct
+
     if a.shape[0] == 0:
         return Discrete(np.zeros((0, 0)), np.zeros((0, b.shape[1])))
     sys = ct.c2d(ct.ss(a, b, np.eye(a.shape[0]), 0), ts, method="zoh")
@@ -130,7 +137,6 @@ class LinearDesign:
     r: int
     b0: float
     a: np.ndarray  # a_0 .. a_{r-1} of G_d
-    g_d: ct.TransferFunction
     reference_model: ReferenceModel
     compensator: Compensator
     abar: np.ndarray  # (18)
@@ -141,6 +147,19 @@ class LinearDesign:
     p: np.ndarray  # Abar^T P + P Abar = -Q
     observer: Discrete  # E_hat+ = Phi E_hat + Gamma z, z = [e; eta]  (20)
     sample_time: float
+
+    @property
+    def g_d_den(self) -> np.ndarray:
+        """The denominator of G_d, highest power first: ``[1, a_(r-1), ..., a_0]`` (12)."""
+        return np.concatenate([[1.0], self.a[::-1]])
+
+    @property
+    def g_d(self):
+        """G_d (12)/(32), ``b0 / (s^r + a_(r-1) s^(r-1) + ... + a_0)``, as a
+        ``control.TransferFunction``."""
+        import control as ct
+
+        return ct.tf([self.b0], self.g_d_den)
 
 
 def reference_model(spec: DesignSpec) -> ReferenceModel:
@@ -284,8 +303,9 @@ def _linear_design(spec: DesignSpec) -> LinearDesign:
                         ("compensator.observer_poles", spec.compensator.observer_poles),
                         ("observer.poles", spec.observer.poles)):
         _require_lhp(poles, what)
+    import control as ct
+
     a_g = np.asarray(spec.target.a, dtype=float)
-    g_d = ct.tf([b0], np.concatenate([[1.0], a_g[::-1]]))
     rm = reference_model(spec)
     comp = compensator(spec, a_g)
     abar, bbar = error_dynamics(r, b0, a_g, comp)
@@ -312,6 +332,6 @@ def _linear_design(spec: DesignSpec) -> LinearDesign:
     observer = discretise(abar - k @ cbar, k, spec.sample_time)
     require_finite("the discrete observer (19)-(20)", observer.phi)
     return LinearDesign(
-        r=r, b0=b0, a=a_g, g_d=g_d, reference_model=rm, compensator=comp, abar=abar,
+        r=r, b0=b0, a=a_g, reference_model=rm, compensator=comp, abar=abar,
         bbar=bbar, cbar=cbar, k=k, q=q, p=p, observer=observer, sample_time=spec.sample_time,
     )

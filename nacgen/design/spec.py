@@ -18,12 +18,11 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 
+from nacgen.choices import PRECISIONS
 from nacgen.design import runtime_parameters
 from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError
 
-#: The precisions of the generated C (``[codegen] precision``); the first is the default.
-PRECISIONS = ("double", "float")
 #: The weight bounds of (27) (``[adaptation] projection``); the first is the default.
 PROJECTIONS = ("norm", "smooth")
 #: What the hedge (35) reacts to (``[actuator] hedge``); the first is the default.

@@ -36,7 +36,6 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from scipy import special
 
 from nacgen.errors import DesignFileError
 
@@ -142,10 +141,12 @@ class Distribution:
         if self.within is None or self.kind == "uniform":
             return 1.0
         lo, hi = (self._to_standard(w) for w in self.within)
-        return float(special.ndtr(hi) - special.ndtr(lo))
+        return 0.5 * (math.erfc(-hi / math.sqrt(2.0)) - math.erfc(-lo / math.sqrt(2.0)))
 
     def draw(self, rng: np.random.Generator) -> float:
         """One value, from exactly one uniform number of ``rng``."""
+        from scipy import special  # here: seconds of start-up for a design file's load
+
         u = float(rng.random()) + 2.0 ** -54  # in (0, 1): finite quantiles
         if self.kind == "uniform":
             return self.a + (self.b - self.a) * (u - 2.0 ** -54)

@@ -15,7 +15,7 @@ Modules: :mod:`~nacgen.montecarlo.model` (sampling), :mod:`~nacgen.montecarlo.co
 :mod:`~nacgen.montecarlo.engine` (the driver), :mod:`~nacgen.montecarlo.replay`.
 """
 
-import importlib
+from nacgen import lazy
 
 #: The public names and their modules (imported on first use: ``nacgen.montecarlo.model``
 #: stays light for :func:`nacgen.pipeline.prepare`, Dask is imported only to run).
@@ -30,8 +30,4 @@ _EXPORTS = {
 }
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'nacgen.montecarlo' has no attribute {name!r}")
-    return getattr(importlib.import_module(f"nacgen.montecarlo.{_EXPORTS[name]}"), name)
+__getattr__ = lazy.exports(__name__, _EXPORTS)

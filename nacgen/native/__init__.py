@@ -1,8 +1,11 @@
 """Native code at run time: the C toolchain, the library cache, ctypes loaders and backends."""
 
-from nacgen.native.backends import CompiledStep, SymbolicStep, load_compiled, make_backend
-from nacgen.native.library import compile_library
-from nacgen.native.toolchain import STRICT_FLAGS, compile_c
+from nacgen import lazy
 
-__all__ = ["STRICT_FLAGS", "CompiledStep", "SymbolicStep", "compile_c", "compile_library",
-           "load_compiled", "make_backend"]
+#: The public names and their modules (imported on first use: the command line reads
+#: one module of it without CasADi and the loaders).
+_EXPORTS = {"CompiledStep": "backends", "SymbolicStep": "backends",
+            "load_compiled": "backends", "make_backend": "backends",
+            "compile_library": "library", "STRICT_FLAGS": "toolchain", "compile_c": "toolchain"}
+__all__ = sorted(_EXPORTS)
+__getattr__ = lazy.exports(__name__, _EXPORTS)

@@ -19,9 +19,11 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from nacgen.choices import BACKENDS as BACKENDS  # noqa: F401  (re-exported)
+from nacgen.choices import check_kind
 from nacgen.controller.status import holds
 from nacgen.controller.step import STATUS_INDEX
-from nacgen.errors import BuildError, NacgenError
+from nacgen.errors import BuildError
 from nacgen.native.arrays import as_input, as_scalar
 from nacgen.native.library import build, check_identity, record_fingerprint
 from nacgen.native.loader import CompiledFunction
@@ -162,10 +164,6 @@ def load_compiled(function: ca.Function, generated_dir: str | Path,
                      record_fingerprint(generated_dir))
 
 
-#: The kinds of controller backend.
-BACKENDS = ("compiled", "symbolic")
-
-
 def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
                  generated_dir: str | Path, precision: str = "double"):
     """``"compiled"`` (of the generated C's ``precision``) or ``"symbolic"`` backend.
@@ -178,16 +176,3 @@ def make_backend(kind: Literal["compiled", "symbolic"], function: ca.Function,
     if check_kind(kind) == "symbolic":
         return SymbolicStep(function)
     return load_compiled(function, generated_dir, precision)
-
-
-def check_kind(kind: str) -> str:
-    """``kind`` when it is one of :data:`BACKENDS`.
-
-    Raises
-    ------
-    NacgenError
-        An unknown kind.
-    """
-    if kind not in BACKENDS:
-        raise NacgenError(f"unknown backend {kind!r} ({' or '.join(BACKENDS)})")
-    return kind

@@ -21,7 +21,6 @@ import warnings
 from dataclasses import dataclass
 
 import casadi as ca
-import control as ct
 import numpy as np
 
 from nacgen.design.linear import ReferenceModel
@@ -69,6 +68,8 @@ def tracking_input(plant: Plant, rm: ReferenceModel, t: np.ndarray) -> np.ndarra
     dynamics and the reference model are advanced together, exactly for the
     held step (python-control's ``forced_response`` of the augmented system).
     """
+    import control as ct  # here: seconds of start-up a cached preparation does not pay
+
     a, b, c = plant.linearization()
     r = _relative_degree(a, b, c)
     if r != rm.a.shape[0]:
@@ -91,6 +92,8 @@ def tracking_input(plant: Plant, rm: ReferenceModel, t: np.ndarray) -> np.ndarra
 def dc_gain(plant: Plant) -> float:
     """``|G(0)|`` of the plant linearised at rest: the output per unit input held at steady
     state (inf for a plant with an integrator, whose output a constant input does not hold)."""
+    import control as ct
+
     a, b, c = plant.linearization()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control warns for a singular A
