@@ -40,7 +40,7 @@ def _design(args) -> PreparedDesign:
     """The design of the command, with ``--set`` overrides applied."""
     from nacgen import pipeline
 
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design, cache=True)
     overrides = dict(getattr(args, "set", None) or [])
     return pipeline.with_overrides(design, overrides) if overrides else design
 
@@ -88,7 +88,7 @@ def default_design(folder: Path | None = None) -> Path:
 def cmd_generate(args) -> int:
     from nacgen import pipeline
 
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design, cache=True)
     out = pipeline.generate(design, _generated(args, design), args.precision)
     print(f"wrote {out}")
     mapping = design.input_map
@@ -108,7 +108,7 @@ def cmd_check(args) -> int:
     from nacgen import pipeline
     from nacgen.codegen.generate import RECORD_FILE
 
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design, cache=True)
     folder = _generated(args, design)
     if not (folder / RECORD_FILE).is_file():
         print(f"nacgen: {folder} holds no generated design (never generated?): run "
@@ -207,7 +207,7 @@ def cmd_demo(args) -> int:
     from nacgen import pipeline
     from nacgen.simulation.plot import plot_runs
 
-    design = pipeline.prepare(args.design or default_design())
+    design = pipeline.prepare(args.design or default_design(), cache=True)
     generated = pipeline.generate(design, args.generated)
     print(f"generated {generated}")
     controller = pipeline.backend(design, "compiled", generated)
@@ -245,7 +245,7 @@ def cmd_bench(args) -> int:
     from nacgen import pipeline
     from nacgen.bench import format_report, project_baselines, run_bench
 
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design, cache=True)
     result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design),
                        generated=args.generated)
     print(json_text(result, indent=2) if args.json else format_report(result))

@@ -31,7 +31,7 @@ from typing import Literal
 
 import numpy as np
 
-from nacgen import codegen, compat
+from nacgen import codegen, compat, preparation
 from nacgen.choices import BACKENDS as BACKENDS  # noqa: F401  (re-exported)
 from nacgen.choices import check_kind
 from nacgen.codegen.generate import GenerationInputs
@@ -232,38 +232,60 @@ def with_operation(spec: DesignSpec, plant: Plant, lin, scenarios: dict[str, Sce
     return {**scenarios, **{s.name: s for s in classes}}
 
 
-def prepare_spec(spec: DesignSpec, source: Path) -> PreparedDesign:
-    """Run the design stages on an already loaded spec."""
+def _input_map(spec: DesignSpec, model: ApproximateModel, lin: LinearDesign) -> InputMap | None:
+    """The model's pseudo-control over the input range (None: affine in u, exact inversion)."""
+    if inversion.is_affine(model):
+        return None
+    return plant_checks.input_map(inversion.pseudo_control_map(model, lin.b0, lin.a),
+                                  int(model.ybar.numel()),
+                                  np.array(model.parameter_nominal, dtype=float),
+                                  spec.actuator.magnitude_limit)
+
+
+def prepare_spec(spec: DesignSpec, source: Path, cache: bool = False) -> PreparedDesign:
+    """Run the design stages on an already loaded spec.
+
+    With ``cache``, the linear design, the input map, the sizing of the scenario classes
+    and the reach come from the preparation cache when an entry of exactly these inputs is
+    there (:mod:`nacgen.preparation`; the plant module's functions are called either way),
+    and are stored there when not.
+    """
     base = source.parent
     plant = call_user(spec.plant, base, Plant)
     model = call_user(spec.model, base, ApproximateModel)
     plant_checks.check_finite(plant, model)
     check_plant(spec, plant)
-    lin = linear_design(spec)
+    own = library(call_user(spec.scenarios, base, (list, tuple)))
+    key = None
+    if cache:
+        functions = [resolve(ref, base) for ref in (spec.plant, spec.model, spec.scenarios)]
+        key = preparation.key(spec, functions, base, plant, model, own)
+    derived = preparation.load(spec.name, key) if key else None
+    lin = derived.linear if derived else linear_design(spec)
     model.check()
-    mapping = None
-    if not inversion.is_affine(model):
-        mapping = plant_checks.input_map(inversion.pseudo_control_map(model, lin.b0, lin.a),
-                                         int(model.ybar.numel()),
-                                         np.array(model.parameter_nominal, dtype=float),
-                                         spec.actuator.magnitude_limit)
+    mapping = derived.input_map if derived else _input_map(spec, model, lin)
     step = build_step(spec, lin, model)
     checks.check_defaults(step)
     y0, _ = plant.outputs_at(np.zeros(plant.n))
     checks.check_first_sample(step, y0, plant.n_ybar)
     delay_substeps(plant.input_delay, spec.sample_time, spec.plant_substeps,
                    f"plant {plant.name!r}: input_delay")
-    own = library(call_user(spec.scenarios, base, (list, tuple)))
     output = plant.output_signal
     design = PreparedDesign(spec, plant, model, lin, step, source, own, output, mapping)
-    return replace(design, scenarios=with_operation(spec, plant, lin, own,
-                                                    operation_sizing(design)))
+    size = derived.sizing if derived else operation_sizing(design)
+    design = replace(design, scenarios=with_operation(spec, plant, lin, own, size))
+    if derived:
+        vars(design)["reach"] = derived.reach  # what the cached property would compute
+    elif key:
+        preparation.store(spec.name, key, preparation.Derived(lin, mapping, size, design.reach))
+    return design
 
 
-def prepare(path: str | Path) -> PreparedDesign:
-    """Load the design file at ``path`` and run every design stage."""
+def prepare(path: str | Path, cache: bool = False) -> PreparedDesign:
+    """Load the design file at ``path`` and run every design stage (``cache``: see
+    :func:`prepare_spec`; every command of the CLI uses it)."""
     path = Path(path)
-    return prepare_spec(load_design(path), path)
+    return prepare_spec(load_design(path), path, cache)
 
 
 def project_root(prepared: PreparedDesign) -> Path:

@@ -43,7 +43,7 @@ def run_command(args) -> tuple[dict[str, Any], str]:
         No ``--runs`` for a new campaign, or a refused resume.
     """
     t0 = time.perf_counter()
-    prepared = pipeline.prepare(args.design)
+    prepared = pipeline.prepare(args.design, cache=True)
     out = Path(args.out)
     manifest = (read_manifest(out) if args.resume else None) or {}
     n_runs = args.runs if args.runs is not None else manifest.get("n_runs")

@@ -61,12 +61,13 @@ _DRIVERS: dict[str, CompiledDrivers] = {}
 
 
 def load_design(design: str | Path):
-    """``pipeline.prepare(design)``, once per file version in this process."""
+    """``pipeline.prepare(design)`` (through the preparation cache), once per file version
+    in this process."""
     path = Path(design).resolve()
     key = (str(path), path.stat().st_mtime_ns)
     with _LOCK:
         if key not in _DESIGNS:
-            _DESIGNS[key] = pipeline.prepare(path)
+            _DESIGNS[key] = pipeline.prepare(path, cache=True)
         return _DESIGNS[key]
 
 
