@@ -469,6 +469,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "process (debugging)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--figures", action="store_true",
+                   help="also render figures/ (histograms, scatter matrix; matplotlib, seconds "
+                        "for a large campaign; with --resume of a finished campaign: add them)")
     with_generated(p)
     p.set_defaults(func=cmd_montecarlo)
 

@@ -90,7 +90,7 @@ def test_two_workers_by_address_with_upload_and_interrupted_then_resumed(
     assert not first.complete and not (out / "runs.csv").exists()
     assert len(list((out / "chunks").iterdir())) == 2
     again = run_cli("montecarlo", design.source, "--out", out, "--resume", "--scheduler", cluster,
-                    "--ship", "upload", "--json", "--quiet")
+                    "--ship", "upload", "--json", "--quiet", "--figures")
     assert again.returncode == 0, again.stderr
     record = json.loads(again.stdout)
     assert record["runs_computed"] == N - 8 and record["workers"] == 2
@@ -105,6 +105,31 @@ def test_two_workers_by_address_with_upload_and_interrupted_then_resumed(
         {design.source.parent, Path(spec.task.library).parent, R50.parent})
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == N and (out / "figures" / "histograms.png").stat().st_size > 5000
+
+
+def test_figures_only_on_request_and_without_matplotlib_otherwise(design, tmp_path):
+    """``nacgen montecarlo`` without --figures: no figures/, none listed, and the process
+    never imports matplotlib (its design prepared from the cache: a cold preparation's
+    python-control imports it); --resume --figures of the finished campaign adds them."""
+    pipeline.prepare(design.source, cache=True)  # the cache entry the child process reads
+    out = tmp_path / "nofig"
+    script = ("import sys; from nacgen import cli; code = cli.main(sys.argv[1:]); "
+              "print('matplotlib' in sys.modules); sys.exit(code)")
+    proc = subprocess.run([sys.executable, "-c", script, "montecarlo", str(design.source),
+                           "--runs", "4", "--inline", "--quiet", "--out", str(out)],
+                          capture_output=True, text=True, cwd=ROOT, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1] == "False"
+    assert "(--figures renders figures/)" in proc.stdout
+    assert not (out / "figures").exists()
+    assert json.loads((out / "summary.json").read_text())["figures"] == []
+    assert "## Figures" not in (out / "summary.md").read_text()
+    again = run_cli("montecarlo", design.source, "--out", out, "--resume", "--inline",
+                    "--quiet", "--figures")
+    assert again.returncode == 0, again.stderr
+    assert json.loads((out / "summary.json").read_text())["figures"] == [
+        "figures/histograms.png", "figures/scatter.png"]
+    assert (out / "figures" / "scatter.png").stat().st_size > 5000
 
 
 def test_a_worker_killed_mid_campaign_costs_its_chunk_a_rerun(design, reference, tmp_path):

@@ -27,7 +27,8 @@ def _text(record: dict[str, Any], design: str) -> str:
     for name, d in record["errors"].items():
         lines.append(f"{name}: p95 {d['p95']:.4g}, p99 {d['p99']:.4g}, max {d['max']:.4g} "
                      f"{record['unit']}")
-    lines.append(f"wrote {out}/: runs.csv, summary.json, summary.md, figures/")
+    figures = ", figures/" if record["figures"] else " (--figures renders figures/)"
+    lines.append(f"wrote {out}/: runs.csv, summary.json, summary.md{figures}")
     return "\n".join(lines)
 
 
@@ -56,8 +57,9 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     spec = campaign_spec(prepared, n_runs, seed, chunk, generated=args.generated)
     prepare_s = time.perf_counter() - t0
     result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
-                          progress=not args.quiet)
+                          progress=not args.quiet, figures=args.figures)
     record = result.record()
+    record["figures"] = (result.summary or {}).get("figures", [])
     # The whole command: the design prepared, its library checked and loaded, the campaign.
     wall = time.perf_counter() - t0
     record.update(wall_s=wall, runs_per_s=record["runs_computed"] / wall)

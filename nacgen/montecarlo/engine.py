@@ -1,4 +1,5 @@
-"""The campaign driver: chunks to workers, chunk files as they finish, merge, summary, figures.
+"""The campaign driver: chunks to workers, chunk files as they finish, merge, summary, figures
+(on request).
 
 ::
 
@@ -24,7 +25,6 @@ from nacgen import pipeline
 from nacgen.fileio import json_text, write_file, write_folder
 from nacgen.montecarlo.cluster import ClusterOptions, open_executor
 from nacgen.montecarlo.errors import CampaignError
-from nacgen.montecarlo.figures import render
 from nacgen.montecarlo.model import CampaignModel
 from nacgen.montecarlo.progress import ProgressBar
 from nacgen.montecarlo.spec import CHUNK_SIZE, CampaignSpec, TaskSpec, file_sha256
@@ -199,8 +199,9 @@ def _compute(spec: CampaignSpec, out: Path, todo: list[int], cluster: ClusterOpt
     return written, executor.workers, timing
 
 
-def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
-    """Merge into runs.csv, write summary.json, summary.md and figures/; (summary, timing)."""
+def finish(spec: CampaignSpec, prepared, out: Path, figures: bool = True) -> tuple[dict, dict]:
+    """Merge into runs.csv, write summary.json, summary.md and (``figures``) figures/;
+    (summary, timing)."""
     timing = {}
     t = time.perf_counter()
     columns, rows = merge(out, spec)
@@ -211,11 +212,16 @@ def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
     summary = summarise(table, model.describe(), prepared.output.unit)
     timing["summary_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    figures = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
-    write_folder(out / "figures", figures)
+    names = []
+    if figures:  # matplotlib, only for them
+        from nacgen.montecarlo.figures import render
+
+        rendered = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
+        write_folder(out / "figures", rendered)
+        names = [f"figures/{name}" for name in rendered]
     timing["figures_s"] = time.perf_counter() - t
-    names = [f"figures/{name}" for name in figures]
-    write_file(out / "summary.json", json_text({**summary, "figures": names}, indent=2) + "\n")
+    summary = {**summary, "figures": names}
+    write_file(out / "summary.json", json_text(summary, indent=2) + "\n")
     write_file(out / "summary.md", markdown(summary, str(prepared.source), str(out), names))
     return summary, timing
 
@@ -223,7 +229,7 @@ def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
 def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
                  cluster: ClusterOptions | None = None, resume: bool = False,
                  max_chunks: int | None = None, progress: bool = True,
-                 stream: TextIO | None = None) -> CampaignResult:
+                 stream: TextIO | None = None, figures: bool = True) -> CampaignResult:
     """Run (or finish) a Monte Carlo campaign.
 
     Parameters
@@ -244,6 +250,9 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
         The progress bar on ``stream``.
     stream : file, optional
         Progress and messages; default ``sys.stderr``.
+    figures : bool
+        Render ``figures/`` (histograms, scatter matrix) when the campaign completes
+        (``nacgen montecarlo --figures``; the command's default is none).
 
     Raises
     ------
@@ -274,7 +283,7 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
     complete = len(done) + written == spec.n_chunks
     summary = None
     if complete:
-        summary, more = finish(spec, prepared, out)
+        summary, more = finish(spec, prepared, out, figures)
         timing.update(more)
     timing["wall_s"] = time.perf_counter() - t_start
     return CampaignResult(out, spec, complete, written, workers, summary, timing)
