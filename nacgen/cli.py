@@ -303,9 +303,9 @@ def cmd_margin(args) -> int:
 
 
 def cmd_fmu(args) -> int:
-    from nacgen import fmi
+    from nacgen import fmi, pipeline
 
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design, cache=True)
     out = Path(args.out or f"{design.spec.name}.fmu")
     if out.suffix != ".fmu":
         raise NacgenError(f"--out {out}: an FMU's file name ends in .fmu")

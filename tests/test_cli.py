@@ -110,8 +110,8 @@ def test_demo_default_design_comes_from_the_project_file(tmp_path, monkeypatch):
     assert_one_line_error(run_cli("demo"), "default-design")
 
 
-#: Commands that read or write a design's generated folder (target and tune build from a
-#: fresh generation of their own and read none).
+#: Commands that read or write a design's generated folder (target, tune and fmu build from
+#: a fresh generation of their own and read none).
 GENERATED_COMMANDS = ("generate", "check", "simulate", "validate", "margin", "montecarlo",
                       "bench", "demo")
 
