@@ -270,6 +270,19 @@ def test_compare_states_bits_and_epsilons_and_names_the_entry_beyond_its_toleran
     assert beyond["max_eps_of_scale"]["delta_c"] == 0.0
 
 
+def test_a_non_finite_target_value_is_beyond_any_tolerance():
+    rec = _recording()
+    rec = dataclasses.replace(rec, diag=np.column_stack([rec.diag[:, 0], [0.0, 4.0, 0, 4]]))
+    scales = np.max(np.abs(pil.entries(rec)), axis=0) * 1e6
+    for bad in (np.nan, np.inf):
+        run = _run_of(rec, np.float64)
+        run.state[1, 0] = bad
+        result = pil.compare(run, rec, "double", scales, NAMES)
+        assert not result["within_tolerance"]
+        assert (result["first_beyond"]["entry"], result["first_beyond"]["sample"]) == (
+            "state a[0]", 1)
+
+
 def test_the_status_word_is_compared_exactly():
     rec = _recording()
     rec = dataclasses.replace(rec, diag=np.column_stack([rec.diag[:, 0], [0.0, 4.0, 0, 4]]))

@@ -371,7 +371,9 @@ def compare(run: PilRun, rec: Recording, precision: str, scales: np.ndarray,
     target, host = entries(run), entries(rec).astype(dtype)
     bits = f"u{dtype.itemsize}"
     same = target.view(bits) == host.view(bits)
-    diff = np.where(same, 0.0, np.abs(target.astype(float) - host.astype(float)))
+    with np.errstate(invalid="ignore", over="ignore"):
+        diff = np.where(same, 0.0, np.abs(target.astype(float) - host.astype(float)))
+    diff = np.where(np.isnan(diff), np.inf, diff)  # a NaN of one side is beyond any tolerance
     rho = tolerance_ulps(rec.samples)
     exact = np.array([name == "diag status" for name in names])
     tolerance = np.where(exact, 0.0, rho * eps * (scales[None, :] + np.abs(host.astype(float))))
