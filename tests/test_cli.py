@@ -81,7 +81,8 @@ def test_compiler_failure_one_line(fresh, tmp_path, monkeypatch):
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path))
     result = run_cli("simulate", fresh.design_file("r50_pitch"), "--duration", "0.1")
     assert_one_line_error(result, "C compiler on r50_pitch_step.c failed")
-    assert list(tmp_path.iterdir()) == []
+    # no library, no temporary file; the design's preparation (complete) is cached
+    assert [p.name for p in tmp_path.iterdir()] == ["prepared"]
 
 
 def test_missing_compiler_one_line(fresh, tmp_path, monkeypatch):

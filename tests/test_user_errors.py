@@ -162,4 +162,4 @@ def test_disk_full_in_the_build_folder_is_reported(fresh, tmp_path, monkeypatch)
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path / "cache"))
     result = run_cli("simulate", fresh.design_file("r50_pitch"), "--duration", "0.5")
     assert_one_line_error(result, "No space left on device")
-    assert os.listdir(tmp_path / "cache") == []
+    assert os.listdir(tmp_path / "cache") == ["prepared"]  # (the preparation, complete)
