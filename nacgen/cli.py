@@ -1,4 +1,9 @@
-"""The nacgen command line: a thin layer over nacgen.pipeline."""
+"""The nacgen command line: a thin layer over nacgen.pipeline.
+
+Each command imports the stages it runs when it runs (``nacgen --help`` and the parser
+need none of CasADi, python-control, matplotlib or Dask); the parser's choices come from
+light modules.
+"""
 
 from __future__ import annotations
 
@@ -11,10 +16,9 @@ import tomllib
 import traceback
 import warnings
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from nacgen import pipeline
-from nacgen.codegen.generate import RECORD_FILE
-from nacgen.design.spec import PRECISIONS
+from nacgen.choices import BACKENDS, PRECISIONS
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
@@ -23,22 +27,28 @@ from nacgen.errors import (
 )
 from nacgen.fileio import json_text, write_folder
 from nacgen.montecarlo.spec import CHUNK_SIZE
-from nacgen.simulation.plot import plot_runs, render_runs
 from nacgen.target.mcu import MCUS
+
+if TYPE_CHECKING:
+    from nacgen.pipeline import PreparedDesign
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
 
 
-def _design(args) -> pipeline.PreparedDesign:
+def _design(args) -> PreparedDesign:
     """The design of the command, with ``--set`` overrides applied."""
-    design = pipeline.prepare(args.design)
+    from nacgen import pipeline
+
+    design = pipeline.prepare(args.design, cache=True)
     overrides = dict(getattr(args, "set", None) or [])
     return pipeline.with_overrides(design, overrides) if overrides else design
 
 
 def _generated(args, design) -> Path:
     """The generated folder: ``--generated``, else (generate/check) ``--out``, else the default."""
+    from nacgen import pipeline
+
     folder = getattr(args, "generated", None)
     return Path(folder) if folder else pipeline.generated_dir(design)
 
@@ -76,7 +86,9 @@ def default_design(folder: Path | None = None) -> Path:
 
 
 def cmd_generate(args) -> int:
-    design = pipeline.prepare(args.design)
+    from nacgen import pipeline
+
+    design = pipeline.prepare(args.design, cache=True)
     out = pipeline.generate(design, _generated(args, design), args.precision)
     print(f"wrote {out}")
     mapping = design.input_map
@@ -93,7 +105,10 @@ def cmd_generate(args) -> int:
 
 
 def cmd_check(args) -> int:
-    design = pipeline.prepare(args.design)
+    from nacgen import pipeline
+    from nacgen.codegen.generate import RECORD_FILE
+
+    design = pipeline.prepare(args.design, cache=True)
     folder = _generated(args, design)
     if not (folder / RECORD_FILE).is_file():
         print(f"nacgen: {folder} holds no generated design (never generated?): run "
@@ -111,6 +126,8 @@ def cmd_check(args) -> int:
 
 def _simulate_out(args) -> Path | None:
     """simulate's results folder; 0.1's ``--out GENERATED`` moves to ``--generated``."""
+    from nacgen.codegen.generate import RECORD_FILE
+
     if args.out and (Path(args.out) / RECORD_FILE).is_file() and not args.generated:
         warnings.warn("simulate --out GENERATED_DIR is deprecated (removed in nacgen 0.3): "
                       "use --generated; --out now names the results folder",
@@ -121,6 +138,7 @@ def _simulate_out(args) -> Path | None:
 
 def _simulate_case(args, design):
     """``--case DIR:INDEX``: one run of a campaign again, in the C loop the campaign used."""
+    from nacgen import pipeline
     from nacgen.montecarlo.replay import parse_case, replay
 
     if args.scenario is not None or args.no_nn or args.duration is not None \
@@ -134,6 +152,8 @@ def _simulate_case(args, design):
 
 
 def cmd_simulate(args) -> int:
+    from nacgen import pipeline
+
     out = _simulate_out(args)
     design = _design(args)
     if args.case is not None:
@@ -145,6 +165,8 @@ def cmd_simulate(args) -> int:
                                       args.precision)
         history, summary = pipeline.simulate(design, scenario, controller)
     title = f"{design.spec.name}: {scenario.name}"
+    if args.plot or out is not None:  # matplotlib only for a figure
+        from nacgen.simulation.plot import plot_runs, render_runs
     if args.plot:
         plot_runs({args.backend: history}, args.plot, design.output, design.plant.input_signal,
                   title=title)
@@ -182,9 +204,13 @@ def cmd_montecarlo(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    design = pipeline.prepare(args.design or default_design())
-    print(f"generated {pipeline.generate(design)}")
-    controller = pipeline.backend(design, "compiled")
+    from nacgen import pipeline
+    from nacgen.simulation.plot import plot_runs
+
+    design = pipeline.prepare(args.design or default_design(), cache=True)
+    generated = pipeline.generate(design, args.generated)
+    print(f"generated {generated}")
+    controller = pipeline.backend(design, "compiled", generated)
     print(f"built {controller.compiled.library.name}")
     runs, rows = {}, []
     for nn in (True, False):
@@ -200,7 +226,7 @@ def cmd_demo(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from nacgen.validation import markdown, unexpected_failures, validate
+    from nacgen.validation import failures_text, markdown, unexpected_failures, validate
 
     design = _design(args)
     rows = validate(design, args.out, duration=args.duration,
@@ -210,17 +236,18 @@ def cmd_validate(args) -> int:
     print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
     failures = unexpected_failures(design, rows)
     if failures and not args.allow_unhealthy:
-        print(f"nacgen: {len(failures)} unhealthy run(s): {' | '.join(failures)} "
-              "(--allow-unhealthy to exit 0)", file=sys.stderr)
+        print(failures_text(failures), file=sys.stderr)
         return 1
     return 0
 
 
 def cmd_bench(args) -> int:
+    from nacgen import pipeline
     from nacgen.bench import format_report, project_baselines, run_bench
 
-    design = pipeline.prepare(args.design)
-    result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design))
+    design = pipeline.prepare(args.design, cache=True)
+    result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design),
+                       generated=args.generated)
     print(json_text(result, indent=2) if args.json else format_report(result))
     return 0
 
@@ -248,7 +275,8 @@ def cmd_tune(args) -> int:
               file=sys.stderr, flush=True)
 
     report = tune(args.design, args.budget, workers=args.workers, scheduler=args.scheduler,
-                  out=args.out, seed=args.seed, progress=None if args.json else progress)
+                  out=args.out, seed=args.seed, progress=None if args.json else progress,
+                  name=args.name)
     if args.json:
         print(json_text(report.as_dict(), indent=1))
     else:
@@ -259,6 +287,7 @@ def cmd_tune(args) -> int:
 
 
 def cmd_margin(args) -> int:
+    from nacgen import pipeline
     from nacgen.margins import margins, report
 
     design = _design(args)
@@ -274,9 +303,9 @@ def cmd_margin(args) -> int:
 
 
 def cmd_fmu(args) -> int:
-    from nacgen import fmi
+    from nacgen import fmi, pipeline
 
-    design = pipeline.prepare(args.design)
+    design = pipeline.prepare(args.design, cache=True)
     out = Path(args.out or f"{design.spec.name}.fmu")
     if out.suffix != ".fmu":
         raise NacgenError(f"--out {out}: an FMU's file name ends in .fmu")
@@ -401,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = with_design("simulate", "run one closed-loop scenario")
     p.add_argument("--scenario", help="a scenario of the design's library (default: nominal)")
-    p.add_argument("--backend", default="compiled", choices=pipeline.BACKENDS)
+    p.add_argument("--backend", default="compiled", choices=BACKENDS)
     p.add_argument("--no-nn", action="store_true", help="switch the network off")
     p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -441,6 +470,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "process (debugging)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--figures", action="store_true",
+                   help="also render figures/ (histograms, scatter matrix; matplotlib, seconds "
+                        "for a large campaign; with --resume of a finished campaign: add them)")
+    with_generated(p)
     p.set_defaults(func=cmd_montecarlo)
 
     p = with_design("validate", "run the scenario library (NN on/off) and write figures")
@@ -457,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_design("bench", "time the step and the closed loop in every backend")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
+    with_generated(p)
     p.set_defaults(func=cmd_bench)
 
     p = with_design("target", "cross-build for a Cortex-M core: size, stack, PIL under QEMU")
@@ -481,6 +515,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="the tuned design file (default: DESIGN.tuned.toml beside "
                                  "the design file; the design file itself is never changed "
                                  "unless named here)")
+    p.add_argument("--name", help="the tuned design's name, its generated/NAME (default: the "
+                                  "--out file's stem when it is a C identifier, else "
+                                  "NAME_tuned), so the original's generated code is kept")
     p.add_argument("--seed", type=int, default=1, help="seed of the search (default 1)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_tune)
@@ -533,6 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_design("demo", "generate, build, run nominal with and without the NN",
                     optional=True)
     p.add_argument("--out", default="demo-out", help="folder for the figure")
+    with_generated(p)
     p.set_defaults(func=cmd_demo)
     return parser
 

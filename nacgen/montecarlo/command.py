@@ -27,7 +27,8 @@ def _text(record: dict[str, Any], design: str) -> str:
     for name, d in record["errors"].items():
         lines.append(f"{name}: p95 {d['p95']:.4g}, p99 {d['p99']:.4g}, max {d['max']:.4g} "
                      f"{record['unit']}")
-    lines.append(f"wrote {out}/: runs.csv, summary.json, summary.md, figures/")
+    figures = ", figures/" if record["figures"] else " (--figures renders figures/)"
+    lines.append(f"wrote {out}/: runs.csv, summary.json, summary.md{figures}")
     return "\n".join(lines)
 
 
@@ -43,7 +44,7 @@ def run_command(args) -> tuple[dict[str, Any], str]:
         No ``--runs`` for a new campaign, or a refused resume.
     """
     t0 = time.perf_counter()
-    prepared = pipeline.prepare(args.design)
+    prepared = pipeline.prepare(args.design, cache=True)
     out = Path(args.out)
     manifest = (read_manifest(out) if args.resume else None) or {}
     n_runs = args.runs if args.runs is not None else manifest.get("n_runs")
@@ -53,11 +54,12 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     chunk = args.chunk_size or manifest.get("chunk_size", CHUNK_SIZE)
     cluster = ClusterOptions(workers=args.workers, scheduler=args.scheduler, ship=args.ship,
                              inline=args.inline)
-    spec = campaign_spec(prepared, n_runs, seed, chunk)
+    spec = campaign_spec(prepared, n_runs, seed, chunk, generated=args.generated)
     prepare_s = time.perf_counter() - t0
     result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
-                          progress=not args.quiet)
+                          progress=not args.quiet, figures=args.figures)
     record = result.record()
+    record["figures"] = (result.summary or {}).get("figures", [])
     # The whole command: the design prepared, its library checked and loaded, the campaign.
     wall = time.perf_counter() - t0
     record.update(wall_s=wall, runs_per_s=record["runs_computed"] / wall)

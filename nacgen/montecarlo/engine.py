@@ -1,4 +1,5 @@
-"""The campaign driver: chunks to workers, chunk files as they finish, merge, summary, figures.
+"""The campaign driver: chunks to workers, chunk files as they finish, merge, summary, figures
+(on request).
 
 ::
 
@@ -24,7 +25,6 @@ from nacgen import pipeline
 from nacgen.fileio import json_text, write_file, write_folder
 from nacgen.montecarlo.cluster import ClusterOptions, open_executor
 from nacgen.montecarlo.errors import CampaignError
-from nacgen.montecarlo.figures import render
 from nacgen.montecarlo.model import CampaignModel
 from nacgen.montecarlo.progress import ProgressBar
 from nacgen.montecarlo.spec import CHUNK_SIZE, CampaignSpec, TaskSpec, file_sha256
@@ -52,8 +52,9 @@ def design_files(prepared) -> list[Path]:
     return files
 
 
-def task_spec(prepared) -> TaskSpec:
-    """The task of a design's campaign, from the client: the library checked current and built.
+def task_spec(prepared, generated: str | Path | None = None) -> TaskSpec:
+    """The task of a design's campaign, from the client: the library of the generated folder
+    ``generated`` (default: the design's) checked current and built.
 
     Raises
     ------
@@ -63,18 +64,20 @@ def task_spec(prepared) -> TaskSpec:
         No or a bad ``[uncertainty]`` section.
     """
     model = CampaignModel(prepared)
-    library = pipeline.drivers(prepared).library.resolve()
+    folder = Path(generated) if generated is not None else pipeline.generated_dir(prepared)
+    library = pipeline.drivers(prepared, folder).library.resolve()
     files = [*design_files(prepared), library]
     return TaskSpec(design=str(files[0]), library=str(library),
                     files=tuple((str(p), file_sha256(p)) for p in files),
-                    fingerprint=record_fingerprint(pipeline.generated_dir(prepared)),
+                    fingerprint=record_fingerprint(folder),
                     model_sha256=model.digest())
 
 
-def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE
-                  ) -> CampaignSpec:
-    """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design."""
-    return CampaignSpec(task_spec(prepared), n_runs, seed, chunk_size)
+def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE,
+                  generated: str | Path | None = None) -> CampaignSpec:
+    """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design (its generated
+    C in ``generated``, default the design's generated folder)."""
+    return CampaignSpec(task_spec(prepared, generated), n_runs, seed, chunk_size)
 
 
 #: What the workers' timings add up to: seconds sampling and setting up the runs, in the C
@@ -196,8 +199,9 @@ def _compute(spec: CampaignSpec, out: Path, todo: list[int], cluster: ClusterOpt
     return written, executor.workers, timing
 
 
-def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
-    """Merge into runs.csv, write summary.json, summary.md and figures/; (summary, timing)."""
+def finish(spec: CampaignSpec, prepared, out: Path, figures: bool = True) -> tuple[dict, dict]:
+    """Merge into runs.csv, write summary.json, summary.md and (``figures``) figures/;
+    (summary, timing)."""
     timing = {}
     t = time.perf_counter()
     columns, rows = merge(out, spec)
@@ -208,11 +212,16 @@ def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
     summary = summarise(table, model.describe(), prepared.output.unit)
     timing["summary_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    figures = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
-    write_folder(out / "figures", figures)
+    names = []
+    if figures:  # matplotlib, only for them
+        from nacgen.montecarlo.figures import render
+
+        rendered = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
+        write_folder(out / "figures", rendered)
+        names = [f"figures/{name}" for name in rendered]
     timing["figures_s"] = time.perf_counter() - t
-    names = [f"figures/{name}" for name in figures]
-    write_file(out / "summary.json", json_text({**summary, "figures": names}, indent=2) + "\n")
+    summary = {**summary, "figures": names}
+    write_file(out / "summary.json", json_text(summary, indent=2) + "\n")
     write_file(out / "summary.md", markdown(summary, str(prepared.source), str(out), names))
     return summary, timing
 
@@ -220,7 +229,7 @@ def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
 def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
                  cluster: ClusterOptions | None = None, resume: bool = False,
                  max_chunks: int | None = None, progress: bool = True,
-                 stream: TextIO | None = None) -> CampaignResult:
+                 stream: TextIO | None = None, figures: bool = True) -> CampaignResult:
     """Run (or finish) a Monte Carlo campaign.
 
     Parameters
@@ -241,6 +250,9 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
         The progress bar on ``stream``.
     stream : file, optional
         Progress and messages; default ``sys.stderr``.
+    figures : bool
+        Render ``figures/`` (histograms, scatter matrix) when the campaign completes
+        (``nacgen montecarlo --figures``; the command's default is none).
 
     Raises
     ------
@@ -271,7 +283,7 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
     complete = len(done) + written == spec.n_chunks
     summary = None
     if complete:
-        summary, more = finish(spec, prepared, out)
+        summary, more = finish(spec, prepared, out, figures)
         timing.update(more)
     timing["wall_s"] = time.perf_counter() - t_start
     return CampaignResult(out, spec, complete, written, workers, summary, timing)
