@@ -17,6 +17,7 @@ import numpy as np
 
 from nacgen import cli, pipeline
 from nacgen.bench import sample_inputs
+from nacgen.controller.checks import FLOAT_NEWTON_TOLERANCE
 from nacgen.design.spec import DesignSpec, load_design
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -135,6 +136,16 @@ def variant(name: str) -> pipeline.PreparedDesign:
     base, change = VARIANTS[name]
     return pipeline.prepare_spec(change(load_design(design_path(base))),
                                  design_path(base).resolve())
+
+
+def float_capable(design: pipeline.PreparedDesign) -> pipeline.PreparedDesign:
+    """``design``, or for a Newton inversion tighter than float reaches, a copy with
+    the tolerance float can meet (``checks.FLOAT_NEWTON_TOLERANCE``)."""
+    spec = design.spec
+    if spec.inversion.tolerance >= FLOAT_NEWTON_TOLERANCE:
+        return design
+    return pipeline.prepare_spec(dataclasses.replace(spec, inversion=dataclasses.replace(
+        spec.inversion, tolerance=1e-6)), design.source)
 
 
 def replace_keys(text: str, changes: dict[str, str]) -> str:

@@ -10,7 +10,8 @@ approximate model (``prepared.model``). Everything else is numpy here: layouts, 
 reference model, compensator and observer, the network input (25) and output (21),
 the weight laws (27) with the smooth projection and the norm bounds, the inversion
 (exact (34), or Newton with its "best"/"hold" fallback), the actuator estimate, the
-hedge (35), the guard with its documented bounds, the status bits and the reset.
+hedge (35), the guard with its documented bounds, the status bits, the reset and the
+command clipped to the magnitude limit.
 
 The model's own expressions (``[y', ..., y^(r)]`` and the slope of ``y^(r)`` in u) are
 evaluated numerically by a CasADi Function of the *model only* (:class:`CasadiModel`);
@@ -52,7 +53,7 @@ INPUT_REJECTED, UPDATE_REJECTED, ACTUATOR_LIMITED, INVERSION_FALLBACK, STATE_RES
     1, 2, 4, 8, 16)
 #: The diagnostics, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
-               "status")
+               "delta_c_unclipped", "status")
 #: Runtime parameters besides the model's estimates, in order.
 BASE_PARAMETERS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k",
                    "v_norm_bound", "w_norm_bound", "magnitude_limit", "rate_limit")
@@ -505,15 +506,21 @@ class OracleStep:
                                                 "delta_c_hat")])
         measured = np.concatenate([x["y_hist"], x.get("ybar_hist", np.zeros(0))])
         ss_v, ss_w = dot(x["V"], x["V"]), dot(x["W"], x["W"])
-        # (the y and ybar lines are bounded on average: their 1-norm within 1e6 per entry)
-        in_range = (one_norm(linear) <= STATE_BOUND
-                    and one_norm(measured) <= INPUT_BOUND * measured.size
+        in_range = (one_norm(linear) <= STATE_BOUND and all_within(measured, INPUT_BOUND)
                     and ss_v <= STATE_BOUND * STATE_BOUND and ss_w <= STATE_BOUND * STATE_BOUND)
         b_v = SLACK * params[self.p["v_norm_bound"]]
         b_w = SLACK * params[self.p["w_norm_bound"]]
         bounded = (ss_v <= b_v * b_v and ss_w <= b_w * b_w and abs(x["delta_c_hat"][0])
                    <= SLACK * params[self.p["magnitude_limit"]])
         return bool(in_range and (bounded or not params_ok))
+
+    def command(self, delta_c_hat: float, params: np.ndarray) -> float:
+        """The command sent to the actuator: the returned state's actuator estimate within
+        +-magnitude_limit (the design's limit when the parameter is not a valid limit)."""
+        limit = params[self.p["magnitude_limit"]]
+        if not 0 < limit <= PARAM_BOUND:
+            limit = self.spec.actuator.magnitude_limit
+        return float(clamp(delta_c_hat, -limit, limit))
 
     # -- one sample ----------------------------------------------------------------------
 
@@ -544,13 +551,13 @@ class OracleStep:
                        + STATE_RESET * (not intact))
         if ok:
             diag = [s.v, s.v_rm, s.v_dc, s.v_ad, s.v_h, s.e, x["E_hat"][0], x["x_rm"][0],
-                    s.delta_c_hat, status]
-            return state_next, float(s.delta_c), np.array(diag, dtype=float)
+                    s.delta_c_hat, s.delta_c, status]
+            return state_next, self.command(s.delta_c_hat, params), np.array(diag, dtype=float)
         if intact:
-            out, command = state.copy(), float(x["delta_c_hat"][0])
+            out = state.copy()
         else:
             out = self.initial_state(float(y) if abs(y) <= INPUT_BOUND else 0.0)
-            command = float(self.spec.actuator.safe_command)
         held = self.split(out)
-        diag = [0.0] * 6 + [held["E_hat"][0], held["x_rm"][0], held["delta_c_hat"][0], status]
-        return out, command, np.array(diag, dtype=float)
+        last = held["delta_c_hat"][0]  # the held command, or the safe command after a reset
+        diag = [0.0] * 6 + [held["E_hat"][0], held["x_rm"][0], last, last, status]
+        return out, self.command(last, params), np.array(diag, dtype=float)

@@ -161,9 +161,11 @@ def test_magnitude_hedge_ignores_rate_limiting(r50):
                                                            full.default_params)]
     out_mag = [np.array(o).ravel() for o in mag.function(state, 0.0, 0.0, 0.0,
                                                          mag.default_params)]
-    v_h = DIAGNOSTICS.index("v_h")
-    assert out_full[1][0] == out_mag[1][0] and abs(out_full[1][0]) < 0.35
-    assert abs(out_full[1][0]) > 3.0 * 0.01  # the rate limit clips it
+    v_h, unclipped = DIAGNOSTICS.index("v_h"), DIAGNOSTICS.index("delta_c_unclipped")
+    assert out_full[2][unclipped] == out_mag[2][unclipped]
+    assert abs(out_full[2][unclipped]) < 0.35
+    assert abs(out_full[2][unclipped]) > 3.0 * 0.01  # the rate limit clips it
+    assert out_full[1][0] == out_mag[1][0] == np.copysign(3.0 * 0.01, out_full[2][unclipped])
     assert out_full[2][v_h] != 0.0 and out_mag[2][v_h] == 0.0
 
 

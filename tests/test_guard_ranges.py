@@ -224,6 +224,11 @@ def state_cases(name: str) -> list:
                                   False)):
         cases.append(pytest.param(name, f"|x_rm| {label}", {"x_rm": value}, intact,
                                   id=f"{name}-x_rm-{label}"))
+    for label, value, intact in (("at 1e6", oracle.INPUT_BOUND, True),  # each entry (README)
+                                 ("just beyond", np.nextafter(oracle.INPUT_BOUND, np.inf),
+                                  False)):
+        cases.append(pytest.param(name, f"one y history entry {label}", {"y_hist": value},
+                                  intact, id=f"{name}-y_hist-{label}"))
     for segment, n in design.step.state_layout.entries:
         if n:
             cases.append(pytest.param(name, f"NaN in {segment}", {segment: math.nan}, False,

@@ -95,9 +95,9 @@ class Cases:
 
 def _root(ref: OracleStep, base: list) -> float:
     """The command that delivers the sample's pseudo-control (Newton run to convergence)."""
-    _, delta_c, diag = ref.step(*base)
-    if ref.affine:
-        return delta_c
+    _, _, diag = ref.step(*base)
+    if ref.affine:  # the inversion's command, before the limits
+        return diag[oracle.DIAGNOSTICS.index("delta_c_unclipped")]
     state, y, ybar, _, params = base
     u = state[ref.sl["delta_c_hat"]][0]
     for _ in range(10):

@@ -1,7 +1,6 @@
 """Generated C in single precision: the rewrite, the design option, the float build against the
 symbolic (double) step, the float closed loop against the double one."""
 
-import dataclasses
 import json
 import re
 
@@ -16,14 +15,19 @@ from nacgen.codegen.precision import (
     double_residue,
     to_single_precision,
 )
-from nacgen.controller.checks import FLOAT_NEWTON_TOLERANCE
 from nacgen.design.spec import load_design
 from nacgen.errors import BuildError, DesignCheckError, DesignFileError
 from nacgen.native.loader import CompiledFunction
 from nacgen.native.toolchain import run_checked
 from nacgen.validation import FLOAT_COLUMN, validate
 from nacgen.verify import hardening
-from tests.helpers import assert_one_line_error, random_inputs, run_cli, write_design
+from tests.helpers import (
+    assert_one_line_error,
+    float_capable,
+    random_inputs,
+    run_cli,
+    write_design,
+)
 
 EPS_FLOAT = float(np.finfo(np.float32).eps)
 #: Float step against the symbolic (double) step, per output: every entry i within
@@ -86,16 +90,6 @@ def test_design_file_precision_and_its_default(tmp_path):
         load_design(write_design(tmp_path, extra=CONFIG.replace("float", "half")))
     with pytest.raises(DesignFileError, match="codegen: unknown key.* precison"):
         load_design(write_design(tmp_path, extra=CONFIG.replace("precision", "precison")))
-
-
-def float_capable(design):
-    """``design``, or for a Newton inversion tighter than float reaches, a copy with
-    the tolerance float can meet (``checks.FLOAT_NEWTON_TOLERANCE``)."""
-    spec = design.spec
-    if spec.inversion.tolerance >= FLOAT_NEWTON_TOLERANCE:
-        return design
-    return pipeline.prepare_spec(dataclasses.replace(spec, inversion=dataclasses.replace(
-        spec.inversion, tolerance=1e-6)), design.source)
 
 
 def test_a_newton_tolerance_float_cannot_reach_is_refused(prepared_designs, tmp_path):

@@ -52,7 +52,7 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
 }
 
 const char* pendulum_nacgen_identity(void) {
-  return "design=pendulum;record=0368e3792f00ef9a6b5cb95f4e24b6d6aeb469702230086e3500389ee473553d";
+  return "design=pendulum;record=8e59ea94c8d57e473a530fdee870bd08b4b9c830adec7c7158cb229efb60c676";
 }
 
 int pendulum_controller_init(double y, double* state) {

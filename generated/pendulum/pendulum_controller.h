@@ -7,6 +7,15 @@
  *     pendulum_controller_step(state, y, ybar, y_c, params, next, &delta_c, diag);
  *     copy next into state (or swap the two buffers); send delta_c to the actuator
  *
+ * delta_c is the command for the actuator: whatever the inputs and the state, it lies
+ * within +-params[PENDULUM_PARAM_MAGNITUDE_LIMIT] (the design file's [actuator] magnitude_limit
+ * when that parameter is not a valid limit), and it moves at most
+ * params[PENDULUM_PARAM_RATE_LIMIT] * PENDULUM_SAMPLE_TIME from the last command, except after a
+ * reset. It is the actuator estimate of the
+ * state returned (diag[PENDULUM_DIAG_DELTA_C_HAT]); the inversion's command before the
+ * limits, which the hedge compares with it, is diag[PENDULUM_DIAG_DELTA_C_UNCLIPPED] (for
+ * analysis only: never send it).
+ *
  * The step never fails on its inputs: a non-finite or out-of-range y, ybar, y_c or
  * parameter leaves the state unchanged (bit for bit) and holds the last achievable
  * command; a corrupt state is re-initialised from y and the safe command
@@ -24,7 +33,7 @@
 #define PENDULUM_NX 79                       /* controller state entries */
 #define PENDULUM_NP 11                       /* runtime parameters */
 #define PENDULUM_NYBAR 1                     /* measured outputs besides y */
-#define PENDULUM_NDIAG 10                    /* diagnostics */
+#define PENDULUM_NDIAG 11                    /* diagnostics */
 #define PENDULUM_SAMPLE_TIME 0.01            /* controller sample time, s */
 #define PENDULUM_SAFE_COMMAND 0.0            /* command after a reset */
 
@@ -69,7 +78,8 @@
 #define PENDULUM_DIAG_E_HAT 6
 #define PENDULUM_DIAG_Y_RM 7
 #define PENDULUM_DIAG_DELTA_C_HAT 8
-#define PENDULUM_DIAG_STATUS 9
+#define PENDULUM_DIAG_DELTA_C_UNCLIPPED 9
+#define PENDULUM_DIAG_STATUS 10
 
 /* bits of the STATUS diagnostic */
 #define PENDULUM_STATUS_INPUT_REJECTED 1     /* input or runtime parameter rejected: state held */

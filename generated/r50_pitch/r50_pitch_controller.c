@@ -52,7 +52,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=65ab32b896995bc462d39251b3504e335d5449ccc9f8f72702d0eb858a41664b";
+  return "design=r50_pitch;record=95ae70273b34d47ba05b7885c7a04df5a747ca44dca116291ef061ee7a9e1e05";
 }
 
 int r50_pitch_controller_init(double y, double* state) {

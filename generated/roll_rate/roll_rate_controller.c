@@ -52,7 +52,7 @@ int roll_rate_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* roll_rate_nacgen_identity(void) {
-  return "design=roll_rate;record=32d54cd49e8187a403f416758fabdcb04cb2ccfc213c127b52c42e94440302bc";
+  return "design=roll_rate;record=704fb688743207c5de37cc126f557fe8b61081b9bd6a0512be836b179de31c04";
 }
 
 int roll_rate_controller_init(double y, double* state) {

@@ -68,6 +68,13 @@ def clamp(x, lo, hi):
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
 
 
+def command_limit(magnitude_limit, design_limit: float):
+    """The bound the output command is clipped to: the runtime ``magnitude_limit`` when it
+    is a valid limit (``0 < limit <= PARAM_BOUND``; false for NaN), else the design's."""
+    valid = ca.logic_and(magnitude_limit > 0, magnitude_limit <= PARAM_BOUND)
+    return ca.if_else(valid, magnitude_limit, design_limit)
+
+
 def safe_divisor(d):
     """``d``, or 1 where it is 0: SX ``if_else`` evaluates both branches, so a quotient
     that a branch discards must still not divide by zero (the C must be free of it)."""
@@ -118,8 +125,8 @@ def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
     """1 when the incoming state may be used (0 for NaN, inf or an entry out of range).
 
     Ranges: the 1-norm of the reference model, compensator, observer, v history and
-    actuator estimate within :data:`STATE_BOUND` (what an update may reach), of the
-    y (and ybar) history within :data:`INPUT_BOUND` per entry (what a measurement may be),
+    actuator estimate within :data:`STATE_BOUND` (what an update may reach), each entry
+    of the y (and ybar) history within :data:`INPUT_BOUND` (what a measurement may be),
     ``||V||_F`` and ``||W||_F`` within :data:`STATE_BOUND`; and, when the runtime
     parameters are valid (``params_ok``), ``||V||_F``, ``||W||_F`` within
     :data:`INTEGRITY_SLACK` times their norm bounds and the actuator estimate
@@ -128,10 +135,9 @@ def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
     """
     linear = ca.vertcat(x["x_rm"], x["eta"], x["E_hat"], x["v_hist"], x["delta_c_hat"])
     measured = ca.vertcat(x["y_hist"], x["ybar_hist"]) if "ybar_hist" in x else x["y_hist"]
-    n_y = measured.numel()
     ss_v, ss_w = ca.sumsqr(x["V"]), ca.sumsqr(x["W"])
     in_range = ca.logic_and(
-        ca.logic_and(one_norm(linear) <= STATE_BOUND, one_norm(measured) <= INPUT_BOUND * n_y),
+        ca.logic_and(one_norm(linear) <= STATE_BOUND, all_within(measured, INPUT_BOUND)),
         ca.logic_and(ss_v <= STATE_BOUND ** 2, ss_w <= STATE_BOUND ** 2))
     bounded = ca.logic_and(
         ca.logic_and(ss_v <= (INTEGRITY_SLACK * p["v_norm_bound"]) ** 2,

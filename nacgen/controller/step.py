@@ -2,6 +2,11 @@
 
 ``step(state, y, ybar, y_c, params) -> (state_next, delta_c, diag)``.
 
+``delta_c`` is the command to send to the actuator: the actuator estimate delta_c_hat
+of the state returned, within the magnitude limit always (and within the rate limit of
+the last command, except after a reset); the inversion's command (34) before the limits
+is the diagnostic ``delta_c_unclipped``.
+
 Discretisation, at the sample time T_s:
 
 * reference model (30), compensator (17) and observer (19)-(20) are linear
@@ -67,7 +72,7 @@ BASE_PARAMS = ("nn_enabled", "hedging_enabled", "gamma_v", "gamma_w", "k", "v_no
                "w_norm_bound", "magnitude_limit", "rate_limit")
 #: Diagnostics output, in order.
 DIAGNOSTICS = ("v", "v_rm", "v_dc", "v_ad", "v_h", "e", "e_hat", "y_rm", "delta_c_hat",
-               "status")
+               "delta_c_unclipped", "status")
 #: Where the status word sits in the diagnostics vector.
 STATUS_INDEX = DIAGNOSTICS.index("status")
 
@@ -269,13 +274,17 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     reset = rest_state(s_layout, y_rest, v0, w0, safe)
     held = ca.if_else(ok, state_next, state)
     state_out = ca.if_else(intact, held, reset)
-    delta_out = ca.if_else(intact, ca.if_else(ok, delta_c, prev), safe)
     returned = s_layout.split(state_out)
-    diag = ca.vertcat(v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, status)
+    # The command sent: the actuator estimate of the state returned (the new one, the held
+    # one or the safe command), clipped to the magnitude limit whatever the state.
+    command = returned["delta_c_hat"][0]
+    limit = guard.command_limit(p["magnitude_limit"], spec.actuator.magnitude_limit)
+    delta_out = guard.clamp(command, -limit, limit)
+    diag = ca.vertcat(v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, delta_c,
+                      status)
     diag = ca.if_else(ok, diag, ca.vertcat(ca.DM.zeros(DIAGNOSTICS.index("e_hat")),
                                            returned["E_hat"][0],
-                                           returned["x_rm"][0], returned["delta_c_hat"],
-                                           status))
+                                           returned["x_rm"][0], command, command, status))
 
     fn = ca.Function(f"{spec.name}_step", [state, y, ybar, y_c, params],
                      [ca.densify(state_out), ca.densify(delta_out), ca.densify(diag)],

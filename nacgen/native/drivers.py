@@ -132,7 +132,10 @@ class CompiledDrivers:
 
     def _real(self, a: np.ndarray | None) -> np.ndarray | None:
         """``a`` (a checked float64 array) in the library's precision."""
-        return None if a is None else np.ascontiguousarray(a, dtype=self.dtype)
+        if a is None:
+            return None
+        with np.errstate(over="ignore"):  # beyond float's range: inf, as a float target sees it
+            return np.ascontiguousarray(a, dtype=self.dtype)
 
     def _zeros(self, *shape: int) -> np.ndarray:
         return np.zeros(shape, self.dtype)

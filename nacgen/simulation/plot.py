@@ -116,6 +116,8 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
         _mark_status(axes[0], h, color)
         axes[1].plot(h.t, _finite(output.shown(y_rm - h.y)), color=color,
                      label=f"y_rm - {output.name} ({label})")
+        axes[2].plot(h.t, _finite(input_.shown(h.diagnostic("delta_c_unclipped"))),
+                     color=color, ls="--", lw=0.8, label=f"inversion, unclipped ({label})")
         axes[2].plot(h.t, _finite(input_.shown(h.delta_c)), color=color, lw=2.0, alpha=0.5,
                      label=f"commanded ({label})")
         axes[2].plot(h.t, _finite(input_.shown(h.delta_applied)), color=color, ls=":",
@@ -138,7 +140,8 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
     _keep_readable(axes[1], command, [output.shown(h.diagnostic("y_rm") - h.y)
                                       for h in runs.values()], "error")
     applied = np.concatenate([input_.shown(h.delta_applied) for h in runs.values()])
-    _keep_readable(axes[2], applied, [input_.shown(h.delta_c) for h in runs.values()],
+    _keep_readable(axes[2], applied, [input_.shown(s) for h in runs.values()
+                                      for s in (h.delta_c, h.diagnostic("delta_c_unclipped"))],
                    input_.name)
     axes[0].set_ylabel(output.label)
     axes[1].set_ylabel(f"error, {output.unit}" if output.unit else "error")

@@ -7,6 +7,15 @@ ${banner}
  *     ${name}_controller_step(state, y, ybar, y_c, params, next, &delta_c, diag);
  *     copy next into state (or swap the two buffers); send delta_c to the actuator
  *
+ * delta_c is the command for the actuator: whatever the inputs and the state, it lies
+ * within +-params[${P}_PARAM_MAGNITUDE_LIMIT] (the design file's [actuator] magnitude_limit
+ * when that parameter is not a valid limit), and it moves at most
+ * params[${P}_PARAM_RATE_LIMIT] * ${P}_SAMPLE_TIME from the last command, except after a
+ * reset. It is the actuator estimate of the
+ * state returned (diag[${P}_DIAG_DELTA_C_HAT]); the inversion's command before the
+ * limits, which the hedge compares with it, is diag[${P}_DIAG_DELTA_C_UNCLIPPED] (for
+ * analysis only: never send it).
+ *
  * The step never fails on its inputs: a non-finite or out-of-range y, ybar, y_c or
  * parameter leaves the state unchanged (bit for bit) and holds the last achievable
  * command; a corrupt state is re-initialised from y and the safe command
