@@ -10,6 +10,7 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.controller.status import Status
+from nacgen.controller.step import DIAGNOSTICS
 from nacgen.design import linear
 from nacgen.design.spec import load_design
 from nacgen.validation import all_finite, validate
@@ -76,7 +77,8 @@ def test_pendulum_model_is_not_affine(pendulum, prepared_designs):
 
 
 def test_newton_converges_in_the_step(pendulum, fresh):
-    """delta_c from the step satisfies g_r_hat(y, ybar, delta_c) = v (to the tolerance)."""
+    """The inversion's command (delta_c_unclipped, before the actuator's limits) satisfies
+    g_r_hat(y, ybar, delta_c) = v (to the tolerance)."""
     step = pendulum.step
     states, y, ybar, y_c, params = random_inputs(step, 200, seed=9)
     g_hat = _g_hat(pendulum)
@@ -84,7 +86,8 @@ def test_newton_converges_in_the_step(pendulum, fresh):
     compiled = fresh.compiled(pendulum)
     converged = 0
     for i in range(200):
-        _, delta_c, diag = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
+        _, _, diag = compiled.step(states[:, i], y[i], ybar[:, i], y_c[i], params[:, i])
+        delta_c = diag[DIAGNOSTICS.index("delta_c_unclipped")]
         status = int(diag[-1])
         if status & Status.INVERSION_FALLBACK:
             continue
