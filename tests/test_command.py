@@ -23,7 +23,6 @@ from tests.helpers import DESIGNS, float_capable, prepared
 N_STATES = 100_000
 #: Hostile states and parameters per design and backend.
 N_HOSTILE = 3000
-UNCLIPPED = DIAGNOSTICS.index("delta_c_unclipped")
 EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}
 
 
@@ -161,7 +160,7 @@ def test_no_command_beyond_the_actuator_limits_in_100000_in_range_states(c_drive
     np.testing.assert_array_equal(delta_c[~accepted],
                                   np.clip(prev, -limit, limit)[~accepted], err_msg=what)
     assert np.any(accepted), f"{what}: no step accepted"
-    unclipped = diag[:, UNCLIPPED]
+    unclipped = diag[:, DIAGNOSTICS.index("delta_c_unclipped")]
     assert np.any(np.abs(unclipped[accepted]) > limit[accepted]), \
         f"{what}: the inversion's command is never beyond the limit (a weak test)"
 

@@ -21,19 +21,20 @@ import math
 import casadi as ca
 
 from nacgen.controller.status import Status
+from nacgen.limits import (
+    COMMAND_BOUND,
+    INPUT_BOUND,
+    INTEGRITY_SLACK,
+    PARAM_BOUND,
+    STATE_BOUND,
+)
 
-#: Inputs y, ybar, y_c beyond this magnitude are rejected by the guard.
-INPUT_BOUND = 1e6
-#: Runtime parameters beyond this magnitude are rejected by the guard.
-PARAM_BOUND = 1e12
-#: An updated state entry beyond this magnitude counts as diverged.
-STATE_BOUND = 1e12
-#: A command beyond this magnitude counts as diverged (it fits a float too).
-COMMAND_BOUND = 1e12
-#: An incoming state is intact when its weights are within this factor of their norm
-#: bounds and its actuator estimate within this factor of the magnitude limit (the
-#: slack lets a bound be lowered at run time without a reset).
-INTEGRITY_SLACK = 2.0
+# The bounds (nacgen.limits): inputs beyond INPUT_BOUND and runtime parameters beyond
+# PARAM_BOUND are rejected; an updated state beyond STATE_BOUND (1-norm) or a command
+# beyond COMMAND_BOUND counts as diverged; an incoming state is intact with its weights
+# within INTEGRITY_SLACK times their norm bounds and its actuator estimate within
+# INTEGRITY_SLACK times the magnitude limit (the slack lets a bound be lowered at run time
+# without a reset).
 
 #: Runtime flags, which must lie in [0, 1].
 FLAGS = ("nn_enabled", "hedging_enabled")

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError
+from nacgen.limits import DESIGN as DESIGN_LIMITS
 
 #: The precisions of the generated C (``[codegen] precision``); the first is the default.
 PRECISIONS = ("double", "float")
@@ -30,17 +31,9 @@ HEDGES = ("full", "magnitude")
 
 Poles = tuple[complex, ...]
 
-#: Resource limits: sizes beyond them are refused before anything is built.
-LIMITS = {
-    "sample_time_min": 1e-5,  # s
-    "sample_time_max": 10.0,  # s
-    "plant_substeps": 1000,
-    "n1": 100,
-    "n2": 500,
-    "weights": 20_000,  # entries of V and W together
-    "delay_line": 10_000,  # samples held in the network's delay lines
-    "newton_iterations": 50,
-}
+#: Resource limits: sizes beyond them are refused before anything is built
+#: (:data:`nacgen.limits.DESIGN`).
+LIMITS = DESIGN_LIMITS
 #: The keywords of C99 (no design name may be one: it prefixes C symbols).
 C_KEYWORDS = frozenset({
     "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",

@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from nacgen import limits
 from nacgen.errors import NacgenError
 from nacgen.margins.criterion import Criterion, Reference, Verdict, judge, reference
 from nacgen.margins.loop import LinearMargins, linear_margins, run_delay
@@ -77,6 +78,8 @@ def scan_then_bisect(grid: Sequence[float], resolution: float, relative: bool = 
                 while (max(good, bad) / min(good, bad) - 1 if relative
                        else abs(bad - good)) > resolution:
                     mid = math.sqrt(good * bad) if relative else 0.5 * (good + bad)
+                    if mid in (good, bad):  # as fine as doubles go
+                        break
                     (ok_mid,) = yield [mid]
                     good, bad = (mid, bad) if ok_mid else (good, mid)
                 return good, bad
@@ -290,6 +293,27 @@ class MarginResult:
     wall_s: float
 
 
+def delay_resolution(resolution: float | None, sample_time: float) -> float:
+    """The delay resolution to bisect to: ``resolution``, by default a tenth of the sample
+    time.
+
+    Raises
+    ------
+    NacgenError
+        Not a finite number of at least :data:`nacgen.limits.MIN_RESOLUTION_SHARE` times
+        the sample time (a finer bisection only repeats the same runs: it would not end).
+    """
+    if resolution is None:
+        return DELAY_RESOLUTION_SHARE * sample_time
+    finest = limits.MIN_RESOLUTION_SHARE * sample_time
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, float)) \
+            or not (math.isfinite(resolution) and resolution >= finest):
+        raise NacgenError(f"--resolution {resolution!r}: give at least {finest:g} s "
+                          f"({limits.MIN_RESOLUTION_SHARE:g} of the sample time {sample_time:g} "
+                          "s; finer only repeats the same runs)")
+    return float(resolution)
+
+
 def margins(prepared, scenario: str = PROBE, nn: bool = True, factor: float = 3.0,
             hold: float = HOLD, resolution: float | None = None, runner=None,
             criterion: Criterion | None = None) -> MarginResult:
@@ -317,10 +341,10 @@ def margins(prepared, scenario: str = PROBE, nn: bool = True, factor: float = 3.
 
     start = time.perf_counter()
     ts = prepared.spec.sample_time
+    resolution = delay_resolution(resolution, ts)
     chosen = probe_scenario(prepared, nn) if scenario == PROBE else \
         prepared.scenario(scenario, nn=nn)
     criterion = criterion or Criterion(factor=factor)
-    resolution = resolution or DELAY_RESOLUTION_SHARE * ts
     runs = MarginRuns(prepared, chosen, hold, criterion, runner or pipeline.c_runner(prepared))
     longest = runs.longest_extra_delay
     delays = np.append(ts * np.arange(int(math.ceil(longest / ts - 1e-9))), longest)

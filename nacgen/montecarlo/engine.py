@@ -27,9 +27,16 @@ from nacgen.montecarlo.errors import CampaignError
 from nacgen.montecarlo.figures import render
 from nacgen.montecarlo.model import CampaignModel
 from nacgen.montecarlo.progress import ProgressBar
-from nacgen.montecarlo.spec import CHUNK_SIZE, CampaignSpec, TaskSpec, file_sha256
+from nacgen.montecarlo.spec import (
+    CHUNK_SIZE,
+    CampaignSpec,
+    TaskSpec,
+    check_sizes,
+    file_sha256,
+)
 from nacgen.montecarlo.store import (
     check_folder,
+    csv_text,
     merge,
     read_manifest,
     write_chunk,
@@ -73,7 +80,9 @@ def task_spec(prepared) -> TaskSpec:
 
 def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE
                   ) -> CampaignSpec:
-    """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design."""
+    """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design; its sizes are
+    checked before the library is built (:func:`~nacgen.montecarlo.spec.check_sizes`)."""
+    check_sizes(n_runs, seed, chunk_size, CampaignModel(prepared).steps)
     return CampaignSpec(task_spec(prepared), n_runs, seed, chunk_size)
 
 

@@ -120,6 +120,11 @@ class CampaignModel:
         """The sampled columns, in draw order."""
         return self.spec.columns
 
+    @property
+    def steps(self) -> int:
+        """Controller samples of every run (the base scenario's duration)."""
+        return int(round(self.base.duration / self.prepared.spec.sample_time))
+
     def digest(self) -> str:
         """SHA-256 of what decides the sampled runs: the base scenario and the uncertainty.
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from nacgen import limits
 from nacgen.montecarlo.errors import CampaignError
 
 #: Runs per chunk by default: one C call each (about 75 MB of histories at 2000 steps).
@@ -101,6 +102,34 @@ class ChunkSpec:
         return range(self.start, self.start + self.count)
 
 
+def check_sizes(n_runs: int, seed: int, chunk_size: int, run_steps: int | None = None) -> None:
+    """The sizes of a campaign, before anything is built (:mod:`nacgen.limits`).
+
+    Raises
+    ------
+    CampaignError
+        ``n_runs`` or ``chunk_size`` not an integer in range, ``seed`` not an integer
+        >= 0, too many chunks, or (given the samples a run) too many samples a chunk.
+    """
+    for value, option, high in ((n_runs, "--runs", limits.MAX_RUNS),
+                                (chunk_size, "--chunk-size", limits.MAX_CHUNK_SIZE)):
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= high:
+            raise CampaignError(f"{option} must be an integer in 1..{high:,}, got {value!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise CampaignError(f"--seed must be an integer >= 0, got {seed!r}")
+    chunks = -(-n_runs // chunk_size)
+    if chunks > limits.MAX_CHUNKS:
+        raise CampaignError(f"--runs {n_runs} in chunks of {chunk_size} are {chunks:,} chunks, "
+                            f"above {limits.MAX_CHUNKS:,}: use --chunk-size "
+                            f"{-(-n_runs // limits.MAX_CHUNKS)} or more")
+    size = min(chunk_size, n_runs)
+    if run_steps is not None and size * run_steps > limits.MAX_CHUNK_SAMPLES:
+        raise CampaignError(f"--chunk-size {chunk_size}: {size} runs of {run_steps} samples "
+                            f"are more than {limits.MAX_CHUNK_SAMPLES:,} samples a chunk (held "
+                            f"in memory): use --chunk-size "
+                            f"{max(1, limits.MAX_CHUNK_SAMPLES // run_steps)} or less")
+
+
 @dataclass(frozen=True)
 class CampaignSpec:
     """A campaign: its task, N runs, the seed S and the chunk size.
@@ -115,12 +144,7 @@ class CampaignSpec:
     chunk_size: int = CHUNK_SIZE
 
     def __post_init__(self) -> None:
-        for what in ("n_runs", "chunk_size"):
-            value = getattr(self, what)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise CampaignError(f"{what} must be an integer >= 1, got {value!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise CampaignError(f"seed must be an integer >= 0, got {self.seed!r}")
+        check_sizes(self.n_runs, self.seed, self.chunk_size)
 
     @property
     def n_chunks(self) -> int:
@@ -143,4 +167,9 @@ class CampaignSpec:
 
     def campaign_id(self) -> str:
         """A short hash of :meth:`identity`, stamped into every chunk file."""
-        return sha256_text(canonical_json(self.identity()))[:16]
+        return campaign_id(self.identity())
+
+
+def campaign_id(identity: dict[str, Any]) -> str:
+    """The campaign id of an identity (seed, N, chunk size, task digest): a short hash."""
+    return sha256_text(canonical_json(identity))[:16]

@@ -46,6 +46,9 @@ def as_input(name: str, value, shape: tuple[int, ...], contiguous: bool = True) 
     else:
         try:
             arr = np.asarray(value, dtype=np.float64)
+        except OverflowError:
+            raise NacgenError(f"{name}: a number beyond the range of a double (about "
+                              "1.8e308)") from None
         except (TypeError, ValueError):
             raise NacgenError(f"{name}: expected numbers of shape {_shape_text(shape)}, "
                               f"got {type(value).__name__}") from None
@@ -100,7 +103,11 @@ def as_scalar(name: str, value) -> float:
         value = value.item()
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise NacgenError(f"{name}: expected a number, got {type(value).__name__}")
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # an int of more than 308 digits
+        raise NacgenError(f"{name}: {str(value)[:12]}... is beyond the range of a double "
+                          "(about 1.8e308)") from None
 
 
 def as_count(name: str, value, limit: int) -> int:

@@ -42,8 +42,18 @@ class SymbolicStep:
         self.function = function
 
     def step(self, state, y, ybar, y_c, params):
-        """One sample: ``(state_next, delta_c, diag)``."""
-        out = self.function.call([state, y, ybar, y_c, params])
+        """One sample: ``(state_next, delta_c, diag)``.
+
+        Raises
+        ------
+        NacgenError
+            An argument of another shape, or not a number a double can hold.
+        """
+        fn = self.function
+        state, ybar, params = (as_input(name, value, (fn.numel_in(i),), contiguous=False)
+                               for name, value, i in (("state", state, 0), ("ybar", ybar, 2),
+                                                      ("params", params, 4)))
+        out = fn.call([state, as_scalar("y", y), ybar, as_scalar("y_c", y_c), params])
         diag = np.array(out[2]).ravel()
         state_next = (np.array(state, dtype=float).ravel().copy() if holds(diag[STATUS_INDEX])
                       else np.array(out[0]).ravel())

@@ -19,14 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
+from nacgen import limits
 from nacgen.codegen.interface import NORMS, RUN_SETTINGS_FIELDS, driver_error_message
 from nacgen.errors import BuildError, NacgenError
 from nacgen.native.arrays import as_count, as_input, as_output, as_rows, as_scalar
 from nacgen.native.loader import REAL_CTYPES, CompiledFunction
 
 _ll = ctypes.c_longlong
-#: Largest count of runs, steps or controllers in one call.
-MAX_COUNT = 2 ** 40
 
 
 def _settings_fields(precision: str) -> list[tuple[str, type]]:
@@ -168,9 +167,17 @@ class CompiledDrivers:
         BuildError
             The driver returns an error (its meaning in the message).
         """
+        shape = np.shape(y_c) if y_c is not None else ()
+        if len(shape) == 2:  # the sizes first: the histories are allocated from them
+            runs, steps = (as_count("runs", shape[0], limits.MAX_CALL_SAMPLES),
+                           as_count("steps", shape[1], limits.MAX_RUN_STEPS))
+            if runs * steps > limits.MAX_CALL_SAMPLES:
+                raise NacgenError(f"y_c: {runs} runs of {steps} steps are more than "
+                                  f"{limits.MAX_CALL_SAMPLES:,} samples a call of the closed "
+                                  "loop (their histories are held in memory): fewer a call")
         y_c = as_rows("y_c", y_c)
-        n_runs, n_steps = (as_count("runs", y_c.shape[0], MAX_COUNT),
-                           as_count("steps", y_c.shape[1], MAX_COUNT))
+        n_runs, n_steps = (as_count("runs", y_c.shape[0], limits.MAX_CALL_SAMPLES),
+                           as_count("steps", y_c.shape[1], limits.MAX_RUN_STEPS))
         plant_x0 = as_input("plant_x0", plant_x0, (n_runs, self.n_plant))
         plant_params = as_input("plant_params", plant_params, (n_runs, self.n_plant_params))
         if self.n_plant_params == 0:
@@ -194,16 +201,22 @@ class CompiledDrivers:
         return SimResult(*(a.astype(np.float64, copy=False) for a in outputs))
 
     def step_loop(self, n_steps: int, state, y: float, ybar, y_c: float, params):
-        """``n_steps`` controller steps in C with fixed inputs; the final state and delta_c."""
-        n_steps = as_count("n_steps", n_steps, MAX_COUNT)
+        """``n_steps`` controller steps in C with fixed inputs; the final state and delta_c.
+
+        At most :data:`nacgen.limits.MAX_LOOP_STEPS`, run in C calls of
+        :data:`~nacgen.limits.LOOP_CHUNK` steps, so that a Ctrl-C stops it.
+        """
+        n_steps = as_count("n_steps", n_steps, limits.MAX_LOOP_STEPS)
         state = np.array(as_input("state", state, (self.nx,)), dtype=self.dtype)
         ybar = as_input("ybar", ybar, (self.n_ybar,))
         ybar = self._real(ybar if self.n_ybar else np.zeros(1))
         params = self._real(as_input("params", params, (self.np_,)))
+        y, y_c = as_scalar("y", y), as_scalar("y_c", y_c)
         delta = self._zeros(1)
-        self._check(self._loop(n_steps, self._ptr(state), as_scalar("y", y), self._ptr(ybar),
-                               as_scalar("y_c", y_c), self._ptr(params), self._ptr(delta)),
-                    "step loop")
+        for start in range(0, n_steps, limits.LOOP_CHUNK):
+            count = min(limits.LOOP_CHUNK, n_steps - start)
+            self._check(self._loop(count, self._ptr(state), y, self._ptr(ybar), y_c,
+                                   self._ptr(params), self._ptr(delta)), "step loop")
         return state.astype(np.float64, copy=False), float(delta[0])
 
     def step_batch(self, state, y, ybar, y_c, params, out=None):
@@ -214,7 +227,7 @@ class CompiledDrivers:
         allocating about 1.3 kB per controller and call); they are returned.
         """
         state = as_rows("state", state, self.nx)
-        n = as_count("controllers", state.shape[0], MAX_COUNT)
+        n = as_count("controllers", state.shape[0], limits.MAX_BATCH)
         y, y_c = as_input("y", y, (n,)), as_input("y_c", y_c, (n,))
         ybar = as_input("ybar", ybar, (n, self.n_ybar))
         ybar = ybar if self.n_ybar else np.zeros((n, 1))

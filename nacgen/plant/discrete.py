@@ -20,11 +20,12 @@ import math
 
 import casadi as ca
 
+from nacgen import limits
 from nacgen.errors import NacgenError
 from nacgen.plant.model import Plant
 
 #: Largest input delay the C closed-loop driver holds, in RK4 substeps.
-MAX_DELAY_SUBSTEPS = 1024
+MAX_DELAY_SUBSTEPS = limits.MAX_DELAY_SUBSTEPS
 #: Parameters of the unmodelled actuator: bandwidth omega (rad/s), damping zeta.
 ACTUATOR_PARAMETERS = ("bandwidth", "damping")
 

@@ -7,10 +7,12 @@ setup, so they simulate the same run.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from nacgen import limits
 from nacgen.compat import scale_string
 from nacgen.controller.step import ControllerStep
 from nacgen.design.spec import DesignSpec
@@ -20,7 +22,7 @@ from nacgen.plant.model import LEGACY_OUTPUT, Plant
 from nacgen.simulation.scenarios import Scale, Scenario
 
 #: Longest run, in controller samples (its histories are held in memory).
-MAX_RUN_STEPS = 2_000_000
+MAX_RUN_STEPS = limits.MAX_RUN_STEPS
 
 
 @dataclass(frozen=True)
@@ -172,10 +174,18 @@ def run_setup(spec: DesignSpec, plant: Plant, step: ControllerStep, scenario: Sc
               ) -> RunSetup:
     """The :class:`RunSetup` of ``scenario`` for this design."""
     ts, subs = spec.sample_time, spec.plant_substeps
-    n = int(round(scenario.duration / ts))
-    if not 1 <= n <= MAX_RUN_STEPS:
-        raise NacgenError(f"scenario {scenario.name!r}: {scenario.duration:g} s is {n} samples "
-                          f"of {ts:g} s; a run holds 1..{MAX_RUN_STEPS}: shorten it")
+    try:
+        samples = float(scenario.duration) / ts
+    except (OverflowError, TypeError, ValueError):  # a huge int of the Python API, or no number
+        samples = math.nan
+    if not (math.isfinite(samples) and 1 <= round(samples) <= MAX_RUN_STEPS):
+        advice = ("give a finite duration" if not math.isfinite(samples) else
+                  "lengthen it" if round(samples) < 1 else "shorten it")
+        count = f"{round(samples)}" if math.isfinite(samples) else "no number of"
+        duration = f"{samples * ts:g}" if not math.isnan(samples) else repr(scenario.duration)
+        raise NacgenError(f"scenario {scenario.name!r}: {duration[:40]} s is {count} samples of "
+                          f"{ts:g} s; a run holds 1..{MAX_RUN_STEPS}: {advice}")
+    n = int(round(samples))
     delay = plant.input_delay if scenario.input_delay is None else scenario.input_delay
     whole, fraction = split_delay(delay, ts, subs, f"scenario {scenario.name!r}: input delay")
     limits = scenario.actuator or (spec.actuator.magnitude_limit, spec.actuator.rate_limit)
