@@ -7,7 +7,6 @@
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
 import time
 import uuid
@@ -16,21 +15,20 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, TextIO
 
+from nacgen.montecarlo.connect import (
+    TLSFiles,
+    check_workers,
+    connect,
+    local_cluster,
+    one_line,
+    scheduler_address,
+    usable_cores,
+)
 from nacgen.montecarlo.errors import CampaignError
 from nacgen.montecarlo.spec import ChunkSpec, TaskSpec, sha256_text
 from nacgen.montecarlo.task import ChunkResult, evaluate_chunk, get_task
 
-
-def usable_cores() -> int:
-    """CPUs this process may run on: ``len(os.sched_getaffinity(0))`` (else ``cpu_count``)."""
-    if hasattr(os, "sched_getaffinity"):
-        return len(os.sched_getaffinity(0))
-    return os.cpu_count() or 1
-
-
-def _one_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+__all__ = ["ClusterOptions", "DaskExecutor", "InlineExecutor", "open_executor", "usable_cores"]
 
 
 @dataclass(frozen=True)
@@ -40,11 +38,13 @@ class ClusterOptions:
     Attributes
     ----------
     workers : int or None
-        Worker processes of the local cluster (one thread each); default one per
-        usable core. Not for ``scheduler``.
+        Worker processes of the local cluster (one thread each), at most one per
+        usable core (the default). Not for ``scheduler``.
     scheduler : str or None
-        ``tcp://host:port`` of a running Dask scheduler (its workers are used; it
-        is left running).
+        ``tcp://host:port`` or ``tls://host:port`` of a running Dask scheduler (its
+        workers are used; it is left running).
+    tls : TLSFiles or None
+        The certificate options of a ``tls://`` scheduler.
     ship : {"path", "upload"}
         ``path``: workers read the task files at the client's paths (a shared file
         system); ``upload``: the files go to each worker through Dask's
@@ -68,19 +68,20 @@ class ClusterOptions:
     retries: int = 2
     dashboard: bool = False
     local_directory: str | None = None
+    tls: TLSFiles | None = None
 
     def __post_init__(self) -> None:
         if self.ship not in ("path", "upload"):
             raise CampaignError(f"ship must be 'path' or 'upload', got {self.ship!r}")
-        if self.workers is not None and self.workers < 1:
-            raise CampaignError(f"workers must be >= 1, got {self.workers}")
         if self.scheduler is not None:
-            if "://" not in self.scheduler:
-                raise CampaignError(f"--scheduler takes tcp://host:port, got "
-                                    f"{self.scheduler!r}")
+            scheduler_address(self.scheduler, self.tls)
             if self.workers is not None:
                 raise CampaignError("--workers sizes the local cluster; with --scheduler the "
                                     "cluster's own workers run the chunks")
+        elif self.tls is not None:
+            raise CampaignError("--tls-ca-file, --tls-cert and --tls-key are for a tls:// "
+                                "--scheduler (the local cluster makes its own credentials)")
+        check_workers(self.workers, self.scheduler)
 
 
 @dataclass
@@ -114,30 +115,17 @@ class DaskExecutor:
     """
 
     def __init__(self, options: ClusterOptions, stream: TextIO):
-        import dask
-        from distributed import Client, LocalCluster
-
         from nacgen.montecarlo.worker import THREAD_ENV
 
         self.options, self.plugins, self.cluster = options, [], None
         self.timing = {"cluster_start_s": 0.0, "load_s": 0.0, "close_s": 0.0}
         t0 = time.perf_counter()
-        try:
-            if options.scheduler is None:
-                # The nannies hand this configuration to the workers they spawn: no
-                # statistical profiler (it samples every thread's stack every 10 ms).
-                with dask.config.set({"distributed.worker.profile.enabled": False}):
-                    self.cluster = LocalCluster(
-                        n_workers=options.workers or usable_cores(), threads_per_worker=1,
-                        processes=True, dashboard_address=":0" if options.dashboard else None,
-                        env=dict(THREAD_ENV), local_directory=options.local_directory)
-                self.client = Client(self.cluster, set_as_default=False)
-            else:
-                self.client = Client(options.scheduler, set_as_default=False, timeout="10s")
-        except (OSError, TimeoutError) as exc:
-            self.close()
-            where = options.scheduler or "a local cluster"
-            raise CampaignError(f"cannot start or reach {where}: {_one_line(exc)}") from None
+        if options.scheduler is None:
+            self.cluster, self.client = local_cluster(
+                options.workers or usable_cores(), THREAD_ENV, dashboard=options.dashboard,
+                local_directory=options.local_directory)
+        else:
+            self.client = connect(options.scheduler, options.tls)
         self.timing["cluster_start_s"] = time.perf_counter() - t0
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.address = self.client.scheduler.address
@@ -156,7 +144,7 @@ class DaskExecutor:
         try:
             self.client.register_plugin(plugin, name=name)
         except Exception as exc:  # noqa: BLE001 - a worker's failure, as one line
-            raise CampaignError(f"workers could not load the campaign: {_one_line(exc)}"
+            raise CampaignError(f"workers could not load the campaign: {one_line(exc)}"
                                 ) from None
 
     def prepare(self, task: TaskSpec) -> None:
@@ -190,7 +178,7 @@ class DaskExecutor:
                 except CampaignError:
                     raise
                 except Exception as exc:  # noqa: BLE001 - KilledWorker, a task's error
-                    raise CampaignError(f"a chunk failed: {_one_line(exc)} (the chunks done "
+                    raise CampaignError(f"a chunk failed: {one_line(exc)} (the chunks done "
                                         "are kept: --resume goes on)") from None
         finally:
             self.client.cancel([f for f in futures if not f.done()])

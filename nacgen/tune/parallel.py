@@ -1,10 +1,12 @@
 """Where candidates are evaluated: in this process, or on a Dask cluster.
 
-A local cluster is one single-threaded worker process per requested worker (the numeric
-libraries' thread pools set to 1, as for ``nacgen montecarlo``); ``scheduler`` uses the
-workers of a running cluster. A worker loads each candidate's library itself, by its
-content-addressed path, through the importable :func:`nacgen.tune.evaluate.evaluate`
-(ctypes handles do not pickle). Results come back in the order the candidates were given.
+A local cluster is one single-threaded worker process per requested worker (at most one
+per usable core; the numeric libraries' thread pools set to 1; TLS with temporary
+credentials, as for ``nacgen montecarlo``: :mod:`nacgen.montecarlo.connect`);
+``scheduler`` uses the workers of a running cluster. A worker loads each candidate's
+library itself, by its content-addressed path, through the importable
+:func:`nacgen.tune.evaluate.evaluate` (ctypes handles do not pickle). Results come back
+in the order the candidates were given.
 """
 
 from __future__ import annotations
@@ -17,10 +19,6 @@ from nacgen.errors import NacgenError
 from nacgen.tune.evaluate import Candidate, evaluate
 from nacgen.tune.objective import Evaluation
 
-#: Thread pools of the numerical libraries in each worker process.
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
-              "NUMEXPR_NUM_THREADS": "1", "VECLIB_MAXIMUM_THREADS": "1"}
-
 Evaluator = Callable[[Sequence[Candidate]], list[Evaluation]]
 
 
@@ -29,35 +27,51 @@ def inline(candidates: Sequence[Candidate]) -> list[Evaluation]:
     return [evaluate(c) for c in candidates]
 
 
-@contextlib.contextmanager
-def evaluator(workers: int = 1, scheduler: str | None = None) -> Iterator[Evaluator]:
-    """An evaluator of candidate lists: inline for one local worker, else Dask.
+def check(workers: int = 1, scheduler: str | None = None, tls=None) -> None:
+    """The options of :func:`evaluator`, before any work: workers 1..the usable cores
+    (any number with a scheduler), a scheduler address nacgen can use.
 
     Raises
     ------
     NacgenError
-        ``workers`` below 1, or the scheduler cannot be reached.
+        One line naming the option.
     """
-    if workers < 1:
-        raise NacgenError(f"--workers must be >= 1, got {workers}")
+    from nacgen.montecarlo.connect import check_workers, scheduler_address
+
+    if scheduler is not None:
+        scheduler_address(scheduler, tls)
+    elif tls is not None:
+        raise NacgenError("--tls-ca-file, --tls-cert and --tls-key are for a tls:// --scheduler")
+    check_workers(workers, scheduler)
+
+
+@contextlib.contextmanager
+def evaluator(workers: int = 1, scheduler: str | None = None, tls=None
+              ) -> Iterator[Evaluator]:
+    """An evaluator of candidate lists: inline for one local worker, else Dask (a private
+    TLS cluster, or the scheduler at ``scheduler`` with the certificates ``tls``).
+
+    Raises
+    ------
+    NacgenError
+        Bad options (:func:`check`), or the scheduler cannot be reached.
+    """
+    check(workers, scheduler, tls)
     if scheduler is None and workers == 1:
         yield inline
         return
-    from distributed import Client, LocalCluster
+    from nacgen.montecarlo.connect import connect, local_cluster
+    from nacgen.montecarlo.worker import THREAD_ENV
 
     env = {**THREAD_ENV, **({"NACGEN_BUILD_DIR": os.environ["NACGEN_BUILD_DIR"]}
                             if "NACGEN_BUILD_DIR" in os.environ else {})}
     with contextlib.ExitStack() as stack:
         if scheduler is None:
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True,
-                dashboard_address=":0", env=env, silence_logs=40))
-            client = stack.enter_context(Client(cluster))
+            cluster, client = local_cluster(workers, env, silence_logs=40)
+            stack.callback(cluster.close)
         else:
-            try:
-                client = stack.enter_context(Client(scheduler, timeout="10s"))
-            except (OSError, TimeoutError) as exc:
-                raise NacgenError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            client = connect(scheduler, tls)
+        stack.callback(client.close)
 
         def run(candidates: Sequence[Candidate]) -> list[Evaluation]:
             futures = client.map(evaluate, list(candidates), pure=False)
