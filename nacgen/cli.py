@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -12,8 +13,8 @@ import warnings
 from pathlib import Path
 
 from nacgen import pipeline
-from nacgen.codegen.generate import RECORD_FILE
-from nacgen.design.spec import PRECISIONS
+from nacgen.codegen.generate import RECORD_FILE, file_names
+from nacgen.design.spec import PRECISIONS, load_design
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
@@ -21,12 +22,28 @@ from nacgen.errors import (
     NacgenWarning,
 )
 from nacgen.fileio import json_text, write_folder
+from nacgen.montecarlo.connect import tls_files
 from nacgen.montecarlo.spec import CHUNK_SIZE
+from nacgen.outputs import (
+    DEMO,
+    GENERATED,
+    MARGINS,
+    SIMULATION,
+    TARGET,
+    VALIDATION,
+    claim_file,
+    claim_folder,
+    claim_into,
+    write_into,
+    written_png,
+)
 from nacgen.simulation.plot import plot_runs, render_runs
 from nacgen.target.mcu import MCUS
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
+#: The figure ``nacgen demo`` writes into its folder.
+DEMO_FIGURE = "nominal.png"
 
 
 def _design(args) -> pipeline.PreparedDesign:
@@ -75,8 +92,12 @@ def default_design(folder: Path | None = None) -> Path:
 
 
 def cmd_generate(args) -> int:
-    design = pipeline.prepare(args.design)
-    out = pipeline.generate(design, _generated(args, design), args.precision)
+    spec = load_design(args.design)  # the file alone: the target is checked before any work
+    folder = Path(args.generated) if args.generated else \
+        pipeline.default_generated_dir(Path(args.design), spec.name)
+    with claim_folder(folder, GENERATED, args.force, set(file_names(spec.name))):
+        design = pipeline.prepare(args.design)
+        out = pipeline.generate(design, folder, args.precision, force=args.force)
     print(f"wrote {out}")
     mapping = design.input_map
     if mapping is not None:
@@ -134,6 +155,15 @@ def _simulate_case(args, design):
 
 def cmd_simulate(args) -> int:
     out = _simulate_out(args)
+    with contextlib.ExitStack() as claims:  # the outputs, before any work
+        if out is not None:
+            claims.enter_context(claim_folder(out, SIMULATION, args.force))
+        if args.plot:
+            claims.enter_context(claim_file(args.plot, args.force, written_png, "--plot"))
+        return _simulate(args, out)
+
+
+def _simulate(args, out: Path | None) -> int:
     design = _design(args)
     if args.case is not None:
         scenario, history, summary = _simulate_case(args, design)
@@ -150,7 +180,7 @@ def cmd_simulate(args) -> int:
     if out is not None:
         write_folder(out, {f"{scenario.name}.png": render_runs(
             {args.backend: history}, design.output, design.plant.input_signal, title),
-            "summary.json": json_text(summary, indent=1) + "\n"})
+            "summary.json": json_text(summary, indent=1) + "\n"}, SIMULATION, args.force)
     if args.json:
         print(json_text(summary))
     else:
@@ -181,6 +211,11 @@ def cmd_montecarlo(args) -> int:
 
 
 def cmd_demo(args) -> int:
+    with claim_into(args.out, DEMO, {DEMO_FIGURE}, args.force):
+        return _demo(args)
+
+
+def _demo(args) -> int:
     design = pipeline.prepare(args.design or default_design())
     print(f"generated {pipeline.generate(design)}")
     controller = pipeline.backend(design, "compiled")
@@ -192,18 +227,19 @@ def cmd_demo(args) -> int:
         runs["NN on" if nn else "NN off"] = history
         rows.append(summary)
     print(_table(rows) + f"\n(errors in {design.output.unit or 'the output unit'})")
-    figure = plot_runs(runs, Path(args.out) / "nominal.png", design.output,
-                       design.plant.input_signal, title=f"{design.spec.name}: nominal")
-    print(f"figure: {figure}")
+    figure = render_runs(runs, design.output, design.plant.input_signal,
+                         title=f"{design.spec.name}: nominal")
+    print(f"figure: {write_into(args.out, {DEMO_FIGURE: figure}, DEMO, args.force)[0]}")
     return 0
 
 
 def cmd_validate(args) -> int:
     from nacgen.validation import markdown, unexpected_failures, validate
 
-    design = _design(args)
-    rows = validate(design, args.out, duration=args.duration,
-                    generated=_generated(args, design))
+    with claim_folder(args.out, VALIDATION, args.force):  # before any work
+        design = _design(args)
+        rows = validate(design, args.out, duration=args.duration,
+                        generated=_generated(args, design), force=args.force)
     print(markdown(rows, design.output.unit), end="")
     figures = len({r["scenario"] for r in rows}) + 1
     print(f"wrote {args.out}/: {figures} figures, summary.json, summary.md")
@@ -227,10 +263,11 @@ def cmd_bench(args) -> int:
 def cmd_target(args) -> int:
     from nacgen.target import report as target
 
-    design = _design(args)
-    result, files = target.target_report(design, args.mcu, args.precision, args.scenario,
-                                         exact=args.exact)
-    out = target.write(args.out, files)
+    with claim_folder(args.out, TARGET, args.force):  # before the cross builds
+        design = _design(args)
+        result, files = target.target_report(design, args.mcu, args.precision, args.scenario,
+                                             exact=args.exact)
+        out = target.write(args.out, files, args.force)
     print(json_text(result, indent=1) if args.json else
           target.summary(result) + f"\nwrote {out}/ (report.json, images, maps)")
     failed = target.failures(result)
@@ -247,7 +284,9 @@ def cmd_tune(args) -> int:
               file=sys.stderr, flush=True)
 
     report = tune(args.design, args.budget, workers=args.workers, scheduler=args.scheduler,
-                  out=args.out, seed=args.seed, progress=None if args.json else progress)
+                  out=args.out, seed=args.seed, progress=None if args.json else progress,
+                  tls=tls_files(args.tls_ca_file, args.tls_cert, args.tls_key),
+                  force=args.force)
     if args.json:
         print(json_text(report.as_dict(), indent=1))
     else:
@@ -259,15 +298,21 @@ def cmd_tune(args) -> int:
 
 def cmd_margin(args) -> int:
     from nacgen.margins import margins, report
+    from nacgen.margins.search import delay_resolution
 
-    design = _design(args)
-    drivers = pipeline.drivers(design, _generated(args, design), args.precision)
-    result = margins(design, scenario=args.scenario, nn=not args.no_nn, factor=args.factor,
-                     hold=args.hold, resolution=args.resolution,
-                     runner=pipeline.c_runner(design, drivers))
-    unit = design.output.unit
-    summary = report.summary(result, design.output.shown)
-    summary["figure"] = str(report.write_figure(result, args.out, design.output.shown, unit))
+    spec = load_design(args.design)  # the file alone: checks before any work
+    delay_resolution(args.resolution, spec.sample_time)
+    name = report.figure_name_of(spec.name, args.scenario, not args.no_nn)
+    with claim_into(args.out, MARGINS, {name}, args.force):
+        design = _design(args)
+        drivers = pipeline.drivers(design, _generated(args, design), args.precision)
+        result = margins(design, scenario=args.scenario, nn=not args.no_nn, factor=args.factor,
+                         hold=args.hold, resolution=args.resolution,
+                         runner=pipeline.c_runner(design, drivers))
+        unit = design.output.unit
+        summary = report.summary(result, design.output.shown)
+        summary["figure"] = str(report.write_figure(result, args.out, design.output.shown,
+                                                    unit, args.force))
     print(json_text(summary) if args.json else report.text(summary, unit))
     return 0
 
@@ -356,6 +401,17 @@ def build_parser() -> argparse.ArgumentParser:
         flags = ("--generated", "--out") if out_alias else ("--generated",)
         p.add_argument(*flags, dest="generated", help=generated_help)
 
+    def with_force(p, what: str) -> None:
+        p.add_argument("--force", action="store_true",
+                       help=f"write even over {what} (refused otherwise, before any work)")
+
+    def with_tls(p) -> None:
+        for flag, what in (("--tls-ca-file", "the certificate authority of a tls:// "
+                                             "scheduler's cluster (PEM)"),
+                           ("--tls-cert", "this client's certificate for a tls:// scheduler"),
+                           ("--tls-key", "this client's private key (unless in --tls-cert)")):
+            p.add_argument(flag, metavar="FILE", help=what)
+
     def with_precision(p, what: str) -> None:
         p.add_argument("--precision", choices=PRECISIONS,
                        help=f"{what} (default: the design file's [codegen] precision, "
@@ -364,6 +420,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_design("generate", "regenerate the C code, Function and design record")
     with_generated(p, out_alias=True)
     with_precision(p, "scalar type of the generated C")
+    with_force(p, "a target that is not a generated folder nacgen wrote")
     p.set_defaults(func=cmd_generate)
 
     p = with_design("check", "fail when the generated files differ from a fresh generation")
@@ -389,6 +446,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", metavar="DIR:INDEX",
                    help="replay run INDEX of the Monte Carlo campaign in DIR exactly (in the "
                         "generated C loop, as the campaign ran it)")
+    with_force(p, "an --out that is not a simulation folder nacgen wrote, a --plot file "
+                  "that is not a figure nacgen wrote")
     p.set_defaults(func=cmd_simulate)
 
     p = with_design("montecarlo", "run a Monte Carlo campaign over the design's [uncertainty]")
@@ -397,9 +456,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=natural, help="seed S: run i draws from SeedSequence(S, "
                    "spawn_key=(i,)) (default 0; on --resume the campaign's)")
     p.add_argument("--workers", type=count, help="local worker processes, one thread each "
-                   "(default: one per usable core)")
+                   "(default and most: one per usable core)")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="tcp://host:port of a running Dask scheduler to use instead")
+                   help="tcp://host:port or tls://host:port (with --tls-*) of a running Dask "
+                        "scheduler to use instead")
     p.add_argument("--ship", choices=("path", "upload"), default="path",
                    help="how workers get the design and library: their paths (shared file "
                         "system, default) or Dask's upload")
@@ -413,6 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "process (debugging)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    with_tls(p)
+    with_force(p, "an --out holding files that are no campaign's (they are kept)")
     p.set_defaults(func=cmd_montecarlo)
 
     p = with_design("validate", "run the scenario library (NN on/off) and write figures")
@@ -424,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help=set_help)
     p.add_argument("--allow-unhealthy", action="store_true",
                    help="exit 0 even when a run expected healthy is not")
+    with_force(p, "an --out that is not a validation folder nacgen wrote")
     p.set_defaults(func=cmd_validate)
 
     p = with_design("bench", "time the step and the closed loop in every backend")
@@ -442,19 +505,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
                    help=set_help)
+    with_force(p, "an --out that is not a target folder nacgen wrote")
     p.set_defaults(func=cmd_target)
 
     p = with_design("tune", "search gains and structure (CMA-ES) for the design's worst case")
     p.add_argument("--budget", type=count, required=True,
                    help="evaluations (each: the whole library, NN on and off, in C)")
     p.add_argument("--workers", type=count, default=1,
-                   help="local worker processes (Dask; 1: in this process)")
-    p.add_argument("--scheduler", help="tcp://host:port of a running Dask scheduler")
+                   help="local worker processes (Dask; 1: in this process; at most the "
+                        "usable cores)")
+    p.add_argument("--scheduler", help="tcp://host:port or tls://host:port (with --tls-*) of "
+                                       "a running Dask scheduler")
     p.add_argument("--out", help="the tuned design file (default: DESIGN.tuned.toml beside "
                                  "the design file; the design file itself is never changed "
                                  "unless named here)")
     p.add_argument("--seed", type=int, default=1, help="seed of the search (default 1)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    with_tls(p)
+    with_force(p, "an --out file that exists")
     p.set_defaults(func=cmd_tune)
 
     p = with_design("margin", "time-delay and gain margins by search on the C closed loop")
@@ -477,6 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     with_precision(p, "precision of the generated C the runs use")
     p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
                    help=set_help)
+    with_force(p, "a figure in --out that nacgen did not write there")
     p.set_defaults(func=cmd_margin)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
@@ -488,6 +557,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = with_design("demo", "generate, build, run nominal with and without the NN",
                     optional=True)
     p.add_argument("--out", default="demo-out", help="folder for the figure")
+    with_force(p, "a nominal.png in --out that nacgen did not write there")
     p.set_defaults(func=cmd_demo)
     return parser
 

@@ -13,12 +13,19 @@ Temporary and old entries are named ``.nacgen-tmp-<pid>-<name>`` and
 ``.nacgen-old-<pid>-<name>``; the next write to the same target removes those
 whose process is gone (the litter of an interrupted run).
 
-A folder written here holds a manifest, :data:`MANIFEST` (the file names and
-their SHA-256). An existing target is replaced only when it is a folder nacgen
-wrote (it has the manifest), is empty, or holds only files of the names about to
-be written (a folder of an older nacgen); anything else (a file, a folder with
-files of the user's) is refused before anything moves. Files get the mode the
-umask gives (``0o666 & ~umask``, folders ``0o777 & ~umask``).
+A folder written here holds a manifest, :data:`MANIFEST` (what kind of output it
+is, the file names and their SHA-256). An existing target is replaced only when it
+is a folder nacgen wrote for the same kind of output (generated code is never
+replaced by results, nor results by generated code) holding no file nacgen did not
+write there, is empty, or holds only files of the names about to be written (a
+folder of an older nacgen); anything else (a file, a folder with files of the
+user's) is refused before anything moves, unless the caller forces it. Files get the
+mode the umask gives (``0o666 & ~umask``, folders ``0o777 & ~umask``).
+
+One writer at a time: :func:`output_lock` holds an advisory lock (``flock``) on
+``.nacgen-lock-<name>`` beside a target for as long as a command works towards it;
+another nacgen process is refused with the holder's pid. The kernel drops the lock
+when its process dies, so a killed run never blocks the next one.
 """
 
 from __future__ import annotations
@@ -26,12 +33,13 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import fcntl
 import hashlib
 import json
 import math
 import os
 import shutil
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 
 from nacgen.errors import GenerationError
@@ -40,6 +48,9 @@ from nacgen.errors import GenerationError
 MANIFEST = ".nacgen-manifest.json"
 TMP_PREFIX = ".nacgen-tmp-"
 OLD_PREFIX = ".nacgen-old-"
+LOCK_PREFIX = ".nacgen-lock-"
+#: The kind of a folder nacgen's first versions wrote without one, by a file it holds.
+LEGACY_KINDS = {"design_record.json": "generated"}
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
@@ -128,6 +139,37 @@ def clean_litter(target: Path) -> None:
                 _remove(path)
 
 
+def sweep(folder: Path) -> None:
+    """Remove every ``.nacgen-tmp-<pid>-...`` entry of ``folder`` whose process is gone and
+    that this user owns (what a killed run left: scratch folders, half-built libraries)."""
+    try:
+        entries = os.listdir(folder)
+    except OSError:
+        return
+    for entry in entries:
+        pid = entry[len(TMP_PREFIX):].partition("-")[0] if entry.startswith(TMP_PREFIX) else ""
+        if not pid.isdigit() or _pid_alive(int(pid)):
+            continue
+        path = folder / entry
+        with contextlib.suppress(OSError):
+            if path.lstat().st_uid == os.geteuid():
+                _remove(path)
+
+
+@contextlib.contextmanager
+def scratch(purpose: str, root: str | Path | None = None) -> Iterator[Path]:
+    """A private temporary folder ``.nacgen-tmp-<pid>-<purpose>-...`` in ``root`` (default
+    the system's temporary folder), removed on exit; one a killed run left is removed by
+    the next run's :func:`sweep`."""
+    import tempfile
+
+    root = Path(root or tempfile.gettempdir())
+    sweep(root)
+    with tempfile.TemporaryDirectory(prefix=f"{TMP_PREFIX}{os.getpid()}-{purpose}-",
+                                     dir=root) as tmp:
+        yield Path(tmp)
+
+
 def _fsync_dir(folder: Path) -> None:
     with contextlib.suppress(OSError):
         fd = os.open(folder, os.O_RDONLY)
@@ -181,6 +223,23 @@ def write_file(path: str | Path, data: bytes | str) -> Path:
     return path
 
 
+def remove_file(path: str | Path) -> None:
+    """Remove the file ``path`` if it is there.
+
+    Raises
+    ------
+    GenerationError
+        It cannot be removed.
+    """
+    path = Path(path)
+    try:
+        _step(f"remove {path.name}")
+        path.unlink(missing_ok=True)
+        _fsync_dir(path.parent)
+    except OSError as exc:
+        raise GenerationError(f"cannot remove {path} ({_describe(exc)})") from None
+
+
 def finite_or_none(obj):
     """``obj`` with every non-finite float replaced by None (strict JSON has no NaN)."""
     if isinstance(obj, float):
@@ -197,32 +256,149 @@ def json_text(obj, indent: int | None = None) -> str:
     return json.dumps(finite_or_none(obj), indent=indent, allow_nan=False)
 
 
-def manifest(files: Mapping[str, bytes]) -> bytes:
-    """The manifest of a folder of ``files``: their names and SHA-256."""
-    digests = {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())}
-    return (json.dumps({"written_by": "nacgen", "files": digests}, indent=1) + "\n").encode()
+def digests(files: Mapping[str, bytes]) -> dict[str, str]:
+    """``{name: SHA-256}`` of ``files``, sorted by name."""
+    return {name: hashlib.sha256(data).hexdigest() for name, data in sorted(files.items())}
 
 
-def replaceable(target: Path, names: set[str]) -> None:
+def manifest(files: Mapping[str, bytes], kind: str | None = None) -> bytes:
+    """The manifest of a folder of ``files`` (an output of ``kind``): names and SHA-256."""
+    record = {"written_by": "nacgen", **({"kind": kind} if kind else {}),
+              "files": digests(files)}
+    return (json.dumps(record, indent=1) + "\n").encode()
+
+
+def read_manifest(folder: Path) -> dict | None:
+    """The manifest of a folder nacgen wrote (None when it has none or it is unreadable)."""
+    try:
+        found = json.loads((folder / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(found, dict) or found.get("written_by") != "nacgen" \
+            or not isinstance(found.get("files", {}), dict):
+        return None
+    return found
+
+
+def folder_kind(found: dict) -> str | None:
+    """The kind of output a manifest describes (older manifests: by a file they list)."""
+    kind = found.get("kind")
+    if isinstance(kind, str):
+        return kind
+    return next((k for name, k in LEGACY_KINDS.items() if name in found.get("files", {})), None)
+
+
+def _kind_text(kind: str | None) -> str:
+    return f"a {kind} folder" if kind else "a folder"
+
+
+def replaceable(target: Path, names: set[str] | None, kind: str | None = None,
+                force: bool = False) -> None:
     """Refuse a target that nacgen must not replace (see the module docstring).
+
+    ``names``: the files about to be written (None: not known yet, then a folder
+    without a manifest must be empty); ``kind``: what the new folder is (None: any
+    folder nacgen wrote may be replaced); ``force``: replace whatever is there.
 
     Raises
     ------
     GenerationError
-        ``target`` exists and is not a folder, or holds files nacgen did not write.
+        ``target`` exists and is not a folder, is a nacgen folder of another kind,
+        or holds files nacgen did not write.
     """
-    if not target.exists() and not target.is_symlink():
+    if force or (not target.exists() and not target.is_symlink()):
         return
+    retry = "choose another output folder, remove it, or pass --force to replace it"
     if target.is_symlink() or not target.is_dir():
-        raise GenerationError(f"{target} exists and is not a folder: choose another output "
-                              f"folder or remove it")
-    entries = set(os.listdir(target))
-    if MANIFEST in entries:
+        raise GenerationError(f"{target} exists and is not a folder: {retry}")
+    entries = set(os.listdir(target)) - {MANIFEST}
+    found = read_manifest(target) if MANIFEST in os.listdir(target) else None
+    if found is not None:
+        there = folder_kind(found)
+        if kind is not None and there != kind and (there is not None or kind == "generated"):
+            raise GenerationError(f"{target} is {_kind_text(there)} nacgen wrote, not "
+                                  f"{_kind_text(kind)}: {retry}")
+        added = sorted(entries - set(found.get("files", {})))
+        if added:
+            raise GenerationError(f"{target} holds files nacgen did not write there (e.g. "
+                                  f"{added[0]!r}): {retry}")
         return
-    foreign = sorted(entries - names)
+    foreign = sorted(entries - (names or set()))
     if foreign:
         raise GenerationError(f"{target} holds files nacgen did not write (e.g. {foreign[0]!r}): "
-                              f"choose another output folder or remove it")
+                              f"{retry}")
+
+
+_held: dict[Path, list] = {}
+
+
+def lock_path(target: Path) -> Path:
+    """The lock file of ``target``: ``.nacgen-lock-<name>`` in its folder."""
+    return target.parent / f"{LOCK_PREFIX}{target.name}"
+
+
+def _holder(path: Path) -> str:
+    try:
+        pid = path.read_text(encoding="ascii").strip()
+    except (OSError, UnicodeDecodeError):
+        pid = ""
+    return f"process {pid}" if pid.isdigit() else "another process"
+
+
+@contextlib.contextmanager
+def output_lock(target: str | Path) -> Iterator[None]:
+    """Hold the lock of output ``target`` (re-entrant within this process).
+
+    Raises
+    ------
+    GenerationError
+        Another process holds it, or its folder cannot be written.
+    """
+    key = Path(os.path.abspath(target))
+    if key in _held:
+        _held[key][1] += 1
+        try:
+            yield
+        finally:
+            _held[key][1] -= 1
+        return
+    path = lock_path(key)
+    fd = _acquire(path, key)
+    _held[key] = [fd, 1]
+    try:
+        yield
+    finally:
+        del _held[key]
+        with contextlib.suppress(OSError):
+            os.unlink(path)  # while still holding it: a waiter re-checks the inode
+        os.close(fd)
+
+
+def _acquire(path: Path, target: Path) -> int:
+    """An open, locked descriptor of the lock file ``path`` (the file it names now)."""
+    while True:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~umask())
+        except OSError as exc:
+            raise GenerationError(f"cannot write {target} ({_describe(exc)})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise GenerationError(f"{target} is being written by {_holder(path)} (nacgen): "
+                                  "wait for it, or choose another output") from None
+        except OSError:  # a file system without locks: go on unlocked
+            return fd
+        try:
+            same = os.fstat(fd).st_ino == os.stat(path).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            return fd
+        os.close(fd)  # the holder removed it as we opened it: lock the new one
 
 
 def _exchange(a: Path, b: Path) -> bool:
@@ -263,32 +439,40 @@ def _swap_in(tmp: Path, target: Path) -> None:
     shutil.rmtree(old)
 
 
-def write_folder(target: str | Path, files: Mapping[str, bytes | str]) -> Path:
+def write_folder(target: str | Path, files: Mapping[str, bytes | str],
+                 kind: str | None = None, force: bool = False) -> Path:
     """Replace the folder ``target`` by one holding exactly ``files`` (name -> content).
 
-    Crash-safe: see the module docstring. The folder gets a :data:`MANIFEST`.
+    Crash-safe: see the module docstring. The folder gets a :data:`MANIFEST` naming
+    its ``kind`` (``"generated"``, ``"validation"``...); ``force`` replaces a target
+    :func:`replaceable` refuses.
 
     Raises
     ------
     GenerationError
-        ``target`` must not be replaced (:func:`replaceable`), or a file
-        operation fails; nothing is left half-written.
+        ``target`` must not be replaced (:func:`replaceable`), another process is
+        writing it, or a file operation fails; nothing is left half-written.
     """
     target = Path(target)
     data = {name: (c.encode() if isinstance(c, str) else c) for name, c in files.items()}
     for name in data:
         if name != Path(name).name or name in ("", ".", "..") or name.startswith(".nacgen"):
             raise GenerationError(f"cannot write {name!r} into a folder: not a plain file name")
+    with output_lock(target):
+        return _write_folder(target, data, kind, force)
+
+
+def _write_folder(target: Path, data: dict[str, bytes], kind: str | None, force: bool) -> Path:
     tmp = target.parent / f"{TMP_PREFIX}{os.getpid()}-{target.name}"
     try:
         clean_litter(target)
-        replaceable(target, set(data))
+        replaceable(target, set(data), kind, force)
         target.parent.mkdir(parents=True, exist_ok=True)
         _remove(tmp)
         _step(f"create {tmp.name}")
         os.mkdir(tmp, 0o777 & ~umask())
         mode = 0o666 & ~umask()
-        for name, content in {**data, MANIFEST: manifest(data)}.items():
+        for name, content in {**data, MANIFEST: manifest(data, kind)}.items():
             _step(f"write {name}")
             _write_bytes(tmp / name, content, mode)
         _fsync_dir(tmp)

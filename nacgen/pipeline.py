@@ -277,10 +277,16 @@ def generation_inputs(prepared: PreparedDesign, precision: str | None = None
 
 
 def generate(prepared: PreparedDesign, out_dir: str | Path | None = None,
-             precision: str | None = None) -> Path:
-    """Write the generated files (atomically) and return their folder."""
+             precision: str | None = None, force: bool = False) -> Path:
+    """Write the generated files (atomically) and return their folder.
+
+    Raises
+    ------
+    GenerationError
+        The folder holds something other than generated files (unless ``force``).
+    """
     return codegen.write(generation_inputs(prepared, precision),
-                         out_dir or generated_dir(prepared))
+                         out_dir or generated_dir(prepared), force)
 
 
 def check(prepared: PreparedDesign, out_dir: str | Path | None = None,

@@ -26,6 +26,7 @@ from pathlib import Path
 from nacgen import pipeline
 from nacgen.errors import NacgenWarning
 from nacgen.fileio import json_text, write_folder
+from nacgen.outputs import VALIDATION, claim_folder
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
 
@@ -76,12 +77,25 @@ def markdown(rows: list[dict], unit: str = "") -> str:
 
 
 def validate(design, out_dir: str | Path, duration: float | None = None,
-             progress: bool = True, generated: str | Path | None = None) -> list[dict]:
+             progress: bool = True, generated: str | Path | None = None,
+             force: bool = False) -> list[dict]:
     """Run the campaign on ``design`` (a PreparedDesign) and write its files to ``out_dir``.
 
     The folder is replaced as a whole (:func:`nacgen.fileio.write_folder`), so a
     failed or interrupted campaign leaves the previous results, never partial ones.
+    ``out_dir`` is checked (and locked) before the first run: anything but a
+    validation folder nacgen wrote is refused, unless ``force``.
+
+    Raises
+    ------
+    GenerationError
+        ``out_dir`` may not be written (:func:`nacgen.outputs.claim_folder`).
     """
+    with claim_folder(out_dir, VALIDATION, force):
+        return _validate(design, out_dir, duration, progress, generated, force)
+
+
+def _validate(design, out_dir, duration, progress, generated, force) -> list[dict]:
     runner = pipeline.c_runner(design, pipeline.drivers(design, generated))
     plan = runs(design.scenarios, duration)
     rows, histories = [], {}
@@ -113,7 +127,7 @@ def validate(design, out_dir: str | Path, duration: float | None = None,
         warnings.warn(note, NacgenWarning, stacklevel=2)
     files["summary.md"] = markdown(rows, design.output.unit) + (f"\nNote: {note}.\n" if note
                                                                  else "")
-    write_folder(out_dir, files)
+    write_folder(out_dir, files, VALIDATION, force)
     return rows
 
 

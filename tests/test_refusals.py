@@ -40,7 +40,10 @@ def test_interrupted_generate_keeps_the_old_folder(r50, tmp_path):
 def test_generate_replaces_a_stale_folder_whole(r50, tmp_path):
     out = tmp_path / "gen"
     pipeline.generate(r50, out)
-    (out / "leftover.c").write_text("/* from an older generation */\n")
+    files = {p.name: p.read_bytes() for p in out.iterdir() if p.name != fileio.MANIFEST}
+    old = {**files, "leftover.c": b"/* from an older generation */\n"}
+    (out / "leftover.c").write_bytes(old["leftover.c"])
+    (out / fileio.MANIFEST).write_bytes(fileio.manifest(old, "generated"))  # as it wrote it
     pipeline.generate(r50, out)
     assert sorted(p.name for p in out.iterdir()) == sorted(
         [*codegen.file_names(r50.spec.name), fileio.MANIFEST])

@@ -50,7 +50,8 @@ from nacgen.codegen.record import design_record, dumps
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
 from nacgen.design.linear import LinearDesign
 from nacgen.design.spec import DesignSpec
-from nacgen.fileio import write_folder
+from nacgen.fileio import scratch, write_folder
+from nacgen.outputs import GENERATED
 from nacgen.plant import discrete
 from nacgen.plant.discrete import MAX_DELAY_SUBSTEPS, delay_substeps
 from nacgen.plant.model import Plant, Signal
@@ -219,12 +220,13 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
     return {n: files[n] for n in file_names(name)}
 
 
-def write(inputs: GenerationInputs, out_dir: str | Path) -> Path:
+def write(inputs: GenerationInputs, out_dir: str | Path, force: bool = False) -> Path:
     """Write the generated files into ``out_dir``, atomically (:func:`nacgen.fileio.write_folder`).
 
-    An interrupted run leaves either the old or the new folder, never a half-written one.
+    An interrupted run leaves either the old or the new folder, never a half-written one;
+    a target that is not a generated folder is refused unless ``force``.
     """
-    return write_folder(out_dir, render(inputs))
+    return write_folder(out_dir, render(inputs), GENERATED, force)
 
 
 def check(inputs: GenerationInputs, out_dir: str | Path) -> list[str]:

@@ -16,8 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from nacgen.fileio import write_file  # noqa: E402
 from nacgen.margins.search import PROBE, MarginResult, Point  # noqa: E402
+from nacgen.outputs import MARGINS, write_into  # noqa: E402
 from nacgen.simulation.plot import _png  # noqa: E402
 
 
@@ -214,11 +214,19 @@ def render(result: MarginResult, shown, unit: str) -> bytes:
 
 def figure_name(result: MarginResult) -> str:
     """``NAME[_SCENARIO]_nn.png`` or ``..._no-nn.png``."""
-    scenario = "" if result.scenario.name == PROBE else f"_{result.scenario.name}"
-    return f"{result.design}{scenario}_{'nn' if result.scenario.nn else 'no-nn'}.png"
+    return figure_name_of(result.design, result.scenario.name, result.scenario.nn)
 
 
-def write_figure(result: MarginResult, out_dir: str | Path, shown, unit: str) -> Path:
-    """Write the figure into ``out_dir`` (atomically); its path."""
-    return write_file(Path(out_dir) / figure_name(result), render(result, shown, unit))
+def figure_name_of(design: str, scenario: str, nn: bool) -> str:
+    """The figure's name for a design, a scenario (``margin``: the probe) and the network."""
+    part = "" if scenario == PROBE else f"_{scenario}"
+    return f"{design}{part}_{'nn' if nn else 'no-nn'}.png"
+
+
+def write_figure(result: MarginResult, out_dir: str | Path, shown, unit: str,
+                 force: bool = False) -> Path:
+    """Write the figure into the figures folder ``out_dir`` (atomically, beside what is
+    there: :func:`nacgen.outputs.write_into`); its path."""
+    name = figure_name(result)
+    return write_into(out_dir, {name: render(result, shown, unit)}, MARGINS, force)[0]
 

@@ -7,11 +7,13 @@ from pathlib import Path
 from typing import Any
 
 from nacgen import pipeline
+from nacgen.fileio import output_lock
 from nacgen.montecarlo.cluster import ClusterOptions
+from nacgen.montecarlo.connect import tls_files
 from nacgen.montecarlo.engine import campaign_spec, run_campaign
 from nacgen.montecarlo.errors import CampaignError
-from nacgen.montecarlo.spec import CHUNK_SIZE
-from nacgen.montecarlo.store import read_manifest
+from nacgen.montecarlo.spec import CHUNK_SIZE, check_sizes
+from nacgen.montecarlo.store import check_target, read_manifest
 
 
 def _text(record: dict[str, Any], design: str) -> str:
@@ -35,28 +37,34 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     """Run the campaign the parsed arguments ask for; (the ``--json`` record, the text).
 
     Without ``--runs``, ``--seed`` or ``--chunk-size``, a ``--resume`` takes the
-    campaign's own values.
+    campaign's own values. Every option, the sizes and ``--out`` are checked (and
+    ``--out`` locked) before the design is prepared or its library built.
 
     Raises
     ------
     CampaignError
-        No ``--runs`` for a new campaign, or a refused resume.
+        Bad options or sizes, an ``--out`` that is a file, holds another campaign or
+        files of others, no ``--runs`` for a new campaign, or a refused resume.
     """
     t0 = time.perf_counter()
-    prepared = pipeline.prepare(args.design)
     out = Path(args.out)
-    manifest = (read_manifest(out) if args.resume else None) or {}
-    n_runs = args.runs if args.runs is not None else manifest.get("n_runs")
-    if n_runs is None:
-        raise CampaignError("--runs N is needed (or --resume with a campaign in --out)")
-    seed = args.seed if args.seed is not None else manifest.get("seed", 0)
-    chunk = args.chunk_size or manifest.get("chunk_size", CHUNK_SIZE)
     cluster = ClusterOptions(workers=args.workers, scheduler=args.scheduler, ship=args.ship,
-                             inline=args.inline)
-    spec = campaign_spec(prepared, n_runs, seed, chunk)
-    prepare_s = time.perf_counter() - t0
-    result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
-                          progress=not args.quiet)
+                             inline=args.inline,
+                             tls=tls_files(args.tls_ca_file, args.tls_cert, args.tls_key))
+    with output_lock(out):
+        check_target(out, args.resume, args.force)
+        manifest = (read_manifest(out) if args.resume else None) or {}
+        n_runs = args.runs if args.runs is not None else manifest.get("n_runs")
+        if n_runs is None:
+            raise CampaignError("--runs N is needed (or --resume with a campaign in --out)")
+        seed = args.seed if args.seed is not None else manifest.get("seed", 0)
+        chunk = args.chunk_size or manifest.get("chunk_size", CHUNK_SIZE)
+        check_sizes(n_runs, seed, chunk)
+        prepared = pipeline.prepare(args.design)
+        spec = campaign_spec(prepared, n_runs, seed, chunk)
+        prepare_s = time.perf_counter() - t0
+        result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
+                              progress=not args.quiet, force=args.force)
     record = result.record()
     # The whole command: the design prepared, its library checked and loaded, the campaign.
     wall = time.perf_counter() - t0

@@ -13,6 +13,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import sys
 import time
 from collections import defaultdict
@@ -21,9 +22,9 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from nacgen import pipeline
-from nacgen.fileio import json_text, write_file, write_folder
+from nacgen.fileio import json_text, output_lock, remove_file, write_file, write_folder
 from nacgen.montecarlo.cluster import ClusterOptions, open_executor
-from nacgen.montecarlo.errors import CampaignError
+from nacgen.montecarlo.errors import CampaignError, ChunkError
 from nacgen.montecarlo.figures import render
 from nacgen.montecarlo.model import CampaignModel
 from nacgen.montecarlo.progress import ProgressBar
@@ -45,6 +46,7 @@ from nacgen.montecarlo.store import (
 from nacgen.montecarlo.summary import Table, markdown, summarise
 from nacgen.montecarlo.task import ChunkResult
 from nacgen.native.library import record_fingerprint
+from nacgen.outputs import FIGURES
 
 
 def design_files(prepared) -> list[Path]:
@@ -206,31 +208,48 @@ def _compute(spec: CampaignSpec, out: Path, todo: list[int], cluster: ClusterOpt
 
 
 def finish(spec: CampaignSpec, prepared, out: Path) -> tuple[dict, dict]:
-    """Merge into runs.csv, write summary.json, summary.md and figures/; (summary, timing)."""
+    """Merge into runs.csv, write summary.json, summary.md and figures/; (summary, timing).
+
+    Everything is computed before anything is written, and the old summary is removed
+    before runs.csv is replaced: a failure leaves the old files or, past that point, a
+    runs.csv without a summary, never a summary of another table. summary.json, written
+    last, holds the SHA-256 of the runs.csv it summarises.
+    """
     timing = {}
     t = time.perf_counter()
     columns, rows = merge(out, spec)
+    table_text = csv_text(columns, rows)
     timing["merge_s"] = time.perf_counter() - t
     t = time.perf_counter()
     model = CampaignModel(prepared)
     table = Table(columns, rows, model.columns)
-    summary = summarise(table, model.describe(), prepared.output.unit)
-    timing["summary_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    figures = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
-    write_folder(out / "figures", figures)
-    timing["figures_s"] = time.perf_counter() - t
+    try:
+        summary = summarise(table, model.describe(), prepared.output.unit)
+        timing["summary_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        figures = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
+    except (TypeError, ValueError) as exc:  # values a chunk should not hold
+        raise ChunkError(f"the chunks in {out / 'chunks'} do not summarise ({exc}): "
+                         "remove the chunks at fault and --resume") from None
     names = [f"figures/{name}" for name in figures]
+    markdown_text = markdown(summary, str(prepared.source), str(out), names)
+    summary = {**summary, "runs_csv_sha256": hashlib.sha256(table_text.encode()).hexdigest()}
+    for stale in ("summary.json", "summary.md"):
+        remove_file(out / stale)
+    write_file(out / "runs.csv", table_text)
+    write_folder(out / "figures", figures, FIGURES)
+    timing["figures_s"] = time.perf_counter() - t
+    write_file(out / "summary.md", markdown_text)
     write_file(out / "summary.json", json_text({**summary, "figures": names}, indent=2) + "\n")
-    write_file(out / "summary.md", markdown(summary, str(prepared.source), str(out), names))
     return summary, timing
 
 
 def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
                  cluster: ClusterOptions | None = None, resume: bool = False,
                  max_chunks: int | None = None, progress: bool = True,
-                 stream: TextIO | None = None) -> CampaignResult:
-    """Run (or finish) a Monte Carlo campaign.
+                 stream: TextIO | None = None, force: bool = False) -> CampaignResult:
+    """Run (or finish) a Monte Carlo campaign, holding the lock of ``out_dir`` throughout
+    (a second campaign on the same folder is refused).
 
     Parameters
     ----------
@@ -250,11 +269,16 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
         The progress bar on ``stream``.
     stream : file, optional
         Progress and messages; default ``sys.stderr``.
+    force : bool
+        Write a new campaign beside files that are no campaign's.
 
     Raises
     ------
     CampaignMismatchError
-        ``out_dir`` holds another campaign, or one and ``resume`` is False.
+        ``out_dir`` is a file, holds another campaign, one and ``resume`` is False, a
+        file that does not check (digest, values), or files that are no campaign's.
+    GenerationError
+        Another process is writing ``out_dir``.
     CampaignError
         The workers cannot build the task, or a chunk failed beyond its retries
         (the chunks written stay: a resume goes on from them).
@@ -263,10 +287,18 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
     cluster, stream, out = cluster or ClusterOptions(), stream or sys.stderr, Path(out_dir)
     if max_chunks is not None and max_chunks < 1:
         raise CampaignError(f"max_chunks must be >= 1, got {max_chunks}")
+    with output_lock(out):
+        return _run(spec, prepared, out, cluster, resume, max_chunks, progress, stream, force,
+                    t_start)
+
+
+def _run(spec: CampaignSpec, prepared, out: Path, cluster: ClusterOptions, resume: bool,
+         max_chunks: int | None, progress: bool, stream: TextIO, force: bool,
+         t_start: float) -> CampaignResult:
     model = CampaignModel(prepared)
     record = {"design": prepared.spec.name, "design_file": prepared.source.name,
               "model_sha256": model.digest(), "columns": list(model.columns)}
-    done = check_folder(out, spec, resume)
+    done = check_folder(out, spec, resume, force)
     new, done = done is None, done or set()
     todo = [i for i in range(spec.n_chunks) if i not in done]
     timing: dict[str, Any] = {}

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
 from matplotlib.ticker import MaxNLocator, NullLocator
 
 from nacgen.montecarlo.summary import SCATTER_METRICS, Table
+from nacgen.outputs import png_bytes
 
 
 def _canvas(width: float, height: float):
@@ -18,12 +18,6 @@ def _canvas(width: float, height: float):
     fig = Figure(figsize=(width, height))
     FigureCanvasAgg(fig)
     return fig
-
-
-def _png(fig, dpi: int) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi)
-    return buf.getvalue()
 
 
 def _values(table: Table, name: str) -> np.ndarray:
@@ -56,7 +50,7 @@ def histograms(table: Table, errors: tuple[str, ...], unit: str) -> bytes:
         ax.set_ylabel("runs", fontsize=8)
         ax.tick_params(labelsize=7)
     fig.suptitle(f"{len(table.rows)} runs", fontsize=9)
-    return _png(fig, 90)
+    return png_bytes(fig, 90)
 
 
 def scatter_matrix(table: Table, metrics: tuple[str, ...], errors: tuple[str, ...],
@@ -91,7 +85,7 @@ def scatter_matrix(table: Table, metrics: tuple[str, ...], errors: tuple[str, ..
                 ax.set_ylabel(_label(metric, unit, errors), fontsize=6)
             if i == n_rows - 1:
                 ax.set_xlabel(name, fontsize=7)
-    return _png(fig, 80)
+    return png_bytes(fig, 80)
 
 
 def render(table: Table, errors: tuple[str, ...], unit: str) -> dict[str, bytes]:

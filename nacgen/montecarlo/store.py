@@ -12,27 +12,58 @@ a campaign killed at any instant leaves whole chunk files only, and ``--resume``
 computes just the missing ones. Values are kept as JSON (floats round-trip
 exactly) and the CSV is formatted from them by one function, so the merged table
 is byte-identical however and whenever its chunks were computed.
+
+The manifest and every chunk carry the SHA-256 of their content (``sha256``), and the
+manifest's ``campaign_id`` is the hash of its identity: ``--resume`` and ``--case``
+refuse, in one line naming the file, a file whose content does not match (edited or
+corrupted), and one whose values are not of their kind. ``summary.json`` carries the
+SHA-256 of the ``runs.csv`` it summarises, and is written last: a summary present is
+the summary of the table beside it.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from nacgen import limits
 from nacgen.fileio import MANIFEST as FOLDER_MANIFEST
 from nacgen.fileio import write_file
 from nacgen.montecarlo.errors import CampaignMismatchError, ChunkError
-from nacgen.montecarlo.spec import CampaignSpec
+from nacgen.montecarlo.spec import CampaignSpec, campaign_id
 from nacgen.montecarlo.task import ChunkResult, Scalar
 
 MANIFEST = "manifest.json"
-FORMAT = "nacgen-montecarlo/1"
+FORMAT = "nacgen-montecarlo/2"
+#: Formats read: 1 (no digests; its campaign_id still checks its identity) and 2.
+FORMATS = ("nacgen-montecarlo/1", FORMAT)
 #: What a campaign folder may hold besides the manifest.
 OUTPUTS = {"chunks", "runs.csv", "summary.json", "summary.md", "figures", FOLDER_MANIFEST}
+#: The manifest's identity keys: (key, lowest value, highest value) of each integer.
+_INTEGERS = (("seed", 0, None), ("n_runs", 1, limits.MAX_RUNS),
+             ("chunk_size", 1, limits.MAX_CHUNK_SIZE))
+_EDITED = "edited or corrupted: restore it, or start the campaign again in another --out"
+
+
+def content_digest(record: dict[str, Any]) -> str:
+    """SHA-256 of a record's JSON without its ``sha256`` key (NaN allowed, keys sorted)."""
+    body = {k: v for k, v in record.items() if k != "sha256"}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _verified(path: Path, record: dict[str, Any], required: bool) -> None:
+    """``record``'s ``sha256`` matches its content (absent: only where not ``required``)."""
+    found = record.get("sha256")
+    if found is None and not required:
+        return
+    if found != content_digest(record):
+        raise CampaignMismatchError(f"{path}: its content does not match its digest ({_EDITED})")
 
 
 def chunk_path(out_dir: Path, index: int) -> Path:
@@ -54,9 +85,25 @@ def read_manifest(out_dir: Path) -> dict[str, Any] | None:
     try:
         found = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise CampaignMismatchError(f"cannot read {path} ({exc})") from None
-    if not isinstance(found, dict) or found.get("format") != FORMAT:
+        raise CampaignMismatchError(f"cannot read {path} ({str(exc).splitlines()[0]})"
+                                    ) from None
+    if not isinstance(found, dict) or found.get("format") not in FORMATS:
         raise CampaignMismatchError(f"{path} is not a nacgen campaign manifest")
+    _verified(path, found, required=found["format"] == FORMAT)
+    for key, low, high in _INTEGERS:
+        value = found.get(key)
+        if isinstance(value, bool) or not isinstance(value, int) or value < low \
+                or (high is not None and value > high):
+            raise CampaignMismatchError(f"{path}: {key} = {value!r} is not an integer in "
+                                        f"{low}..{high if high is not None else ''} ({_EDITED})")
+    for key in ("task_sha256", "model_sha256", "campaign_id"):
+        if not isinstance(found.get(key), str):
+            raise CampaignMismatchError(f"{path}: {key} = {found.get(key)!r} is not a digest "
+                                        f"({_EDITED})")
+    identity = {k: found[k] for k in ("seed", "n_runs", "chunk_size", "task_sha256")}
+    if found["campaign_id"] != campaign_id(identity):
+        raise CampaignMismatchError(f"{path}: its campaign_id does not match its seed, runs, "
+                                    f"chunk size and task ({_EDITED})")
     return found
 
 
@@ -64,10 +111,12 @@ def write_manifest(out_dir: Path, spec: CampaignSpec, record: dict[str, Any]) ->
     """Start a campaign folder: its manifest (identity and ``record``'s readable facts)."""
     manifest = {"format": FORMAT, "campaign_id": spec.campaign_id(), **spec.identity(),
                 "n_chunks": spec.n_chunks, **record}
+    manifest["sha256"] = content_digest(manifest)
     write_file(out_dir / MANIFEST, json.dumps(manifest, indent=2) + "\n")
 
 
-def check_folder(out_dir: Path, spec: CampaignSpec, resume: bool) -> set[int] | None:
+def check_folder(out_dir: Path, spec: CampaignSpec, resume: bool, force: bool = False
+                 ) -> set[int] | None:
     """Check the campaign folder; the chunk numbers already done (None: a new campaign).
 
     Parameters
@@ -79,6 +128,8 @@ def check_folder(out_dir: Path, spec: CampaignSpec, resume: bool) -> set[int] | 
     resume : bool
         Finish the campaign found in ``out_dir``; without it a folder holding one
         is refused.
+    force : bool
+        Write a new campaign beside files that are no campaign's.
 
     Raises
     ------
@@ -86,11 +137,9 @@ def check_folder(out_dir: Path, spec: CampaignSpec, resume: bool) -> set[int] | 
         ``out_dir`` holds another campaign, a campaign without ``resume``, or files
         that are no campaign's.
     """
+    check_target(out_dir, resume, force)
     found = read_manifest(out_dir)
     if found is not None:
-        if not resume:
-            raise CampaignMismatchError(f"{out_dir} holds a campaign already: --resume "
-                                        "finishes it, or choose another --out")
         for key, value in spec.identity().items():
             if found.get(key) != value:
                 what = "the design, its library or its uncertainty model" \
@@ -99,15 +148,38 @@ def check_folder(out_dir: Path, spec: CampaignSpec, resume: bool) -> set[int] | 
                                             f"in {out_dir} ({key} {found.get(key)!r} there, "
                                             f"{value!r} now)")
     else:
-        foreign = sorted(p.name for p in out_dir.iterdir()
-                         if p.name not in OUTPUTS and not p.name.startswith(".nacgen-")) \
-            if out_dir.is_dir() else []
-        if foreign:
-            raise CampaignMismatchError(f"{out_dir} holds files that are no campaign's (e.g. "
-                                        f"{foreign[0]!r}): choose another --out")
         return None
     return {i for i in range(spec.n_chunks) if chunk_path(out_dir, i).is_file()
             and read_chunk(out_dir, spec, i) is not None}
+
+
+def check_target(out_dir: Path, resume: bool, force: bool = False) -> None:
+    """What a campaign folder must be before anything is computed: a folder (or nothing),
+    holding this campaign only with ``resume``, no files of others unless ``force``.
+
+    Raises
+    ------
+    CampaignMismatchError
+        One line naming the folder (or its manifest).
+    """
+    if out_dir.is_symlink() or (out_dir.exists() and not out_dir.is_dir()):
+        raise CampaignMismatchError(f"--out {out_dir} exists and is not a folder: choose "
+                                    "another --out")
+    found = read_manifest(out_dir)
+    if found is not None and not resume:
+        raise CampaignMismatchError(f"{out_dir} holds a campaign already: --resume "
+                                    "finishes it, or choose another --out")
+    if found is None:
+        if resume and out_dir.is_dir() and (out_dir / "chunks").is_dir():
+            raise CampaignMismatchError(f"cannot resume: {out_dir} holds chunks but no "
+                                        f"{MANIFEST}")
+        foreign = sorted(p.name for p in out_dir.iterdir()
+                         if p.name not in OUTPUTS and not p.name.startswith(".nacgen-")) \
+            if out_dir.is_dir() else []
+        if foreign and not force:
+            raise CampaignMismatchError(f"{out_dir} holds files that are no campaign's (e.g. "
+                                        f"{foreign[0]!r}): choose another --out, or --force "
+                                        "to write the campaign beside them")
 
 
 def write_chunk(out_dir: Path, spec: CampaignSpec, result: ChunkResult) -> None:
@@ -120,6 +192,7 @@ def write_chunk(out_dir: Path, spec: CampaignSpec, result: ChunkResult) -> None:
     record = {"campaign_id": spec.campaign_id(), "chunk": chunk.index, "start": chunk.start,
               "count": chunk.count, "columns": list(result.columns),
               "rows": [list(r) for r in result.rows], "timing": result.timing}
+    record["sha256"] = content_digest(record)
     write_file(chunk_path(out_dir, chunk.index), json.dumps(record, separators=(",", ":")))
 
 
@@ -136,16 +209,28 @@ def read_chunk(out_dir: Path, spec: CampaignSpec, index: int
     try:
         record = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise ChunkError(f"cannot read {path} ({exc})") from None
+        raise ChunkError(f"cannot read {path} ({str(exc).splitlines()[0]})") from None
+    if not isinstance(record, dict):
+        raise ChunkError(f"{path} is not a chunk of a nacgen campaign ({_EDITED})")
     chunk = spec.chunk(index)
     if record.get("campaign_id") != spec.campaign_id():
-        raise CampaignMismatchError(f"{path} belongs to campaign {record.get('campaign_id')}, "
+        raise CampaignMismatchError(f"{path} belongs to campaign {record.get('campaign_id')!r}, "
                                     f"not {spec.campaign_id()}")
-    if (record.get("start"), record.get("count"), len(record.get("rows", ()))) != \
-            (chunk.start, chunk.count, chunk.count):
+    _verified(path, record, required=True)
+    rows, columns = record.get("rows"), record.get("columns")
+    if (record.get("start"), record.get("count")) != (chunk.start, chunk.count) \
+            or not isinstance(rows, list) or len(rows) != chunk.count:
         raise ChunkError(f"{path} does not hold runs {chunk.start}.."
-                         f"{chunk.start + chunk.count - 1}")
-    return tuple(record["columns"]), record["rows"], record.get("timing", {}).get("numpy")
+                         f"{chunk.start + chunk.count - 1} ({_EDITED})")
+    if not isinstance(columns, list) or not all(isinstance(c, str) for c in columns):
+        raise ChunkError(f"{path}: its columns are not a list of names ({_EDITED})")
+    for j, row in enumerate(rows):
+        if not isinstance(row, list) or len(row) != len(columns) or row[0] != chunk.start + j \
+                or not all(v is None or isinstance(v, (bool, int, float, str)) for v in row):
+            raise ChunkError(f"{path}: row {j} is not run {chunk.start + j} with one value per "
+                             f"column ({_EDITED})")
+    timing = record.get("timing")
+    return tuple(columns), rows, timing.get("numpy") if isinstance(timing, dict) else None
 
 
 def format_value(value: Scalar) -> str:
@@ -168,13 +253,15 @@ def csv_text(columns: Sequence[str], rows: Iterable[Sequence[Scalar]]) -> str:
 
 
 def merge(out_dir: Path, spec: CampaignSpec) -> tuple[tuple[str, ...], list[list[Scalar]]]:
-    """Merge every chunk, in run order, into ``runs.csv``; the table's columns and rows.
+    """Read every chunk, checked, in run order: the table's columns and rows (the text of
+    ``runs.csv`` is :func:`csv_text` of them; nothing is written here).
 
     Raises
     ------
     ChunkError
-        Chunks of different columns, or sampled by different NumPy versions
-        (Generator streams are stable only within one version).
+        A chunk that does not check (:func:`read_chunk`), chunks of different columns,
+        or sampled by different NumPy versions (Generator streams are stable only within
+        one version).
     """
     columns: tuple[str, ...] | None = None
     rows: list[list[Scalar]] = []
@@ -190,7 +277,6 @@ def merge(out_dir: Path, spec: CampaignSpec) -> tuple[tuple[str, ...], list[list
     if len(versions) > 1:
         raise ChunkError(f"chunks were sampled by NumPy {', '.join(map(str, versions))}: the "
                          "table would not be reproducible; install one NumPy on every worker")
-    write_file(out_dir / "runs.csv", csv_text(columns or (), rows))
     return columns or (), rows
 
 

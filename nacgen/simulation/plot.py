@@ -11,7 +11,6 @@ without stretching the axes.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
@@ -23,6 +22,7 @@ import numpy as np  # noqa: E402
 
 from nacgen.controller.status import Status  # noqa: E402
 from nacgen.fileio import write_file  # noqa: E402
+from nacgen.outputs import png_bytes  # noqa: E402
 from nacgen.plant.model import Signal  # noqa: E402
 from nacgen.simulation.history import History  # noqa: E402
 
@@ -70,10 +70,9 @@ def _mark_status(ax, h: History, color: str) -> None:
 
 
 def _png(fig) -> bytes:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
+    data = png_bytes(fig, 90)
     plt.close(fig)
-    return buffer.getvalue()
+    return data
 
 
 def plot_runs(runs: dict[str, History], path: str | Path, output: Signal, input_: Signal,

@@ -32,6 +32,7 @@ from nacgen.fileio import json_text, write_folder
 from nacgen.native.backends import CompiledStep, load_step, make_backend
 from nacgen.native.library import compile_library
 from nacgen.native.toolchain import compiler_version, run_checked
+from nacgen.outputs import TARGET
 from nacgen.target import cross, pil, size, stack
 from nacgen.target.mcu import CROSS, Mcu, mcu, require_tools
 
@@ -250,7 +251,8 @@ def summary(report: dict) -> str:
     return "\n".join(lines)
 
 
-def write(out_dir: str | Path, files: dict) -> Path:
-    """Write the kept files into ``out_dir`` (atomically, as every nacgen folder)."""
-    return write_folder(out_dir, files)
+def write(out_dir: str | Path, files: dict, force: bool = False) -> Path:
+    """Write the kept files into ``out_dir`` (atomically, as every nacgen folder; anything
+    but a target folder nacgen wrote is refused, unless ``force``)."""
+    return write_folder(out_dir, files, TARGET, force)
 

@@ -20,13 +20,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from nacgen import pipeline
+from nacgen import limits, pipeline
 from nacgen.design.spec import load_design
 from nacgen.errors import NacgenError
+from nacgen.outputs import claim_file
 from nacgen.tune.evaluate import Candidate, evaluate
 from nacgen.tune.objective import FAILED, Evaluation, matches, normalisers
 from nacgen.tune.output import table, tuned_text, write_tuned
-from nacgen.tune.parallel import evaluator
+from nacgen.tune.parallel import check, evaluator
 from nacgen.tune.search import search
 from nacgen.tune.space import space_of
 
@@ -83,21 +84,34 @@ def _relocated(values: dict, spec, design: Path, out: Path) -> dict:
 
 def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | None = None,
          out: str | Path | None = None, seed: int = 1,
-         progress: Callable[[int, float], None] | None = None) -> TuneReport:
+         progress: Callable[[int, float], None] | None = None, tls=None,
+         force: bool = False) -> TuneReport:
     """Search the design's ``[tune]`` space with ``budget`` evaluations and write the best.
 
     The tuned file is the design file's text with the tuned values (6 significant digits),
-    everything else kept; it is evaluated once more as written ("after").
+    everything else kept; it is evaluated once more as written ("after"). ``out`` is
+    claimed before any work: an existing file is refused unless ``force``.
 
     Raises
     ------
     NacgenError
-        A bad budget, a design that does not prepare, a target matching no scenario, an
-        unreachable scheduler, or a starting design that cannot be evaluated.
+        A bad budget, worker count or scheduler address, an ``out`` that exists, a design
+        that does not prepare, a target matching no scenario, an unreachable scheduler, or
+        a starting design that cannot be evaluated.
     """
-    if budget < 1:
-        raise NacgenError(f"--budget must be >= 1, got {budget}")
+    if isinstance(budget, bool) or not isinstance(budget, int) \
+            or not 1 <= budget <= limits.MAX_BUDGET:
+        raise NacgenError(f"--budget must be an integer in 1..{limits.MAX_BUDGET:,}, got "
+                          f"{budget!r}")
+    check(workers, scheduler, tls)
     design = Path(design)
+    out = Path(out) if out is not None else default_out(design)
+    with claim_file(out, force):
+        return _tune(design, budget, workers, scheduler, out, seed, progress, tls)
+
+
+def _tune(design: Path, budget: int, workers: int, scheduler: str | None, out: Path,
+          seed: int, progress, tls) -> TuneReport:
     prepared = pipeline.prepare(design)
     source = str(design.resolve())
     unmatched = [p for p in prepared.spec.tune.targets
@@ -106,7 +120,6 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
         raise NacgenError(f"{design}: tune.targets {', '.join(map(repr, unmatched))} match no "
                           f"scenario (the library: {', '.join(prepared.scenarios)})")
     space = space_of(prepared.spec)
-    out = Path(out) if out is not None else default_out(design)
     norms: dict = {}  # after the start: each scenario's scale (its target, or the start's)
 
     def evaluate_many(run, zs):
@@ -116,7 +129,7 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
                                      prepared.spec.tune.targets))
         return evaluations
 
-    with evaluator(workers, scheduler) as run:
+    with evaluator(workers, scheduler, tls) as run:
         result = search(space, budget, seed, lambda zs: evaluate_many(run, zs), progress)
     if result.start.objective >= FAILED:
         raise NacgenError(f"the starting design cannot be evaluated: {result.start.error}")
