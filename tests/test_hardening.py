@@ -413,3 +413,88 @@ def test_build_errors_are_one_line(tmp_path):
 
 if __name__ == "__main__":
     sys.exit(child(sys.argv[1], sys.argv[2]))
+
+
+# ---------------------------------------------------------------------------- NULL pointers
+
+NULL_HARNESS = r"""
+#include <stdio.h>
+#include "r50_pitch_defaults.h"
+#include "r50_pitch_sim.h"
+
+static int failures = 0;
+#define CHECK(what) do { if (!(what)) { ++failures; printf("failed: %s\n", #what); } } while (0)
+
+int main(void) {
+  double state[R50_PITCH_NX], next[R50_PITCH_NX], diag[R50_PITCH_NDIAG];
+  double params[R50_PITCH_NP] = R50_PITCH_DEFAULT_PARAMS;
+  double ybar[R50_PITCH_NYBAR] = {0.0};
+  double d = 123.0, y = 0.0, y_c = 0.1;
+  double x0[R50_PITCH_NX_PLANT] = {0.0};
+  double plant_p[R50_PITCH_NP_PLANT + 1] = R50_PITCH_DEFAULT_PLANT_PARAMS;
+  double out[4][10], out_diag[10 * R50_PITCH_NDIAG], out_norms[10 * R50_PITCH_NNORMS];
+  double out_state[R50_PITCH_NX];
+  r50_pitch_run_settings settings = {0};
+  const int null = R50_PITCH_CONTROLLER_NULL_ARGUMENT;
+  CHECK(r50_pitch_controller_init(0.0, NULL) == null);
+  CHECK(r50_pitch_controller_init(0.0, state) == 0);
+  CHECK(r50_pitch_controller_step(NULL, y, ybar, y_c, params, next, &d, diag) == null);
+  CHECK(d == R50_PITCH_SAFE_COMMAND);
+  d = 123.0;
+  CHECK(r50_pitch_controller_step(state, y, NULL, y_c, params, next, &d, diag) == null);
+  CHECK(r50_pitch_controller_step(state, y, ybar, y_c, NULL, next, &d, diag) == null);
+  CHECK(r50_pitch_controller_step(state, y, ybar, y_c, params, NULL, &d, diag) == null);
+  CHECK(r50_pitch_controller_step(state, y, ybar, y_c, params, next, NULL, diag) == null);
+  CHECK(r50_pitch_controller_step(state, y, ybar, y_c, params, next, &d, NULL) == null);
+  CHECK(r50_pitch_controller_step(state, y, ybar, y_c, params, next, &d, diag) == 0);
+  /* NULL diag and NULL state_next on a rejected input (the guard's held path) */
+  CHECK(r50_pitch_controller_step(state, 1e300, ybar, y_c, params, next, &d, NULL) == null);
+  CHECK(r50_pitch_controller_step(state, 1e300, ybar, y_c, params, NULL, &d, diag) == null);
+  CHECK(r50_pitch_step_loop(5, NULL, y, ybar, y_c, params, &d) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_loop(5, state, y, NULL, y_c, params, &d) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_loop(5, state, y, ybar, y_c, NULL, &d) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_loop(5, state, y, ybar, y_c, params, NULL) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_loop(-1, state, y, ybar, y_c, params, &d) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_loop(5, state, y, ybar, y_c, params, &d) == R50_PITCH_OK);
+  CHECK(r50_pitch_step_batch(1, NULL, &y, ybar, &y_c, params, next, &d, diag)
+        == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_batch(1, state, NULL, ybar, &y_c, params, next, &d, diag)
+        == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_batch(1, state, &y, ybar, &y_c, params, next, &d, NULL)
+        == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_step_batch(1, state, &y, ybar, &y_c, params, next, &d, diag) == R50_PITCH_OK);
+  settings.magnitude_limit = 0.35;
+  settings.rate_limit = 3.0;
+  settings.sample_time = R50_PITCH_SAMPLE_TIME;
+  settings.input_gain = 1.0;
+  CHECK(r50_pitch_sim(1, 10, NULL, plant_p, state, params, out[0], NULL, &settings, out[1],
+                      out[2], out[3], out_diag, out_norms, out_state) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_sim(1, 10, x0, plant_p, state, params, out[0], NULL, NULL, out[1],
+                      out[2], out[3], out_diag, out_norms, out_state) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_sim(1, 10, x0, plant_p, state, params, out[0], NULL, &settings, out[1],
+                      out[2], out[3], NULL, out_norms, out_state) == R50_PITCH_ERR_ARGUMENT);
+  CHECK(r50_pitch_sim(1, -10, x0, plant_p, state, params, out[0], NULL, &settings, out[1],
+                      out[2], out[3], out_diag, out_norms, out_state) == R50_PITCH_ERR_ARGUMENT);
+  out[0][0] = 0.0;
+  CHECK(r50_pitch_sim(1, 1, x0, plant_p, state, params, out[0], NULL, &settings, out[1],
+                      out[2], out[3], out_diag, out_norms, out_state) == R50_PITCH_OK);
+  printf("failures %d\n", failures);
+  return failures != 0;
+}
+"""
+
+
+def test_null_pointers_are_refused_with_a_status_under_the_sanitizers(sources, tmp_path):
+    """Every pointer of the C API NULL in turn (the guard's held path included): a status,
+    no crash, and no report of AddressSanitizer or UndefinedBehaviorSanitizer."""
+    _require("gcc")
+    harness = tmp_path / "null_harness.c"
+    harness.write_text(NULL_HARNESS)
+    exe = toolchain.compile_c([harness, *sources.library], tmp_path / "null_harness",
+                              ("-std=c99", "-O1", "-g", f"-I{sources.folder}",
+                               "-Wno-unused-parameter", *hardening.sanitizer_flags()),
+                              "the NULL harness", cc="gcc")
+    proc = subprocess.run([str(exe)], env=hardening.sanitizer_env([]), capture_output=True,
+                          text=True, timeout=120, check=False)
+    assert hardening.sanitizer_reports(proc.stderr) == [], proc.stderr[-3000:]
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("failures 0"), proc.stdout

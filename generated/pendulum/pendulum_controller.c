@@ -35,6 +35,13 @@ int pendulum_controller_step(const double* state, double y, const double* ybar, 
   casadi_int iw[PENDULUM_STEP_IW];
   casadi_real w[PENDULUM_STEP_W];
   int flag;
+  if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
+      || (diag == NULL) || (ybar == NULL)) {
+    if (delta_c != NULL) {
+      *delta_c = PENDULUM_SAFE_COMMAND;
+    }
+    return PENDULUM_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = state;
   arg[1] = &y;
   arg[2] = ybar;
@@ -60,6 +67,9 @@ int pendulum_controller_init(double y, double* state) {
   casadi_real* res[pendulum_initial_state_SZ_RES];
   casadi_int iw[PENDULUM_INIT_IW];
   casadi_real w[PENDULUM_INIT_W];
+  if (state == NULL) {
+    return PENDULUM_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = &y;
   res[0] = state;
   return pendulum_initial_state(arg, res, iw, w, 0);

@@ -266,6 +266,12 @@ pendulum_driver_status pendulum_sim(long long n_runs, long long n_steps,
     double* out_norms, double* out_state) {
   long long r;
   pendulum_driver_status status = PENDULUM_OK;
+  if ((n_runs < 0) || (n_steps < 0) || (plant_x0 == NULL) || (plant_p == NULL)
+      || (state0 == NULL) || (params == NULL) || (y_c == NULL) || (settings == NULL)
+      || (out_y == NULL) || (out_delta_c == NULL) || (out_delta_applied == NULL)
+      || (out_diag == NULL) || (out_norms == NULL) || (out_state == NULL)) {
+    status = PENDULUM_ERR_ARGUMENT;
+  }
   for (r = 0; (r < n_runs) && (status == PENDULUM_OK); ++r) {
     const long long rows = r * n_steps;
     const double* run_noise = (noise != NULL) ? &noise[rows * (PENDULUM_NYBAR + 1)] : NULL;
@@ -284,6 +290,9 @@ pendulum_driver_status pendulum_step_loop(long long n_steps, double* state, doub
   double diag[PENDULUM_NDIAG];
   long long k;
   pendulum_driver_status status = PENDULUM_OK;
+  if ((n_steps < 0) || (state == NULL) || (params == NULL) || (delta_c == NULL) || (ybar == NULL)) {
+    status = PENDULUM_ERR_ARGUMENT;
+  }
   for (k = 0; (k < n_steps) && (status == PENDULUM_OK); ++k) {
     if (pendulum_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = PENDULUM_ERR_STEP;
@@ -299,6 +308,10 @@ pendulum_driver_status pendulum_step_batch(long long n, const double* state,
     double* state_next, double* delta_c, double* diag) {
   long long i;
   pendulum_driver_status status = PENDULUM_OK;
+  if ((n < 0) || (state == NULL) || (y == NULL) || (y_c == NULL) || (params == NULL)
+      || (state_next == NULL) || (delta_c == NULL) || (diag == NULL) || (ybar == NULL)) {
+    status = PENDULUM_ERR_ARGUMENT;
+  }
   for (i = 0; (i < n) && (status == PENDULUM_OK); ++i) {
     if (pendulum_controller_step(&state[i * PENDULUM_NX], y[i], &ybar[i * PENDULUM_NYBAR], y_c[i],
         &params[i * PENDULUM_NP], &state_next[i * PENDULUM_NX], &delta_c[i],

@@ -13,7 +13,9 @@
  * PENDULUM_DIAG_*), out_norms (PENDULUM_NNORMS, indices PENDULUM_W_NORM...); out_state is
  * the final state. settings holds one pendulum_run_settings per run. noise may
  * be NULL, else (1 + PENDULUM_NYBAR) values per step. The return value is a
- * pendulum_driver_status (PENDULUM_OK = 0 on success).
+ * pendulum_driver_status (PENDULUM_OK = 0 on success; PENDULUM_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when PENDULUM_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef PENDULUM_SIM_H
@@ -51,7 +53,8 @@ typedef enum {
   PENDULUM_OK = 0,             /* success */
   PENDULUM_ERR_SETTINGS = 1,   /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
   PENDULUM_ERR_STEP = 2,       /* the controller step returned an error */
-  PENDULUM_ERR_PLANT = 3       /* the plant function returned an error */
+  PENDULUM_ERR_PLANT = 3,      /* the plant function returned an error */
+  PENDULUM_ERR_ARGUMENT = 4    /* a NULL array (only noise may be NULL, and ybar when NYBAR is 0) or a negative count */
 } pendulum_driver_status;
 
 pendulum_driver_status pendulum_sim(long long n_runs, long long n_steps,

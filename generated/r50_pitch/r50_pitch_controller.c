@@ -35,6 +35,13 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
   casadi_int iw[R50_PITCH_STEP_IW];
   casadi_real w[R50_PITCH_STEP_W];
   int flag;
+  if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
+      || (diag == NULL) || (ybar == NULL)) {
+    if (delta_c != NULL) {
+      *delta_c = R50_PITCH_SAFE_COMMAND;
+    }
+    return R50_PITCH_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = state;
   arg[1] = &y;
   arg[2] = ybar;
@@ -60,6 +67,9 @@ int r50_pitch_controller_init(double y, double* state) {
   casadi_real* res[r50_pitch_initial_state_SZ_RES];
   casadi_int iw[R50_PITCH_INIT_IW];
   casadi_real w[R50_PITCH_INIT_W];
+  if (state == NULL) {
+    return R50_PITCH_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = &y;
   res[0] = state;
   return r50_pitch_initial_state(arg, res, iw, w, 0);

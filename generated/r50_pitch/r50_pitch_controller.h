@@ -21,6 +21,9 @@
  * command; a corrupt state is re-initialised from y and the safe command
  * (R50_PITCH_SAFE_COMMAND) is output. diag[R50_PITCH_DIAG_STATUS] says which (R50_PITCH_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
+ * Every pointer must be non-NULL (ybar may be NULL when R50_PITCH_NYBAR is 0): a NULL one is
+ * refused, nothing is read or written but the safe command into *delta_c (when delta_c
+ * itself is not NULL), and the call returns R50_PITCH_CONTROLLER_NULL_ARGUMENT.
  * The runtime parameters' layout is below (R50_PITCH_PARAM_*); the design's defaults as of
  * this generation are in r50_pitch_defaults.h (R50_PITCH_DEFAULT_PARAMS).
  */
@@ -89,13 +92,17 @@
 #define R50_PITCH_STATUS_STATE_RESET 16      /* state corrupt: re-initialised from y, safe command output */
 #define R50_PITCH_STATUS_HELD 3              /* bits after which the state is held */
 
-/* One sample of the controller. Returns 0, or the CasADi step's non-zero code (which
- * the generated step never returns). */
+/* What r50_pitch_controller_step and r50_pitch_controller_init return for a NULL pointer. */
+#define R50_PITCH_CONTROLLER_NULL_ARGUMENT (-1)
+
+/* One sample of the controller. Returns 0, R50_PITCH_CONTROLLER_NULL_ARGUMENT, or the CasADi
+ * step's non-zero code (which the generated step never returns). */
 int r50_pitch_controller_step(const double* state, double y, const double* ybar, double y_c,
     const double* params, double* state_next, double* delta_c, double* diag);
 
 /* The state at rest at output y (reference model at y, initial weights, the safe command
- * as actuator estimate): the start-up state, and what a reset writes. Returns 0. */
+ * as actuator estimate): the start-up state, and what a reset writes. Returns 0 (or
+ * R50_PITCH_CONTROLLER_NULL_ARGUMENT for a NULL state). */
 int r50_pitch_controller_init(double y, double* state);
 
 /* "design=r50_pitch;record=<SHA-256 of the design_record.json this code was generated with>":

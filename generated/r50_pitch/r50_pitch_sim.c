@@ -266,6 +266,12 @@ r50_pitch_driver_status r50_pitch_sim(long long n_runs, long long n_steps,
     double* out_norms, double* out_state) {
   long long r;
   r50_pitch_driver_status status = R50_PITCH_OK;
+  if ((n_runs < 0) || (n_steps < 0) || (plant_x0 == NULL) || (plant_p == NULL)
+      || (state0 == NULL) || (params == NULL) || (y_c == NULL) || (settings == NULL)
+      || (out_y == NULL) || (out_delta_c == NULL) || (out_delta_applied == NULL)
+      || (out_diag == NULL) || (out_norms == NULL) || (out_state == NULL)) {
+    status = R50_PITCH_ERR_ARGUMENT;
+  }
   for (r = 0; (r < n_runs) && (status == R50_PITCH_OK); ++r) {
     const long long rows = r * n_steps;
     const double* run_noise = (noise != NULL) ? &noise[rows * (R50_PITCH_NYBAR + 1)] : NULL;
@@ -284,6 +290,9 @@ r50_pitch_driver_status r50_pitch_step_loop(long long n_steps, double* state, do
   double diag[R50_PITCH_NDIAG];
   long long k;
   r50_pitch_driver_status status = R50_PITCH_OK;
+  if ((n_steps < 0) || (state == NULL) || (params == NULL) || (delta_c == NULL) || (ybar == NULL)) {
+    status = R50_PITCH_ERR_ARGUMENT;
+  }
   for (k = 0; (k < n_steps) && (status == R50_PITCH_OK); ++k) {
     if (r50_pitch_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = R50_PITCH_ERR_STEP;
@@ -299,6 +308,10 @@ r50_pitch_driver_status r50_pitch_step_batch(long long n, const double* state,
     double* state_next, double* delta_c, double* diag) {
   long long i;
   r50_pitch_driver_status status = R50_PITCH_OK;
+  if ((n < 0) || (state == NULL) || (y == NULL) || (y_c == NULL) || (params == NULL)
+      || (state_next == NULL) || (delta_c == NULL) || (diag == NULL) || (ybar == NULL)) {
+    status = R50_PITCH_ERR_ARGUMENT;
+  }
   for (i = 0; (i < n) && (status == R50_PITCH_OK); ++i) {
     if (r50_pitch_controller_step(&state[i * R50_PITCH_NX], y[i], &ybar[i * R50_PITCH_NYBAR], y_c[i],
         &params[i * R50_PITCH_NP], &state_next[i * R50_PITCH_NX], &delta_c[i],

@@ -13,7 +13,9 @@
  * R50_PITCH_DIAG_*), out_norms (R50_PITCH_NNORMS, indices R50_PITCH_W_NORM...); out_state is
  * the final state. settings holds one r50_pitch_run_settings per run. noise may
  * be NULL, else (1 + R50_PITCH_NYBAR) values per step. The return value is a
- * r50_pitch_driver_status (R50_PITCH_OK = 0 on success).
+ * r50_pitch_driver_status (R50_PITCH_OK = 0 on success; R50_PITCH_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when R50_PITCH_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef R50_PITCH_SIM_H
@@ -51,7 +53,8 @@ typedef enum {
   R50_PITCH_OK = 0,            /* success */
   R50_PITCH_ERR_SETTINGS = 1,  /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
   R50_PITCH_ERR_STEP = 2,      /* the controller step returned an error */
-  R50_PITCH_ERR_PLANT = 3      /* the plant function returned an error */
+  R50_PITCH_ERR_PLANT = 3,     /* the plant function returned an error */
+  R50_PITCH_ERR_ARGUMENT = 4   /* a NULL array (only noise may be NULL, and ybar when NYBAR is 0) or a negative count */
 } r50_pitch_driver_status;
 
 r50_pitch_driver_status r50_pitch_sim(long long n_runs, long long n_steps,

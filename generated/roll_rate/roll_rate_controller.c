@@ -35,6 +35,13 @@ int roll_rate_controller_step(const double* state, double y, const double* ybar,
   casadi_int iw[ROLL_RATE_STEP_IW];
   casadi_real w[ROLL_RATE_STEP_W];
   int flag;
+  if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
+      || (diag == NULL)) {
+    if (delta_c != NULL) {
+      *delta_c = ROLL_RATE_SAFE_COMMAND;
+    }
+    return ROLL_RATE_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = state;
   arg[1] = &y;
   arg[2] = ybar;
@@ -60,6 +67,9 @@ int roll_rate_controller_init(double y, double* state) {
   casadi_real* res[roll_rate_initial_state_SZ_RES];
   casadi_int iw[ROLL_RATE_INIT_IW];
   casadi_real w[ROLL_RATE_INIT_W];
+  if (state == NULL) {
+    return ROLL_RATE_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = &y;
   res[0] = state;
   return roll_rate_initial_state(arg, res, iw, w, 0);

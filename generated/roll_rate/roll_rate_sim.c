@@ -266,6 +266,12 @@ roll_rate_driver_status roll_rate_sim(long long n_runs, long long n_steps,
     double* out_norms, double* out_state) {
   long long r;
   roll_rate_driver_status status = ROLL_RATE_OK;
+  if ((n_runs < 0) || (n_steps < 0) || (plant_x0 == NULL) || (plant_p == NULL)
+      || (state0 == NULL) || (params == NULL) || (y_c == NULL) || (settings == NULL)
+      || (out_y == NULL) || (out_delta_c == NULL) || (out_delta_applied == NULL)
+      || (out_diag == NULL) || (out_norms == NULL) || (out_state == NULL)) {
+    status = ROLL_RATE_ERR_ARGUMENT;
+  }
   for (r = 0; (r < n_runs) && (status == ROLL_RATE_OK); ++r) {
     const long long rows = r * n_steps;
     const double* run_noise = (noise != NULL) ? &noise[rows * (ROLL_RATE_NYBAR + 1)] : NULL;
@@ -284,6 +290,9 @@ roll_rate_driver_status roll_rate_step_loop(long long n_steps, double* state, do
   double diag[ROLL_RATE_NDIAG];
   long long k;
   roll_rate_driver_status status = ROLL_RATE_OK;
+  if ((n_steps < 0) || (state == NULL) || (params == NULL) || (delta_c == NULL)) {
+    status = ROLL_RATE_ERR_ARGUMENT;
+  }
   for (k = 0; (k < n_steps) && (status == ROLL_RATE_OK); ++k) {
     if (roll_rate_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = ROLL_RATE_ERR_STEP;
@@ -299,8 +308,12 @@ roll_rate_driver_status roll_rate_step_batch(long long n, const double* state,
     double* state_next, double* delta_c, double* diag) {
   long long i;
   roll_rate_driver_status status = ROLL_RATE_OK;
+  if ((n < 0) || (state == NULL) || (y == NULL) || (y_c == NULL) || (params == NULL)
+      || (state_next == NULL) || (delta_c == NULL) || (diag == NULL)) {
+    status = ROLL_RATE_ERR_ARGUMENT;
+  }
   for (i = 0; (i < n) && (status == ROLL_RATE_OK); ++i) {
-    if (roll_rate_controller_step(&state[i * ROLL_RATE_NX], y[i], &ybar[i * ROLL_RATE_NYBAR], y_c[i],
+    if (roll_rate_controller_step(&state[i * ROLL_RATE_NX], y[i], ybar, y_c[i],
         &params[i * ROLL_RATE_NP], &state_next[i * ROLL_RATE_NX], &delta_c[i],
         &diag[i * ROLL_RATE_NDIAG]) != 0) {
       status = ROLL_RATE_ERR_STEP;

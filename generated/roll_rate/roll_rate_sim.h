@@ -13,7 +13,9 @@
  * ROLL_RATE_DIAG_*), out_norms (ROLL_RATE_NNORMS, indices ROLL_RATE_W_NORM...); out_state is
  * the final state. settings holds one roll_rate_run_settings per run. noise may
  * be NULL, else (1 + ROLL_RATE_NYBAR) values per step. The return value is a
- * roll_rate_driver_status (ROLL_RATE_OK = 0 on success).
+ * roll_rate_driver_status (ROLL_RATE_OK = 0 on success; ROLL_RATE_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when ROLL_RATE_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef ROLL_RATE_SIM_H
@@ -51,7 +53,8 @@ typedef enum {
   ROLL_RATE_OK = 0,            /* success */
   ROLL_RATE_ERR_SETTINGS = 1,  /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
   ROLL_RATE_ERR_STEP = 2,      /* the controller step returned an error */
-  ROLL_RATE_ERR_PLANT = 3      /* the plant function returned an error */
+  ROLL_RATE_ERR_PLANT = 3,     /* the plant function returned an error */
+  ROLL_RATE_ERR_ARGUMENT = 4   /* a NULL array (only noise may be NULL, and ybar when NYBAR is 0) or a negative count */
 } roll_rate_driver_status;
 
 roll_rate_driver_status roll_rate_sim(long long n_runs, long long n_steps,

@@ -173,6 +173,9 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "magnitude": literal(spec.actuator.magnitude_limit),
         "rate": literal(spec.actuator.rate_limit),
         "delay": delay_substeps(plant.input_delay, ts, spec.plant_substeps),
+        # ybar is read only when there are further outputs: NULL is refused only then
+        "ybar_null": " || (ybar == NULL)" if sizes.nybar else "",
+        "ybar_row": f"&ybar[i * {interface.prefix(name)}_NYBAR]" if sizes.nybar else "ybar",
     }
     templates = resources.files("nacgen.codegen") / "templates"
     out = {}

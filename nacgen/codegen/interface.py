@@ -56,6 +56,8 @@ DRIVER_ERRORS: tuple[DriverError, ...] = (
                 "> 0, a value not finite, a negative actuator bandwidth or damping)"),
     DriverError(2, "ERR_STEP", "the controller step returned an error"),
     DriverError(3, "ERR_PLANT", "the plant function returned an error"),
+    DriverError(4, "ERR_ARGUMENT", "a NULL array (only noise may be NULL, and ybar when "
+                "NYBAR is 0) or a negative count"),
 )
 
 

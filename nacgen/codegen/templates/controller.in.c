@@ -35,6 +35,13 @@ int ${name}_controller_step(const ${real}* state, ${real} y, const ${real}* ybar
   casadi_int iw[${P}_STEP_IW];
   casadi_real w[${P}_STEP_W];
   int flag;
+  if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
+      || (diag == NULL)${ybar_null}) {
+    if (delta_c != NULL) {
+      *delta_c = ${P}_SAFE_COMMAND;
+    }
+    return ${P}_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = state;
   arg[1] = &y;
   arg[2] = ybar;
@@ -60,6 +67,9 @@ int ${name}_controller_init(${real} y, ${real}* state) {
   casadi_real* res[${name}_initial_state_SZ_RES];
   casadi_int iw[${P}_INIT_IW];
   casadi_real w[${P}_INIT_W];
+  if (state == NULL) {
+    return ${P}_CONTROLLER_NULL_ARGUMENT;
+  }
   arg[0] = &y;
   res[0] = state;
   return ${name}_initial_state(arg, res, iw, w, 0);

@@ -21,6 +21,9 @@ ${banner}
  * command; a corrupt state is re-initialised from y and the safe command
  * (${P}_SAFE_COMMAND) is output. diag[${P}_DIAG_STATUS] says which (${P}_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
+ * Every pointer must be non-NULL (ybar may be NULL when ${P}_NYBAR is 0): a NULL one is
+ * refused, nothing is read or written but the safe command into *delta_c (when delta_c
+ * itself is not NULL), and the call returns ${P}_CONTROLLER_NULL_ARGUMENT.
  * The runtime parameters' layout is below (${P}_PARAM_*); the design's defaults as of
  * this generation are in ${name}_defaults.h (${P}_DEFAULT_PARAMS).
  */
@@ -31,13 +34,17 @@ ${banner}
 
 ${controller_macros}
 
-/* One sample of the controller. Returns 0, or the CasADi step's non-zero code (which
- * the generated step never returns). */
+/* What ${name}_controller_step and ${name}_controller_init return for a NULL pointer. */
+#define ${P}_CONTROLLER_NULL_ARGUMENT (-1)
+
+/* One sample of the controller. Returns 0, ${P}_CONTROLLER_NULL_ARGUMENT, or the CasADi
+ * step's non-zero code (which the generated step never returns). */
 int ${name}_controller_step(const ${real}* state, ${real} y, const ${real}* ybar, ${real} y_c,
     const ${real}* params, ${real}* state_next, ${real}* delta_c, ${real}* diag);
 
 /* The state at rest at output y (reference model at y, initial weights, the safe command
- * as actuator estimate): the start-up state, and what a reset writes. Returns 0. */
+ * as actuator estimate): the start-up state, and what a reset writes. Returns 0 (or
+ * ${P}_CONTROLLER_NULL_ARGUMENT for a NULL state). */
 int ${name}_controller_init(${real} y, ${real}* state);
 
 /* "design=${name};record=<SHA-256 of the design_record.json this code was generated with>":

@@ -266,6 +266,12 @@ ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
     ${real}* out_norms, ${real}* out_state) {
   long long r;
   ${name}_driver_status status = ${P}_OK;
+  if ((n_runs < 0) || (n_steps < 0) || (plant_x0 == NULL) || (plant_p == NULL)
+      || (state0 == NULL) || (params == NULL) || (y_c == NULL) || (settings == NULL)
+      || (out_y == NULL) || (out_delta_c == NULL) || (out_delta_applied == NULL)
+      || (out_diag == NULL) || (out_norms == NULL) || (out_state == NULL)) {
+    status = ${P}_ERR_ARGUMENT;
+  }
   for (r = 0; (r < n_runs) && (status == ${P}_OK); ++r) {
     const long long rows = r * n_steps;
     const ${real}* run_noise = (noise != NULL) ? &noise[rows * (${P}_NYBAR + 1)] : NULL;
@@ -284,6 +290,9 @@ ${name}_driver_status ${name}_step_loop(long long n_steps, ${real}* state, ${rea
   ${real} diag[${P}_NDIAG];
   long long k;
   ${name}_driver_status status = ${P}_OK;
+  if ((n_steps < 0) || (state == NULL) || (params == NULL) || (delta_c == NULL)${ybar_null}) {
+    status = ${P}_ERR_ARGUMENT;
+  }
   for (k = 0; (k < n_steps) && (status == ${P}_OK); ++k) {
     if (${name}_controller_step(state, y, ybar, y_c, params, next, delta_c, diag) != 0) {
       status = ${P}_ERR_STEP;
@@ -299,8 +308,12 @@ ${name}_driver_status ${name}_step_batch(long long n, const ${real}* state,
     ${real}* state_next, ${real}* delta_c, ${real}* diag) {
   long long i;
   ${name}_driver_status status = ${P}_OK;
+  if ((n < 0) || (state == NULL) || (y == NULL) || (y_c == NULL) || (params == NULL)
+      || (state_next == NULL) || (delta_c == NULL) || (diag == NULL)${ybar_null}) {
+    status = ${P}_ERR_ARGUMENT;
+  }
   for (i = 0; (i < n) && (status == ${P}_OK); ++i) {
-    if (${name}_controller_step(&state[i * ${P}_NX], y[i], &ybar[i * ${P}_NYBAR], y_c[i],
+    if (${name}_controller_step(&state[i * ${P}_NX], y[i], ${ybar_row}, y_c[i],
         &params[i * ${P}_NP], &state_next[i * ${P}_NX], &delta_c[i],
         &diag[i * ${P}_NDIAG]) != 0) {
       status = ${P}_ERR_STEP;

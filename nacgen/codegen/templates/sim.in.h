@@ -13,7 +13,9 @@ ${banner}
  * ${P}_DIAG_*), out_norms (${P}_NNORMS, indices ${P}_W_NORM...); out_state is
  * the final state. settings holds one ${name}_run_settings per run. noise may
  * be NULL, else (1 + ${P}_NYBAR) values per step. The return value is a
- * ${name}_driver_status (${P}_OK = 0 on success).
+ * ${name}_driver_status (${P}_OK = 0 on success; ${P}_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when ${P}_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef ${P}_SIM_H
