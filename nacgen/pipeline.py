@@ -24,7 +24,6 @@ import dataclasses
 import functools
 import importlib
 import importlib.util
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
@@ -38,6 +37,7 @@ from nacgen.controller.step import ControllerStep, build_step
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
+from nacgen.fileio import scratch
 from nacgen.native.backends import BACKENDS as BACKENDS  # noqa: F401  (the CLI's choices)
 from nacgen.native.backends import CompiledStep, check_kind, make_backend
 from nacgen.native.drivers import CompiledDrivers
@@ -370,8 +370,8 @@ def fresh_backend(prepared: PreparedDesign, precision: str | None = None) -> Com
     other way round) whatever ``generated/`` holds.
     """
     precision = precision or prepared.precision
-    with tempfile.TemporaryDirectory(prefix="nacgen-fresh-") as tmp:
-        folder = codegen.write(generation_inputs(prepared, precision), Path(tmp, "generated"))
+    with scratch("fresh") as tmp:
+        folder = codegen.write(generation_inputs(prepared, precision), tmp / "generated")
         return make_backend("compiled", prepared.step.function, folder, precision)
 
 

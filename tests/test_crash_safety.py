@@ -8,6 +8,7 @@ kills it with SIGKILL before its k-th file operation, for every k.
 import os
 import shutil
 import signal
+from pathlib import Path
 
 import pytest
 
@@ -158,3 +159,73 @@ def test_the_cache_survives_a_kill_at_every_operation(r50, tmp_path, monkeypatch
             (library.find_compiler(), *library.STRICT_FLAGS),
             [gen / f for f in library.c_sources(r50.spec.name)]))
         assert _litter(lib.parent) == []
+
+
+def _descendants(pid: int) -> dict[int, str]:
+    """``{pid: command name}`` of every live descendant of process ``pid`` (from /proc)."""
+    parents, names = {}, {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = Path(f"/proc/{entry}/stat").read_text()
+            except OSError:
+                continue
+            name_end = stat.rindex(")")
+            names[int(entry)] = stat[stat.index("(") + 1:name_end]
+            parents[int(entry)] = int(stat[name_end + 2:].split()[1])
+    found, frontier = {}, [pid]
+    while frontier:
+        parent = frontier.pop()
+        for child, ppid in parents.items():
+            if ppid == parent and child not in found:
+                found[child] = names[child]
+                frontier.append(child)
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split(") ")[1][0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+def test_a_killed_tune_leaves_no_compiler_running_and_no_scratch(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    root = Path(__file__).resolve().parents[1]
+    build, scratch = tmp_path / "build", tmp_path / "tmp"
+    build.mkdir(mode=0o700)
+    scratch.mkdir()
+    env = {**os.environ, "NACGEN_BUILD_DIR": str(build), "TMPDIR": str(scratch),
+           "PYTHONPATH": str(root)}
+    design = root / "design" / "roll_rate.toml"
+    child = subprocess.Popen([sys.executable, "-m", "nacgen.cli", "tune", str(design),
+                              "--budget", "2", "--out", str(tmp_path / "t.toml")], cwd=root,
+                             env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, tools = time.monotonic() + 300, {}
+    while "cc1" not in tools.values():  # the compiler proper, two levels below tune
+        assert child.poll() is None and time.monotonic() < deadline, "no compiler seen"
+        tools = _descendants(child.pid)
+        time.sleep(0.02)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in tools) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [name for p, name in tools.items() if _alive(p)], tools
+    # the next run removes what the killed one left: its scratch and half-built library
+    subprocess.run([sys.executable, "-m", "nacgen.cli", "simulate", str(design), "--duration",
+                    "0.1", "--generated", str(tmp_path / "g")], cwd=root, env=env, check=False,
+                   capture_output=True)
+    subprocess.run([sys.executable, "-m", "nacgen.cli", "generate", str(design), "--generated",
+                    str(tmp_path / "g")], cwd=root, env=env, check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "nacgen.cli", "simulate", str(design), "--duration",
+                    "0.1", "--generated", str(tmp_path / "g")], cwd=root, env=env, check=True,
+                   capture_output=True)
+    left = [p.name for folder in (build, scratch) for p in folder.iterdir()
+            if p.name.startswith(f".nacgen-tmp-{child.pid}-")]
+    assert left == []

@@ -97,3 +97,28 @@ def test_unwritable_build_folder(r50, tmp_path, monkeypatch):
     src = pipeline.generated_dir(r50) / f"{r50.step.name}.c"
     with pytest.raises(BuildError, match="cannot write into build folder"):
         compile_library([src], "x")
+
+
+def test_a_build_folder_others_can_write_to_is_refused(r50, tmp_path, monkeypatch):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    src = pipeline.generated_dir(r50) / f"{r50.step.name}.c"
+    with pytest.raises(BuildError, match="is writable by every user .* a library put there"):
+        compile_library([src], "x", out_dir=shared)
+    assert list(shared.iterdir()) == []
+    fresh_dir = tmp_path / "new" / "build"
+    monkeypatch.setenv("NACGEN_BUILD_DIR", str(fresh_dir))
+    fresh_dir.parent.mkdir()
+    compile_library([src], "x")
+    assert fresh_dir.stat().st_mode & 0o777 == 0o700  # created for its user alone
+
+
+def test_an_unwritable_build_folder_is_not_called_a_linker_failure(r50, monkeypatch):
+    """A folder that exists but takes no file (/proc/self, even for root): the folder is
+    named, before the compiler runs."""
+    monkeypatch.setenv("NACGEN_BUILD_DIR", "/proc/self")
+    src = pipeline.generated_dir(r50) / f"{r50.step.name}.c"
+    with pytest.raises(BuildError, match="cannot write into build folder /proc/self") as err:
+        compile_library([src], "x")
+    assert "ld:" not in str(err.value) and "C compiler" not in str(err.value)

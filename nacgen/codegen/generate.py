@@ -36,7 +36,6 @@ from __future__ import annotations
 import hashlib
 import os
 import string
-import tempfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -206,7 +205,8 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
                  discrete.output(plant, f"{name}_plant_output"),
                  discrete.rk4_step(plant, f"{name}_plant_step"),
                  discrete.rk4_actuated_step(plant, f"{name}_plant_actuated_step")]
-    with tempfile.TemporaryDirectory(prefix="nacgen-gen-") as tmp:
+    with scratch("gen") as folder:
+        tmp = str(folder)
         _casadi_c([fn, inputs.step.initial], fn.name(), tmp, precision)
         _casadi_c(plant_fns, f"{name}_plant", tmp, precision)
         fn.save(os.path.join(tmp, f"{fn.name()}.casadi"))

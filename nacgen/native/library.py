@@ -18,12 +18,13 @@ import ctypes
 import hashlib
 import json
 import os
+import stat
 from collections.abc import Sequence
 from pathlib import Path
 
 from nacgen.codegen.generate import RECORD_FILE, c_sources
 from nacgen.errors import BuildError, GenerationError
-from nacgen.fileio import TMP_PREFIX, checkpoint, clean_litter, write_file
+from nacgen.fileio import TMP_PREFIX, checkpoint, clean_litter, sweep, write_file
 from nacgen.native.toolchain import STRICT_FLAGS, compile_c, find_compiler
 
 
@@ -33,6 +34,46 @@ def build_dir() -> Path:
         return Path(os.environ["NACGEN_BUILD_DIR"])
     cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(cache) / "nacgen"
+
+
+def _own_group(gid: int) -> bool:
+    """Whether group ``gid`` is this user's private group (named as the user, no members)."""
+    try:
+        import grp
+        import pwd
+
+        user = pwd.getpwuid(os.geteuid()).pw_name
+        group = grp.getgrgid(gid)
+    except (ImportError, KeyError):
+        return False
+    return gid == os.getegid() and group.gr_name == user and set(group.gr_mem) <= {user}
+
+
+def check_private(folder: Path) -> None:
+    """Refuse a build folder another user can write to: whoever can put a library and its
+    build record there runs code in every nacgen process that loads it.
+
+    Raises
+    ------
+    BuildError
+        ``folder`` is owned by another user, or writable by others (or by a group other
+        than this user's private one).
+    """
+    try:
+        st = folder.stat()
+    except OSError as exc:
+        raise BuildError(f"cannot use build folder {folder} ({exc.strerror})") from None
+    why = None
+    if st.st_uid != os.geteuid():
+        why = "is owned by another user"
+    elif st.st_mode & stat.S_IWOTH:
+        why = f"is writable by every user (mode {stat.S_IMODE(st.st_mode):o})"
+    elif st.st_mode & stat.S_IWGRP and not _own_group(st.st_gid):
+        why = f"is writable by its group (mode {stat.S_IMODE(st.st_mode):o})"
+    if why:
+        raise BuildError(f"build folder {folder} {why}: a library put there would run in "
+                         f"nacgen; use a folder only you can write (chmod go-w {folder}, or "
+                         "NACGEN_BUILD_DIR)")
 
 
 def source_digest(parts: Sequence[str], sources: Sequence[Path]) -> str:
@@ -106,12 +147,20 @@ def compile_library(sources: Sequence[Path], stem: str, flags: Sequence[str] = S
     out_dir = build_dir() if out_dir is None else Path(out_dir)
     digest = source_digest((cc, *flags, *extra), sources)
     lib = out_dir / f"lib{stem}_{digest[:16]}.so"
+    try:
+        out_dir.mkdir(mode=0o700, parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BuildError(f"cannot write into build folder {out_dir} ({exc.strerror})") from None
+    check_private(out_dir)
     if verified(lib, digest):
         return lib
     tmp = out_dir / f"{TMP_PREFIX}{os.getpid()}-{lib.name}"
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
         clean_litter(lib)
+        sweep(out_dir)
+        tmp.unlink(missing_ok=True)
+        with open(tmp, "xb"):  # the folder is writable: the compiler's failure is its own
+            pass
     except OSError as exc:
         raise BuildError(f"cannot write into build folder {out_dir} ({exc.strerror})") from None
     _remove(lib, record_path(lib))

@@ -17,9 +17,12 @@ used: it would delete the step's finiteness checks.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import shutil
+import signal
 import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -68,6 +71,50 @@ def first_line(text: str, prefer: str = "error:") -> str:
     return (system or preferred or lines or [""])[0]
 
 
+def _prctl():
+    """libc's ``prctl`` (Linux), or None."""
+    if not sys.platform.startswith("linux"):
+        return None
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    fn.restype = ctypes.c_int
+    return fn
+
+
+_PRCTL = _prctl()
+_PR_SET_PDEATHSIG = 1
+#: The watchdog every tool runs under (Linux): a shell that leads the tool's process group
+#: and, told by the kernel that nacgen's process died (PR_SET_PDEATHSIG), ends the whole
+#: group: the compiler driver and the cc1, as and ld it started.
+_WATCHDOG = 'trap "trap - TERM; kill 0" TERM; "$@" & wait $!'
+
+
+def _die_with_parent() -> None:
+    """In the watchdog shell before ``exec``: SIGTERM when nacgen's process dies. One C
+    call, no Python state touched."""
+    _PRCTL(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+
+
+def _popen(cmd: list[str], env, cwd) -> subprocess.Popen:
+    """``cmd`` started under the watchdog where there is one (else as it is)."""
+    guarded = _PRCTL is not None and os.path.exists("/bin/sh")
+    args = ["/bin/sh", "-c", _WATCHDOG, "nacgen", *cmd] if guarded else cmd
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=cwd, start_new_session=guarded,
+                            preexec_fn=_die_with_parent if guarded else None)
+
+
+def _end(proc: subprocess.Popen) -> None:
+    """Kill ``proc`` and, under the watchdog, every process of its group."""
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except (OSError, AttributeError):
+        proc.kill()
+    proc.communicate()
+
+
 def run_checked(cmd: Sequence[str], what: str, env: dict[str, str] | None = None,
                 timeout: float | None = None, cwd: str | Path | None = None,
                 error: type[BuildError] = BuildError) -> subprocess.CompletedProcess:
@@ -80,13 +127,23 @@ def run_checked(cmd: Sequence[str], what: str, env: dict[str, str] | None = None
         message names ``what``, the exit code and the first error line of its
         output. The full output is the exception's ``output``.
     """
+    cmd = [str(c) for c in cmd]
+    path = (env or os.environ).get("PATH")
+    if shutil.which(cmd[0], path=path) is None and not os.access(cmd[0], os.X_OK):
+        raise error(f"{what}: cannot run {cmd[0]} (not found or not executable)")
     try:
-        proc = subprocess.run(list(cmd), capture_output=True, text=True, check=False, env=env,
-                              timeout=timeout, cwd=cwd)
+        child = _popen(cmd, env, cwd)
     except OSError as exc:
         raise error(f"{what}: cannot run {cmd[0]} ({exc.strerror})") from None
+    try:
+        stdout, stderr = child.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
+        _end(child)
         raise error(f"{what}: {cmd[0]} timed out after {timeout} s") from None
+    except BaseException:  # Ctrl-C: no tool left running
+        _end(child)
+        raise
+    proc = subprocess.CompletedProcess(cmd, child.returncode, stdout, stderr)
     if proc.returncode != 0:
         first = first_line(proc.stderr) or first_line(proc.stdout)
         detail = f": {first}" if first else " and printed nothing"
