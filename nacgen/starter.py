@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from nacgen.design.spec import c_identifier
 from nacgen.errors import GenerationError
 from nacgen.fileio import write_file
 
@@ -145,8 +146,9 @@ def write_starter(name: str, folder: str | Path = "design") -> tuple[Path, Path]
     GenerationError
         ``name`` is not an identifier, a file exists, or the folder is not writable.
     """
-    if not name.isidentifier():
-        raise GenerationError(f"design name must be a C/Python identifier, got {name!r}")
+    if not (c_identifier(name) and name.isidentifier()):
+        raise GenerationError(f"design name must be an ASCII identifier and no C keyword (it "
+                              f"prefixes C symbols and names a Python module), got {name!r}")
     folder = Path(folder)
     files = {folder / f"{name}.toml": DESIGN_TEMPLATE.format(name=name),
              folder / f"{name}_plant.py": PLANT_TEMPLATE.format(name=name)}

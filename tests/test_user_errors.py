@@ -163,3 +163,33 @@ def test_disk_full_in_the_build_folder_is_reported(fresh, tmp_path, monkeypatch)
     result = run_cli("simulate", fresh.design_file("r50_pitch"), "--duration", "0.5")
     assert_one_line_error(result, "No space left on device")
     assert os.listdir(tmp_path / "cache") == []
+
+
+@pytest.mark.parametrize("name", ["for", "while", "caf\u00e9", "double"])
+def test_new_refuses_a_name_generate_would_refuse(tmp_path, name):
+    assert_one_line_error(run_cli("new", name, "--dir", tmp_path / "d"), "design name")
+    assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.parametrize("tune, match", [
+    ('parameters = ["adaptation.k"]\nranges = { "adaptation.k" = ["a", "b"] }',
+     "tune.ranges.adaptation.k: expected [low, high], two finite numbers"),
+    ('parameters = ["adaptation.k"]\nranges = { "adaptation.k" = ["0", "10"] }',
+     "expected [low, high], two finite numbers"),
+    ('parameters = ["adaptation.k"]\nranges = { "adaptation.k" = [0.0, nan] }',
+     "expected [low, high], two finite numbers"),
+    ('parameters = ["foo.bar"]', "unknown design-file key 'foo.bar'"),
+    ('parameters = ["adaptation.k.x"]', "unknown design-file key 'adaptation.k.x'"),
+    ('parameters = ["adaptation"]', "unknown design-file key 'adaptation'"),
+    ('parameters = ["adaptation.gama_w"]', "did you mean 'adaptation.gamma_w'?"),
+])
+def test_a_bad_tune_section_is_one_line(tmp_path, tune, match):
+    text = R50.read_text()
+    start = text.index("[tune]")
+    end = text.index("\n[", start + 1) if "\n[" in text[start + 1:] else len(text)
+    path = write_design(tmp_path, source=R50)
+    body = path.read_text()
+    path.write_text(body.replace(text[start:end], f"[tune]\n{tune}\n"))
+    result = run_cli("tune", path, "--budget", 1, "--out", tmp_path / "t.toml")
+    assert_one_line_error(result, match)
+    assert not (tmp_path / "t.toml").exists()

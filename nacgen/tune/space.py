@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nacgen.design.spec import HEDGES, PROJECTIONS, DesignSpec
+from nacgen.design.spec import HEDGES, PROJECTIONS, DesignSpec, closest
 from nacgen.errors import DesignFileError
 
 KINDS = ("log", "linear", "int", "scale", "choice")
@@ -87,12 +87,28 @@ class Parameter:
         return float(min(max(z, 0.0), 1.0))
 
 
+def _fields(obj) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(obj)) if dataclasses.is_dataclass(obj) \
+        else ()
+
+
 def get_value(spec: DesignSpec, key: str):
-    """The value of ``section.key`` (or a top-level key) of ``spec``."""
+    """The value of ``section.key`` (or a top-level key) of ``spec``.
+
+    Raises
+    ------
+    DesignFileError
+        ``key`` names no key of a design file (one line, with the closest known key).
+    """
+    if not isinstance(key, str):
+        raise DesignFileError(f"tune: a parameter must be a design-file key such as "
+                              f"'adaptation.k', got {key!r}")
     section, _, name = key.rpartition(".")
-    owner = getattr(spec, section) if section else spec
-    if not hasattr(owner, name):
-        raise DesignFileError(f"tune: unknown design-file key {key!r}")
+    owner = getattr(spec, section) if section in _fields(spec) else None if section else spec
+    known = [f"{s}.{n}" for s in _fields(spec) for n in _fields(getattr(spec, s))]
+    if owner is None or name not in _fields(owner) or dataclasses.is_dataclass(
+            getattr(owner, name)):
+        raise DesignFileError(f"tune: unknown design-file key {key!r}{closest(key, known)}")
     return getattr(owner, name)
 
 
@@ -206,10 +222,15 @@ def space_of(spec: DesignSpec) -> Space:
         base = defaults.get(key) or _extra(spec, key)
         if key in ranges:
             value = ranges[key]
-            if not isinstance(value, list) or (base.kind != "choice" and len(value) != 2):
-                raise DesignFileError(f"tune.ranges.{key}: expected [low, high]"
-                                      + (" or a list of choices" if base.kind == "choice"
-                                         else ""))
+            numbers = isinstance(value, list) and len(value) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in value)
+            if base.kind == "choice" and not (isinstance(value, list) and value):
+                raise DesignFileError(f"tune.ranges.{key}: expected a list of choices, got "
+                                      f"{value!r}")
+            if base.kind != "choice" and not numbers:
+                raise DesignFileError(f"tune.ranges.{key}: expected [low, high], two finite "
+                                      f"numbers, got {value!r}")
             base = (dataclasses.replace(base, choices=tuple(value)) if base.kind == "choice"
                     else dataclasses.replace(base, low=float(value[0]), high=float(value[1])))
         params.append(base)
