@@ -187,6 +187,14 @@ def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: s
     return path
 
 
+def short_r50(folder: Path) -> pipeline.PreparedDesign:
+    """The R-50 design with 1 s runs (for campaigns), generated into its own project folder."""
+    prepared_design = pipeline.prepare(write_design(folder, {"scenario": '"nominal"\n'
+                                                                         'duration = 1.0'}))
+    pipeline.generate(prepared_design)
+    return prepared_design
+
+
 def random_inputs(step, n: int, seed: int = 7):
     """n random states, measurements, commands and parameters, one column per sample.
 

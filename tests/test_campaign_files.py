@@ -14,10 +14,9 @@ import time
 
 import pytest
 
-from nacgen import pipeline
 from nacgen.montecarlo import ClusterOptions, campaign_spec, run_campaign
 from nacgen.montecarlo.store import chunk_path
-from tests.helpers import ROOT, assert_one_line_error, run_cli, write_design
+from tests.helpers import ROOT, assert_one_line_error, run_cli, short_r50
 
 N, SEED, CHUNK = 6, 4, 3
 
@@ -25,10 +24,7 @@ N, SEED, CHUNK = 6, 4, 3
 @pytest.fixture(scope="module")
 def design(tmp_path_factory):
     """The R-50 design with 1 s runs, its generated C in its own project folder."""
-    path = write_design(tmp_path_factory.mktemp("cf"), {"scenario": '"nominal"\nduration = 1.0'})
-    prepared = pipeline.prepare(path)
-    pipeline.generate(prepared)
-    return prepared
+    return short_r50(tmp_path_factory.mktemp("cf"))
 
 
 @pytest.fixture

@@ -12,11 +12,10 @@ from dataclasses import replace
 
 import pytest
 
-from nacgen import pipeline
 from nacgen.montecarlo import ClusterOptions, campaign_spec, usable_cores
 from nacgen.montecarlo.cluster import open_executor
 from nacgen.montecarlo.task import with_options
-from tests.helpers import ROOT, assert_one_line_error, run_cli, write_design
+from tests.helpers import ROOT, assert_one_line_error, run_cli, short_r50
 
 #: A process of the same machine without the campaign's credentials: it tries a Dask
 #: client as given, one with credentials of its own, a TLS connection that presents no
@@ -60,10 +59,7 @@ for label, attempt in tries.items():
 @pytest.fixture(scope="module")
 def design(tmp_path_factory):
     """The R-50 design with 1 s runs, its generated C in its own project folder."""
-    path = write_design(tmp_path_factory.mktemp("cl"), {"scenario": '"nominal"\nduration = 1.0'})
-    prepared = pipeline.prepare(path)
-    pipeline.generate(prepared)
-    return prepared
+    return short_r50(tmp_path_factory.mktemp("cl"))
 
 
 def test_a_foreign_client_cannot_enter_a_running_campaigns_scheduler(design, tmp_path):

@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from nacgen import pipeline
 from nacgen.design.uncertainty import Distribution, RandomCommandSpec
 from nacgen.montecarlo import ClusterOptions, campaign_spec, clopper_pearson, run_campaign
 from nacgen.montecarlo.commands import random_profile
@@ -26,7 +25,7 @@ from nacgen.montecarlo.store import format_value
 from nacgen.montecarlo.task import with_options
 from nacgen.simulation.health import ideal_response, ideal_responses
 from nacgen.simulation.scenarios import PiecewiseCommand
-from tests.helpers import R50, ROOT, assert_one_line_error, run_cli, write_design
+from tests.helpers import R50, ROOT, assert_one_line_error, run_cli, short_r50, write_design
 
 N, SEED = 24, 2024
 
@@ -34,10 +33,7 @@ N, SEED = 24, 2024
 @pytest.fixture(scope="module")
 def design(tmp_path_factory):
     """The R-50 design with 1 s runs, its generated C in its own project folder."""
-    path = write_design(tmp_path_factory.mktemp("mc"), {"scenario": '"nominal"\nduration = 1.0'})
-    prepared = pipeline.prepare(path)
-    pipeline.generate(prepared)
-    return prepared
+    return short_r50(tmp_path_factory.mktemp("mc"))
 
 
 @pytest.fixture(scope="module")
