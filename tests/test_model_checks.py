@@ -10,6 +10,7 @@ import pytest
 from nacgen import pipeline
 from nacgen.controller import inversion
 from nacgen.controller.status import Status
+from nacgen.controller.step import DIAGNOSTICS
 from nacgen.errors import DesignCheckError, NacgenError
 from nacgen.plant import checks
 from nacgen.plant.model import ApproximateModel, Plant, Signal
@@ -98,16 +99,19 @@ def test_the_newton_fallback_takes_the_achievable_extreme(tmp_path):
     state = step.initial_state()
     params = step.params()
     limit = design.spec.actuator.magnitude_limit
+    unclipped = DIAGNOSTICS.index("delta_c_unclipped")  # the inversion's, before the limits
+
+    def inverted(step_fn, y_c):
+        out = step_fn(state, 0.0, 0.0, y_c, params)
+        return float(np.array(out[2])[unclipped, 0]), int(np.array(out[2])[-1, 0])
     # at rest v is v_rm; a large command makes it far beyond g's range of +-6
-    _, delta_c, diag = step.function(state, 0.0, 0.0, 30.0, params)
-    assert int(np.array(diag)[-1, 0]) & Status.INVERSION_FALLBACK
-    assert float(delta_c) == limit
-    _, delta_c, _ = step.function(state, 0.0, 0.0, -30.0, params)
-    assert float(delta_c) == -limit
+    delta_c, status = inverted(step.function, 30.0)
+    assert status & Status.INVERSION_FALLBACK
+    assert delta_c == limit
+    assert inverted(step.function, -30.0)[0] == -limit
     held = replace(design.spec, inversion=replace(design.spec.inversion, fallback="hold"))
     old = pipeline.prepare_spec(held, path)
-    _, delta_c, _ = old.step.function(state, 0.0, 0.0, 30.0, params)
-    assert float(delta_c) == 0.0  # the behaviour of nacgen 0.1
+    assert inverted(old.step.function, 30.0)[0] == 0.0  # the behaviour of nacgen 0.1
 
 
 def test_best_candidate_never_picks_nan():
