@@ -23,24 +23,31 @@ from tests.helpers import R50, ROOT, assert_one_line_error, run_cli
 
 
 def test_a_resolution_finer_than_the_bisection_can_go_is_refused(tmp_path):
-    for value in ("1e-300", "1e-12"):
-        assert_one_line_error(run_cli("margin", R50, "--resolution", value, "--out",
-                                      tmp_path / "m"), "--resolution")
+    for value in ("1e-300", "1e-12"):  # in a child: a search that never ends fails the test
+        try:
+            result = subprocess.run([sys.executable, "-m", "nacgen.cli", "margin", str(R50),
+                                     "--resolution", value, "--out", str(tmp_path / "m")],
+                                    cwd=ROOT, capture_output=True, text=True, timeout=300,
+                                    env={**os.environ, "PYTHONPATH": str(ROOT)})
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"margin --resolution {value} was still running after 300 s")
+        assert_one_line_error(result, "--resolution")
     assert not (tmp_path / "m").exists()
 
 
 def test_the_bisection_ends_at_the_precision_of_doubles():
     search = scan_then_bisect([0.0, 1.0], 1e-300)
-    asked = next(search)
-    steps = 0
-    try:
-        asked = search.send([False])  # 1.0 fails: bisect between 0 and 1 forever
-        while True:
-            steps += 1
+    next(search)
+    asked = search.send([False])  # 1.0 fails: bisect towards 1e-200 below 1e-300
+    for _ in range(2000):  # about 1075 halvings reach the subnormals
+        try:
             asked = search.send([asked[0] < 1e-200])
-    except StopIteration as done:
-        good, bad = done.value
-    assert steps < 2000 and good < bad and np.nextafter(good, bad) >= bad * (1 - 1e-15)
+        except StopIteration as done:
+            good, bad = done.value
+            break
+    else:
+        pytest.fail("the bisection did not end in 2000 steps")
+    assert good < bad and np.nextafter(good, bad) >= bad * (1 - 1e-15)
 
 
 @pytest.mark.parametrize("args, match", [
