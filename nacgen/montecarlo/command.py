@@ -51,6 +51,8 @@ def run_command(args) -> tuple[dict[str, Any], str]:
     cluster = ClusterOptions(workers=args.workers, scheduler=args.scheduler, ship=args.ship,
                              inline=args.inline,
                              tls=tls_files(args.tls_ca_file, args.tls_cert, args.tls_key))
+    if args.runs is None and not args.resume:
+        raise CampaignError("--runs N is needed (or --resume with a campaign in --out)")
     with output_lock(out):
         check_target(out, args.resume, args.force)
         manifest = (read_manifest(out) if args.resume else None) or {}

@@ -54,7 +54,7 @@ def check_workers(workers: int | None, scheduler: str | None) -> None:
     if workers is None:
         return
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise CampaignError(f"--workers must be an integer >= 1, got {workers!r}")
+        raise CampaignError(f"--workers must be >= 1, got {workers!r}")
     cores = usable_cores()
     if scheduler is None and workers > cores:
         raise CampaignError(f"--workers {workers}: this machine gives nacgen {cores} usable "

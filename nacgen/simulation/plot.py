@@ -116,7 +116,8 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
         axes[1].plot(h.t, _finite(output.shown(y_rm - h.y)), color=color,
                      label=f"y_rm - {output.name} ({label})")
         axes[2].plot(h.t, _finite(input_.shown(h.diagnostic("delta_c_unclipped"))),
-                     color=color, ls="--", lw=0.8, label=f"inversion, unclipped ({label})")
+                     color=color, ls="--", lw=0.8, label=f"inversion, before limits ({label})",
+                     scaley=False)  # the axis is the command's: this may leave it
         axes[2].plot(h.t, _finite(input_.shown(h.delta_c)), color=color, lw=2.0, alpha=0.5,
                      label=f"commanded ({label})")
         axes[2].plot(h.t, _finite(input_.shown(h.delta_applied)), color=color, ls=":",
@@ -139,8 +140,7 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
     _keep_readable(axes[1], command, [output.shown(h.diagnostic("y_rm") - h.y)
                                       for h in runs.values()], "error")
     applied = np.concatenate([input_.shown(h.delta_applied) for h in runs.values()])
-    _keep_readable(axes[2], applied, [input_.shown(s) for h in runs.values()
-                                      for s in (h.delta_c, h.diagnostic("delta_c_unclipped"))],
+    _keep_readable(axes[2], applied, [input_.shown(h.delta_c) for h in runs.values()],
                    input_.name)
     axes[0].set_ylabel(output.label)
     axes[1].set_ylabel(f"error, {output.unit}" if output.unit else "error")
