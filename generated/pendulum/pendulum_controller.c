@@ -30,30 +30,30 @@ static int held(double status) {
 
 int pendulum_controller_step(const double* state, double y, const double* ybar, double y_c,
     const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[pendulum_step_SZ_ARG];
-  casadi_real* res[pendulum_step_SZ_RES];
-  casadi_int iw[PENDULUM_STEP_IW];
-  casadi_real w[PENDULUM_STEP_W];
-  int flag;
+  int flag = PENDULUM_CONTROLLER_NULL_ARGUMENT;
   if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
       || (diag == NULL) || (ybar == NULL)) {
     if (delta_c != NULL) {
       *delta_c = PENDULUM_SAFE_COMMAND;
     }
-    return PENDULUM_CONTROLLER_NULL_ARGUMENT;
-  }
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  flag = pendulum_step(arg, res, iw, w, 0);
-  if ((flag == 0) && (held(diag[PENDULUM_DIAG_STATUS]) != 0)) {
-    /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
-    (void) memcpy(state_next, state, sizeof(double) * (size_t) PENDULUM_NX);
+  } else {
+    const casadi_real* arg[pendulum_step_SZ_ARG];
+    casadi_real* res[pendulum_step_SZ_RES];
+    casadi_int iw[PENDULUM_STEP_IW];
+    casadi_real w[PENDULUM_STEP_W];
+    arg[0] = state;
+    arg[1] = &y;
+    arg[2] = ybar;
+    arg[3] = &y_c;
+    arg[4] = params;
+    res[0] = state_next;
+    res[1] = delta_c;
+    res[2] = diag;
+    flag = pendulum_step(arg, res, iw, w, 0);
+    if ((flag == 0) && (held(diag[PENDULUM_DIAG_STATUS]) != 0)) {
+      /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
+      (void) memcpy(state_next, state, sizeof(double) * (size_t) PENDULUM_NX);
+    }
   }
   return flag;
 }
@@ -63,14 +63,15 @@ const char* pendulum_nacgen_identity(void) {
 }
 
 int pendulum_controller_init(double y, double* state) {
-  const casadi_real* arg[pendulum_initial_state_SZ_ARG];
-  casadi_real* res[pendulum_initial_state_SZ_RES];
-  casadi_int iw[PENDULUM_INIT_IW];
-  casadi_real w[PENDULUM_INIT_W];
-  if (state == NULL) {
-    return PENDULUM_CONTROLLER_NULL_ARGUMENT;
+  int flag = PENDULUM_CONTROLLER_NULL_ARGUMENT;
+  if (state != NULL) {
+    const casadi_real* arg[pendulum_initial_state_SZ_ARG];
+    casadi_real* res[pendulum_initial_state_SZ_RES];
+    casadi_int iw[PENDULUM_INIT_IW];
+    casadi_real w[PENDULUM_INIT_W];
+    arg[0] = &y;
+    res[0] = state;
+    flag = pendulum_initial_state(arg, res, iw, w, 0);
   }
-  arg[0] = &y;
-  res[0] = state;
-  return pendulum_initial_state(arg, res, iw, w, 0);
+  return flag;
 }

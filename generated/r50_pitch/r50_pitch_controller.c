@@ -30,30 +30,30 @@ static int held(double status) {
 
 int r50_pitch_controller_step(const double* state, double y, const double* ybar, double y_c,
     const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[r50_pitch_step_SZ_ARG];
-  casadi_real* res[r50_pitch_step_SZ_RES];
-  casadi_int iw[R50_PITCH_STEP_IW];
-  casadi_real w[R50_PITCH_STEP_W];
-  int flag;
+  int flag = R50_PITCH_CONTROLLER_NULL_ARGUMENT;
   if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
       || (diag == NULL) || (ybar == NULL)) {
     if (delta_c != NULL) {
       *delta_c = R50_PITCH_SAFE_COMMAND;
     }
-    return R50_PITCH_CONTROLLER_NULL_ARGUMENT;
-  }
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  flag = r50_pitch_step(arg, res, iw, w, 0);
-  if ((flag == 0) && (held(diag[R50_PITCH_DIAG_STATUS]) != 0)) {
-    /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
-    (void) memcpy(state_next, state, sizeof(double) * (size_t) R50_PITCH_NX);
+  } else {
+    const casadi_real* arg[r50_pitch_step_SZ_ARG];
+    casadi_real* res[r50_pitch_step_SZ_RES];
+    casadi_int iw[R50_PITCH_STEP_IW];
+    casadi_real w[R50_PITCH_STEP_W];
+    arg[0] = state;
+    arg[1] = &y;
+    arg[2] = ybar;
+    arg[3] = &y_c;
+    arg[4] = params;
+    res[0] = state_next;
+    res[1] = delta_c;
+    res[2] = diag;
+    flag = r50_pitch_step(arg, res, iw, w, 0);
+    if ((flag == 0) && (held(diag[R50_PITCH_DIAG_STATUS]) != 0)) {
+      /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
+      (void) memcpy(state_next, state, sizeof(double) * (size_t) R50_PITCH_NX);
+    }
   }
   return flag;
 }
@@ -63,14 +63,15 @@ const char* r50_pitch_nacgen_identity(void) {
 }
 
 int r50_pitch_controller_init(double y, double* state) {
-  const casadi_real* arg[r50_pitch_initial_state_SZ_ARG];
-  casadi_real* res[r50_pitch_initial_state_SZ_RES];
-  casadi_int iw[R50_PITCH_INIT_IW];
-  casadi_real w[R50_PITCH_INIT_W];
-  if (state == NULL) {
-    return R50_PITCH_CONTROLLER_NULL_ARGUMENT;
+  int flag = R50_PITCH_CONTROLLER_NULL_ARGUMENT;
+  if (state != NULL) {
+    const casadi_real* arg[r50_pitch_initial_state_SZ_ARG];
+    casadi_real* res[r50_pitch_initial_state_SZ_RES];
+    casadi_int iw[R50_PITCH_INIT_IW];
+    casadi_real w[R50_PITCH_INIT_W];
+    arg[0] = &y;
+    res[0] = state;
+    flag = r50_pitch_initial_state(arg, res, iw, w, 0);
   }
-  arg[0] = &y;
-  res[0] = state;
-  return r50_pitch_initial_state(arg, res, iw, w, 0);
+  return flag;
 }

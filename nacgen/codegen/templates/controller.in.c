@@ -30,30 +30,30 @@ static int held(${real} status) {
 
 int ${name}_controller_step(const ${real}* state, ${real} y, const ${real}* ybar, ${real} y_c,
     const ${real}* params, ${real}* state_next, ${real}* delta_c, ${real}* diag) {
-  const casadi_real* arg[${name}_step_SZ_ARG];
-  casadi_real* res[${name}_step_SZ_RES];
-  casadi_int iw[${P}_STEP_IW];
-  casadi_real w[${P}_STEP_W];
-  int flag;
+  int flag = ${P}_CONTROLLER_NULL_ARGUMENT;
   if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
       || (diag == NULL)${ybar_null}) {
     if (delta_c != NULL) {
       *delta_c = ${P}_SAFE_COMMAND;
     }
-    return ${P}_CONTROLLER_NULL_ARGUMENT;
-  }
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  flag = ${name}_step(arg, res, iw, w, 0);
-  if ((flag == 0) && (held(diag[${P}_DIAG_STATUS]) != 0)) {
-    /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
-    (void) memcpy(state_next, state, sizeof(${real}) * (size_t) ${P}_NX);
+  } else {
+    const casadi_real* arg[${name}_step_SZ_ARG];
+    casadi_real* res[${name}_step_SZ_RES];
+    casadi_int iw[${P}_STEP_IW];
+    casadi_real w[${P}_STEP_W];
+    arg[0] = state;
+    arg[1] = &y;
+    arg[2] = ybar;
+    arg[3] = &y_c;
+    arg[4] = params;
+    res[0] = state_next;
+    res[1] = delta_c;
+    res[2] = diag;
+    flag = ${name}_step(arg, res, iw, w, 0);
+    if ((flag == 0) && (held(diag[${P}_DIAG_STATUS]) != 0)) {
+      /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
+      (void) memcpy(state_next, state, sizeof(${real}) * (size_t) ${P}_NX);
+    }
   }
   return flag;
 }
@@ -63,14 +63,15 @@ const char* ${name}_nacgen_identity(void) {
 }
 
 int ${name}_controller_init(${real} y, ${real}* state) {
-  const casadi_real* arg[${name}_initial_state_SZ_ARG];
-  casadi_real* res[${name}_initial_state_SZ_RES];
-  casadi_int iw[${P}_INIT_IW];
-  casadi_real w[${P}_INIT_W];
-  if (state == NULL) {
-    return ${P}_CONTROLLER_NULL_ARGUMENT;
+  int flag = ${P}_CONTROLLER_NULL_ARGUMENT;
+  if (state != NULL) {
+    const casadi_real* arg[${name}_initial_state_SZ_ARG];
+    casadi_real* res[${name}_initial_state_SZ_RES];
+    casadi_int iw[${P}_INIT_IW];
+    casadi_real w[${P}_INIT_W];
+    arg[0] = &y;
+    res[0] = state;
+    flag = ${name}_initial_state(arg, res, iw, w, 0);
   }
-  arg[0] = &y;
-  res[0] = state;
-  return ${name}_initial_state(arg, res, iw, w, 0);
+  return flag;
 }
