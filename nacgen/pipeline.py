@@ -24,7 +24,6 @@ import dataclasses
 import functools
 import importlib
 import importlib.util
-import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
@@ -41,7 +40,9 @@ from nacgen.design import run_quantities
 from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
-from nacgen.native.backends import CompiledStep, make_backend
+from nacgen.fileio import scratch
+from nacgen.native.backends import BACKENDS as BACKENDS  # noqa: F401  (the CLI's choices)
+from nacgen.native.backends import CompiledStep, check_kind, make_backend
 from nacgen.native.drivers import CompiledDrivers
 from nacgen.plant import checks as plant_checks
 from nacgen.plant.checks import InputMap
@@ -333,10 +334,16 @@ def generation_inputs(prepared: PreparedDesign, precision: str | None = None
 
 
 def generate(prepared: PreparedDesign, out_dir: str | Path | None = None,
-             precision: str | None = None) -> Path:
-    """Write the generated files (atomically) and return their folder."""
+             precision: str | None = None, force: bool = False) -> Path:
+    """Write the generated files (atomically) and return their folder.
+
+    Raises
+    ------
+    GenerationError
+        The folder holds something other than generated files (unless ``force``).
+    """
     return codegen.write(generation_inputs(prepared, precision),
-                         out_dir or generated_dir(prepared))
+                         out_dir or generated_dir(prepared), force)
 
 
 def check(prepared: PreparedDesign, out_dir: str | Path | None = None,
@@ -430,8 +437,8 @@ def fresh_backend(prepared: PreparedDesign, precision: str | None = None) -> Com
     other way round) whatever ``generated/`` holds.
     """
     precision = precision or prepared.precision
-    with tempfile.TemporaryDirectory(prefix="nacgen-fresh-") as tmp:
-        folder = codegen.write(generation_inputs(prepared, precision), Path(tmp, "generated"))
+    with scratch("fresh") as tmp:
+        folder = codegen.write(generation_inputs(prepared, precision), tmp / "generated")
         return make_backend("compiled", prepared.step.function, folder, precision)
 
 

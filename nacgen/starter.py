@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nacgen.design.spec import c_identifier
 from nacgen.errors import GenerationError
 from nacgen.fileio import write_file
 
@@ -339,8 +340,9 @@ def write_starter(name: str, folder: str | Path = "design", relative_degree: int
     """
     from nacgen.design.spec import LIMITS
 
-    if not name.isidentifier():
-        raise GenerationError(f"design name must be a C/Python identifier, got {name!r}")
+    if not (c_identifier(name) and name.isidentifier()):
+        raise GenerationError(f"design name must be an ASCII identifier and no C keyword (it "
+                              f"prefixes C symbols and names a Python module), got {name!r}")
     if relative_degree not in DEGREES:
         raise GenerationError(f"--relative-degree must be one of {DEGREES}, got "
                               f"{relative_degree}")

@@ -17,6 +17,7 @@ import numpy as np
 
 from nacgen import cli, pipeline
 from nacgen.bench import sample_inputs
+from nacgen.controller.checks import FLOAT_NEWTON_TOLERANCE
 from nacgen.design.spec import DesignSpec, load_design
 from nacgen.tune.space import with_sizes
 
@@ -165,6 +166,16 @@ def variant(name: str) -> pipeline.PreparedDesign:
                                  design_path(base).resolve())
 
 
+def float_capable(design: pipeline.PreparedDesign) -> pipeline.PreparedDesign:
+    """``design``, or for a Newton inversion tighter than float reaches, a copy with
+    the tolerance float can meet (``checks.FLOAT_NEWTON_TOLERANCE``)."""
+    spec = design.spec
+    if spec.inversion.tolerance >= FLOAT_NEWTON_TOLERANCE:
+        return design
+    return pipeline.prepare_spec(dataclasses.replace(spec, inversion=dataclasses.replace(
+        spec.inversion, tolerance=1e-6)), design.source)
+
+
 def replace_keys(text: str, changes: dict[str, str]) -> str:
     """``text`` (a design file) with the first line ``key = ...`` of each key replaced.
 
@@ -202,6 +213,14 @@ def write_design(tmp_path: Path, replace: dict[str, str] | None = None, extra: s
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text)
     return path
+
+
+def short_r50(folder: Path) -> pipeline.PreparedDesign:
+    """The R-50 design with 1 s runs (for campaigns), generated into its own project folder."""
+    prepared_design = pipeline.prepare(write_design(folder, {"scenario": '"nominal"\n'
+                                                                         'duration = 1.0'}))
+    pipeline.generate(prepared_design)
+    return prepared_design
 
 
 def random_inputs(step, n: int, seed: int = 7):

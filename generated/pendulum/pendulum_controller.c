@@ -30,37 +30,48 @@ static int held(double status) {
 
 int pendulum_controller_step(const double* state, double y, const double* ybar, double y_c,
     const double* params, double* state_next, double* delta_c, double* diag) {
-  const casadi_real* arg[pendulum_step_SZ_ARG];
-  casadi_real* res[pendulum_step_SZ_RES];
-  casadi_int iw[PENDULUM_STEP_IW];
-  casadi_real w[PENDULUM_STEP_W];
-  int flag;
-  arg[0] = state;
-  arg[1] = &y;
-  arg[2] = ybar;
-  arg[3] = &y_c;
-  arg[4] = params;
-  res[0] = state_next;
-  res[1] = delta_c;
-  res[2] = diag;
-  flag = pendulum_step(arg, res, iw, w, 0);
-  if ((flag == 0) && (held(diag[PENDULUM_DIAG_STATUS]) != 0)) {
-    /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
-    (void) memcpy(state_next, state, sizeof(double) * (size_t) PENDULUM_NX);
+  int flag = PENDULUM_CONTROLLER_NULL_ARGUMENT;
+  if ((state == NULL) || (params == NULL) || (state_next == NULL) || (delta_c == NULL)
+      || (diag == NULL) || (ybar == NULL)) {
+    if (delta_c != NULL) {
+      *delta_c = PENDULUM_SAFE_COMMAND;
+    }
+  } else {
+    const casadi_real* arg[pendulum_step_SZ_ARG];
+    casadi_real* res[pendulum_step_SZ_RES];
+    casadi_int iw[PENDULUM_STEP_IW];
+    casadi_real w[PENDULUM_STEP_W];
+    arg[0] = state;
+    arg[1] = &y;
+    arg[2] = ybar;
+    arg[3] = &y_c;
+    arg[4] = params;
+    res[0] = state_next;
+    res[1] = delta_c;
+    res[2] = diag;
+    flag = pendulum_step(arg, res, iw, w, 0);
+    if ((flag == 0) && (held(diag[PENDULUM_DIAG_STATUS]) != 0)) {
+      /* the held state bit for bit: CasADi selects by arithmetic (-0.0 -> +0.0) */
+      (void) memcpy(state_next, state, sizeof(double) * (size_t) PENDULUM_NX);
+    }
   }
   return flag;
 }
 
 const char* pendulum_nacgen_identity(void) {
-  return "design=pendulum;record=0368e3792f00ef9a6b5cb95f4e24b6d6aeb469702230086e3500389ee473553d";
+  return "design=pendulum;record=8e59ea94c8d57e473a530fdee870bd08b4b9c830adec7c7158cb229efb60c676";
 }
 
 int pendulum_controller_init(double y, double* state) {
-  const casadi_real* arg[pendulum_initial_state_SZ_ARG];
-  casadi_real* res[pendulum_initial_state_SZ_RES];
-  casadi_int iw[PENDULUM_INIT_IW];
-  casadi_real w[PENDULUM_INIT_W];
-  arg[0] = &y;
-  res[0] = state;
-  return pendulum_initial_state(arg, res, iw, w, 0);
+  int flag = PENDULUM_CONTROLLER_NULL_ARGUMENT;
+  if (state != NULL) {
+    const casadi_real* arg[pendulum_initial_state_SZ_ARG];
+    casadi_real* res[pendulum_initial_state_SZ_RES];
+    casadi_int iw[PENDULUM_INIT_IW];
+    casadi_real w[PENDULUM_INIT_W];
+    arg[0] = &y;
+    res[0] = state;
+    flag = pendulum_initial_state(arg, res, iw, w, 0);
+  }
+  return flag;
 }

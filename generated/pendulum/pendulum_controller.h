@@ -7,11 +7,23 @@
  *     pendulum_controller_step(state, y, ybar, y_c, params, next, &delta_c, diag);
  *     copy next into state (or swap the two buffers); send delta_c to the actuator
  *
+ * delta_c is the command for the actuator: whatever the inputs and the state, it lies
+ * within +-params[PENDULUM_PARAM_MAGNITUDE_LIMIT] (the design file's [actuator] magnitude_limit
+ * when that parameter is not a valid limit), and it moves at most
+ * params[PENDULUM_PARAM_RATE_LIMIT] * PENDULUM_SAMPLE_TIME from the last command, except after a
+ * reset. It is the actuator estimate of the
+ * state returned (diag[PENDULUM_DIAG_DELTA_C_HAT]); the inversion's command before the
+ * limits, which the hedge compares with it, is diag[PENDULUM_DIAG_DELTA_C_UNCLIPPED] (for
+ * analysis only: never send it).
+ *
  * The step never fails on its inputs: a non-finite or out-of-range y, ybar, y_c or
  * parameter leaves the state unchanged (bit for bit) and holds the last achievable
  * command; a corrupt state is re-initialised from y and the safe command
  * (PENDULUM_SAFE_COMMAND) is output. diag[PENDULUM_DIAG_STATUS] says which (PENDULUM_STATUS_*).
  * state_next must not alias state. No heap, no static mutable state, no recursion.
+ * Every pointer must be non-NULL (ybar may be NULL when PENDULUM_NYBAR is 0): a NULL one is
+ * refused, nothing is read or written but the safe command into *delta_c (when delta_c
+ * itself is not NULL), and the call returns PENDULUM_CONTROLLER_NULL_ARGUMENT.
  * The runtime parameters' layout is below (PENDULUM_PARAM_*); the design's defaults as of
  * this generation are in pendulum_defaults.h (PENDULUM_DEFAULT_PARAMS).
  */
@@ -24,7 +36,7 @@
 #define PENDULUM_NX 79                       /* controller state entries */
 #define PENDULUM_NP 11                       /* runtime parameters */
 #define PENDULUM_NYBAR 1                     /* measured outputs besides y */
-#define PENDULUM_NDIAG 10                    /* diagnostics */
+#define PENDULUM_NDIAG 11                    /* diagnostics */
 #define PENDULUM_SAMPLE_TIME 0.01            /* controller sample time, s */
 #define PENDULUM_SAFE_COMMAND 0.0            /* command after a reset */
 
@@ -69,7 +81,8 @@
 #define PENDULUM_DIAG_E_HAT 6
 #define PENDULUM_DIAG_Y_RM 7
 #define PENDULUM_DIAG_DELTA_C_HAT 8
-#define PENDULUM_DIAG_STATUS 9
+#define PENDULUM_DIAG_DELTA_C_UNCLIPPED 9
+#define PENDULUM_DIAG_STATUS 10
 
 /* bits of the STATUS diagnostic */
 #define PENDULUM_STATUS_INPUT_REJECTED 1     /* input or runtime parameter rejected: state held */
@@ -79,13 +92,17 @@
 #define PENDULUM_STATUS_STATE_RESET 16       /* state corrupt: re-initialised from y, safe command output */
 #define PENDULUM_STATUS_HELD 3               /* bits after which the state is held */
 
-/* One sample of the controller. Returns 0, or the CasADi step's non-zero code (which
- * the generated step never returns). */
+/* What pendulum_controller_step and pendulum_controller_init return for a NULL pointer. */
+#define PENDULUM_CONTROLLER_NULL_ARGUMENT (-1)
+
+/* One sample of the controller. Returns 0, PENDULUM_CONTROLLER_NULL_ARGUMENT, or the CasADi
+ * step's non-zero code (which the generated step never returns). */
 int pendulum_controller_step(const double* state, double y, const double* ybar, double y_c,
     const double* params, double* state_next, double* delta_c, double* diag);
 
 /* The state at rest at output y (reference model at y, initial weights, the safe command
- * as actuator estimate): the start-up state, and what a reset writes. Returns 0. */
+ * as actuator estimate): the start-up state, and what a reset writes. Returns 0 (or
+ * PENDULUM_CONTROLLER_NULL_ARGUMENT for a NULL state). */
 int pendulum_controller_init(double y, double* state);
 
 /* "design=pendulum;record=<SHA-256 of the design_record.json this code was generated with>":

@@ -15,7 +15,9 @@
  * (PENDULUM_NNORMS, indices PENDULUM_W_NORM...); out_state is the final state. settings holds one
  * pendulum_run_settings per run (pendulum_plant_loop.h, which runs the plant's side of each
  * run). noise may be NULL, else (1 + PENDULUM_NYBAR) values per step. The return value is a
- * pendulum_driver_status (PENDULUM_OK = 0 on success).
+ * pendulum_driver_status (PENDULUM_OK = 0 on success; PENDULUM_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when PENDULUM_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef PENDULUM_SIM_H

@@ -15,7 +15,9 @@
  * (R50_PITCH_NNORMS, indices R50_PITCH_W_NORM...); out_state is the final state. settings holds one
  * r50_pitch_run_settings per run (r50_pitch_plant_loop.h, which runs the plant's side of each
  * run). noise may be NULL, else (1 + R50_PITCH_NYBAR) values per step. The return value is a
- * r50_pitch_driver_status (R50_PITCH_OK = 0 on success).
+ * r50_pitch_driver_status (R50_PITCH_OK = 0 on success; R50_PITCH_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when R50_PITCH_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef R50_PITCH_SIM_H

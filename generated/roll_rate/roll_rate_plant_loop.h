@@ -53,7 +53,8 @@ typedef enum {
   ROLL_RATE_OK = 0,            /* success */
   ROLL_RATE_ERR_SETTINGS = 1,  /* a run setting is out of range (delay_substeps outside 0..MAX_DELAY, delay_fraction outside [0, 1), a limit or the sample time not > 0, a value not finite, a negative actuator bandwidth or damping) */
   ROLL_RATE_ERR_STEP = 2,      /* the controller step returned an error */
-  ROLL_RATE_ERR_PLANT = 3      /* the plant function returned an error */
+  ROLL_RATE_ERR_PLANT = 3,     /* the plant function returned an error */
+  ROLL_RATE_ERR_ARGUMENT = 4   /* a NULL array (only noise may be NULL, and ybar when NYBAR is 0) or a negative count */
 } roll_rate_driver_status;
 
 typedef struct {

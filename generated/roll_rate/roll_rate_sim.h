@@ -15,7 +15,9 @@
  * (ROLL_RATE_NNORMS, indices ROLL_RATE_W_NORM...); out_state is the final state. settings holds one
  * roll_rate_run_settings per run (roll_rate_plant_loop.h, which runs the plant's side of each
  * run). noise may be NULL, else (1 + ROLL_RATE_NYBAR) values per step. The return value is a
- * roll_rate_driver_status (ROLL_RATE_OK = 0 on success).
+ * roll_rate_driver_status (ROLL_RATE_OK = 0 on success; ROLL_RATE_ERR_ARGUMENT, with nothing
+ * written, for a NULL array other than noise, and ybar when ROLL_RATE_NYBAR is 0, or a
+ * negative count).
  * No heap, no static mutable state, no recursion.
  */
 #ifndef ROLL_RATE_SIM_H

@@ -39,7 +39,6 @@ from __future__ import annotations
 import hashlib
 import os
 import string
-import tempfile
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -53,7 +52,8 @@ from nacgen.codegen.record import design_record, dumps
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
 from nacgen.design.linear import LinearDesign
 from nacgen.design.spec import DesignSpec
-from nacgen.fileio import write_folder
+from nacgen.fileio import scratch, write_folder
+from nacgen.outputs import GENERATED
 from nacgen.plant import discrete
 from nacgen.plant.discrete import MAX_DELAY_SUBSTEPS, delay_substeps
 from nacgen.plant.model import Plant, Signal
@@ -182,6 +182,9 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "plant_params": _numbers([*plant.nominal_parameters, 0.0], precision),
         "magnitude": literal(spec.actuator.magnitude_limit),
         "rate": literal(spec.actuator.rate_limit),
+        # ybar is read only when there are further outputs: NULL is refused only then
+        "ybar_null": " || (ybar == NULL)" if sizes.nybar else "",
+        "ybar_row": f"&ybar[i * {interface.prefix(name)}_NYBAR]" if sizes.nybar else "ybar",
     }
     p = values["P"]
     values["settings_init"] = interface.settings_init("settings", {
@@ -220,7 +223,8 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
                  discrete.output(plant, f"{name}_plant_output"),
                  discrete.rk4_step(plant, f"{name}_plant_step"),
                  discrete.rk4_actuated_step(plant, f"{name}_plant_actuated_step")]
-    with tempfile.TemporaryDirectory(prefix="nacgen-gen-") as tmp:
+    with scratch("gen") as folder:
+        tmp = str(folder)
         _casadi_c([fn, inputs.step.initial], fn.name(), tmp, precision)
         _casadi_c(plant_fns, f"{name}_plant", tmp, precision)
         fn.save(os.path.join(tmp, f"{fn.name()}.casadi"))
@@ -237,12 +241,13 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
     return {n: files[n] for n in file_names(name)}
 
 
-def write(inputs: GenerationInputs, out_dir: str | Path) -> Path:
+def write(inputs: GenerationInputs, out_dir: str | Path, force: bool = False) -> Path:
     """Write the generated files into ``out_dir``, atomically (:func:`nacgen.fileio.write_folder`).
 
-    An interrupted run leaves either the old or the new folder, never a half-written one.
+    An interrupted run leaves either the old or the new folder, never a half-written one;
+    a target that is not a generated folder is refused unless ``force``.
     """
-    return write_folder(out_dir, render(inputs))
+    return write_folder(out_dir, render(inputs), GENERATED, force)
 
 
 def check(inputs: GenerationInputs, out_dir: str | Path) -> list[str]:

@@ -22,19 +22,20 @@ import casadi as ca
 
 from nacgen.controller.status import Status
 from nacgen.design import runtime_parameters
+from nacgen.limits import (
+    COMMAND_BOUND,
+    INPUT_BOUND,
+    INTEGRITY_SLACK,
+    PARAM_BOUND,
+    STATE_BOUND,
+)
 
-#: Inputs y, ybar, y_c beyond this magnitude are rejected by the guard.
-INPUT_BOUND = 1e6
-#: Runtime parameters beyond this magnitude are rejected by the guard.
-PARAM_BOUND = 1e12
-#: An updated state entry beyond this magnitude counts as diverged.
-STATE_BOUND = 1e12
-#: A command beyond this magnitude counts as diverged (it fits a float too).
-COMMAND_BOUND = 1e12
-#: An incoming state is intact when its weights are within this factor of their norm
-#: bounds and its actuator estimate within this factor of the magnitude limit (the
-#: slack lets a bound be lowered at run time without a reset).
-INTEGRITY_SLACK = 2.0
+# The bounds (nacgen.limits): inputs beyond INPUT_BOUND and runtime parameters beyond
+# PARAM_BOUND are rejected; an updated state beyond STATE_BOUND (1-norm) or a command
+# beyond COMMAND_BOUND counts as diverged; an incoming state is intact with its weights
+# within INTEGRITY_SLACK times their norm bounds and its actuator estimate within
+# INTEGRITY_SLACK times the magnitude limit (the slack lets a bound be lowered at run time
+# without a reset).
 
 #: Runtime flags, which must lie in [0, 1] (:mod:`nacgen.design.runtime_parameters`).
 FLAGS = runtime_parameters.with_rule("flag")
@@ -67,6 +68,13 @@ def one_norm(x: ca.SX) -> ca.SX:
 def clamp(x, lo, hi):
     """``lo <= x <= hi`` by comparisons, so that NaN propagates (fmin/fmax would hide it)."""
     return ca.if_else(x > hi, hi, ca.if_else(x < lo, lo, x))
+
+
+def command_limit(magnitude_limit, design_limit: float):
+    """The bound the output command is clipped to: the runtime ``magnitude_limit`` when it
+    is a valid limit (``0 < limit <= PARAM_BOUND``; false for NaN), else the design's."""
+    valid = ca.logic_and(magnitude_limit > 0, magnitude_limit <= PARAM_BOUND)
+    return ca.if_else(valid, magnitude_limit, design_limit)
 
 
 def safe_divisor(d):
@@ -152,7 +160,7 @@ def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
     n_y = measured.numel()
     ss_v, ss_w = ca.sumsqr(x["V"]), ca.sumsqr(x["W"])
     in_range = ca.logic_and(
-        ca.logic_and(one_norm(linear) <= STATE_BOUND, one_norm(measured) <= INPUT_BOUND * n_y),
+        ca.logic_and(one_norm(linear) <= STATE_BOUND, all_within(measured, INPUT_BOUND)),
         ca.logic_and(ss_v <= STATE_BOUND ** 2, ss_w <= STATE_BOUND ** 2))
     bounded = ca.logic_and(
         ca.logic_and(ss_v <= (INTEGRITY_SLACK * p["v_norm_bound"]) ** 2,

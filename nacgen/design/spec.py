@@ -22,6 +22,7 @@ from nacgen.design import runtime_parameters
 from nacgen.design.true_plant import TruePlantSpec
 from nacgen.design.uncertainty import UncertaintySpec
 from nacgen.errors import DesignFileError, closest  # closest: re-exported (0.2's home)
+from nacgen.limits import DESIGN as DESIGN_LIMITS
 
 #: The weight bounds of (27) (``[adaptation] projection``); the first is the default.
 PROJECTIONS = ("norm", "smooth")
@@ -35,19 +36,9 @@ DAMPINGS = ("sigma", "e")
 
 Poles = tuple[complex, ...]
 
-#: Resource limits: sizes beyond them are refused before anything is built.
-LIMITS = {
-    "sample_time_min": 1e-5,  # s
-    "sample_time_max": 10.0,  # s
-    "plant_substeps": 1000,
-    "n1": 100,
-    "n2": 500,
-    "weights": 20_000,  # entries of V and W together
-    "delay_line": 10_000,  # samples held in the network's delay lines
-    "newton_iterations": 50,
-    "q_window": 1000,  # samples of the Q-modification's window
-    "cl_points": 50,  # recorded points of concurrent learning
-}
+#: Resource limits: sizes beyond them are refused before anything is built
+#: (:data:`nacgen.limits.DESIGN`).
+LIMITS = DESIGN_LIMITS
 #: The keywords of C99 (no design name may be one: it prefixes C symbols).
 C_KEYWORDS = frozenset({
     "auto", "break", "case", "char", "const", "continue", "default", "do", "double", "else",

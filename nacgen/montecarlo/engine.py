@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import sys
 import time
 from collections import defaultdict
@@ -22,14 +23,21 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from nacgen import pipeline
-from nacgen.fileio import json_text, write_file, write_folder
+from nacgen.fileio import json_text, output_lock, remove_file, write_file, write_folder
 from nacgen.montecarlo.cluster import ClusterOptions, open_executor
-from nacgen.montecarlo.errors import CampaignError
+from nacgen.montecarlo.errors import CampaignError, ChunkError
 from nacgen.montecarlo.model import CampaignModel
 from nacgen.montecarlo.progress import ProgressBar
-from nacgen.montecarlo.spec import CHUNK_SIZE, CampaignSpec, TaskSpec, file_sha256
+from nacgen.montecarlo.spec import (
+    CHUNK_SIZE,
+    CampaignSpec,
+    TaskSpec,
+    check_sizes,
+    file_sha256,
+)
 from nacgen.montecarlo.store import (
     check_folder,
+    csv_text,
     merge,
     read_manifest,
     write_chunk,
@@ -38,6 +46,7 @@ from nacgen.montecarlo.store import (
 from nacgen.montecarlo.summary import Table, markdown, summarise
 from nacgen.montecarlo.task import ChunkResult
 from nacgen.native.library import record_fingerprint
+from nacgen.outputs import FIGURES
 
 
 def design_files(prepared) -> list[Path]:
@@ -76,7 +85,9 @@ def task_spec(prepared, generated: str | Path | None = None) -> TaskSpec:
 def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE,
                   generated: str | Path | None = None) -> CampaignSpec:
     """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design (its generated
-    C in ``generated``, default the design's generated folder)."""
+    C in ``generated``, default the design's generated folder); its sizes are checked
+    before the library is built (:func:`~nacgen.montecarlo.spec.check_sizes`)."""
+    check_sizes(n_runs, seed, chunk_size, CampaignModel(prepared).steps)
     return CampaignSpec(task_spec(prepared, generated), n_runs, seed, chunk_size)
 
 
@@ -201,36 +212,54 @@ def _compute(spec: CampaignSpec, out: Path, todo: list[int], cluster: ClusterOpt
 
 def finish(spec: CampaignSpec, prepared, out: Path, figures: bool = True) -> tuple[dict, dict]:
     """Merge into runs.csv, write summary.json, summary.md and (``figures``) figures/;
-    (summary, timing)."""
+    (summary, timing).
+
+    Everything is computed before anything is written, and the old summary is removed
+    before runs.csv is replaced: a failure leaves the old files or, past that point, a
+    runs.csv without a summary, never a summary of another table. summary.json, written
+    last, holds the SHA-256 of the runs.csv it summarises.
+    """
     timing = {}
     t = time.perf_counter()
     columns, rows = merge(out, spec)
+    table_text = csv_text(columns, rows)
     timing["merge_s"] = time.perf_counter() - t
     t = time.perf_counter()
     model = CampaignModel(prepared)
     table = Table(columns, rows, model.columns)
-    summary = summarise(table, model.describe(), prepared.output.unit)
-    timing["summary_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    names = []
-    if figures:  # matplotlib, only for them
-        from nacgen.montecarlo.figures import render
+    try:
+        summary = summarise(table, model.describe(), prepared.output.unit)
+        timing["summary_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        rendered = {}
+        if figures:  # matplotlib, only for them
+            from nacgen.montecarlo.figures import render
 
-        rendered = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
-        write_folder(out / "figures", rendered)
-        names = [f"figures/{name}" for name in rendered]
+            rendered = render(table, tuple(summary["error_metrics"]), prepared.output.unit)
+    except (TypeError, ValueError) as exc:  # values a chunk should not hold
+        raise ChunkError(f"the chunks in {out / 'chunks'} do not summarise ({exc}): "
+                         "remove the chunks at fault and --resume") from None
+    names = [f"figures/{name}" for name in rendered]
+    markdown_text = markdown(summary, str(prepared.source), str(out), names)
+    summary = {**summary, "runs_csv_sha256": hashlib.sha256(table_text.encode()).hexdigest()}
+    for stale in ("summary.json", "summary.md"):
+        remove_file(out / stale)
+    write_file(out / "runs.csv", table_text)
+    if figures:
+        write_folder(out / "figures", rendered, FIGURES)
     timing["figures_s"] = time.perf_counter() - t
-    summary = {**summary, "figures": names}
-    write_file(out / "summary.json", json_text(summary, indent=2) + "\n")
-    write_file(out / "summary.md", markdown(summary, str(prepared.source), str(out), names))
+    write_file(out / "summary.md", markdown_text)
+    write_file(out / "summary.json", json_text({**summary, "figures": names}, indent=2) + "\n")
     return summary, timing
 
 
 def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
                  cluster: ClusterOptions | None = None, resume: bool = False,
                  max_chunks: int | None = None, progress: bool = True,
-                 stream: TextIO | None = None, figures: bool = True) -> CampaignResult:
-    """Run (or finish) a Monte Carlo campaign.
+                 stream: TextIO | None = None, force: bool = False,
+                 figures: bool = True) -> CampaignResult:
+    """Run (or finish) a Monte Carlo campaign, holding the lock of ``out_dir`` throughout
+    (a second campaign on the same folder is refused).
 
     Parameters
     ----------
@@ -250,6 +279,8 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
         The progress bar on ``stream``.
     stream : file, optional
         Progress and messages; default ``sys.stderr``.
+    force : bool
+        Write a new campaign beside files that are no campaign's.
     figures : bool
         Render ``figures/`` (histograms, scatter matrix) when the campaign completes
         (``nacgen montecarlo --figures``; the command's default is none).
@@ -257,7 +288,10 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
     Raises
     ------
     CampaignMismatchError
-        ``out_dir`` holds another campaign, or one and ``resume`` is False.
+        ``out_dir`` is a file, holds another campaign, one and ``resume`` is False, a
+        file that does not check (digest, values), or files that are no campaign's.
+    GenerationError
+        Another process is writing ``out_dir``.
     CampaignError
         The workers cannot build the task, or a chunk failed beyond its retries
         (the chunks written stay: a resume goes on from them).
@@ -266,10 +300,18 @@ def run_campaign(spec: CampaignSpec, prepared, out_dir: str | Path, *,
     cluster, stream, out = cluster or ClusterOptions(), stream or sys.stderr, Path(out_dir)
     if max_chunks is not None and max_chunks < 1:
         raise CampaignError(f"max_chunks must be >= 1, got {max_chunks}")
+    with output_lock(out):
+        return _run(spec, prepared, out, cluster, resume, max_chunks, progress, stream, force,
+                    figures, t_start)
+
+
+def _run(spec: CampaignSpec, prepared, out: Path, cluster: ClusterOptions, resume: bool,
+         max_chunks: int | None, progress: bool, stream: TextIO, force: bool,
+         figures: bool, t_start: float) -> CampaignResult:
     model = CampaignModel(prepared)
     record = {"design": prepared.spec.name, "design_file": prepared.source.name,
               "model_sha256": model.digest(), "columns": list(model.columns)}
-    done = check_folder(out, spec, resume)
+    done = check_folder(out, spec, resume, force)
     new, done = done is None, done or set()
     todo = [i for i in range(spec.n_chunks) if i not in done]
     timing: dict[str, Any] = {}

@@ -11,7 +11,6 @@ without stretching the axes.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import matplotlib
@@ -23,6 +22,7 @@ import numpy as np  # noqa: E402
 
 from nacgen.controller.status import Status  # noqa: E402
 from nacgen.fileio import write_file  # noqa: E402
+from nacgen.outputs import png_bytes  # noqa: E402
 from nacgen.plant.model import Signal  # noqa: E402
 from nacgen.simulation.history import History  # noqa: E402
 
@@ -70,10 +70,9 @@ def _mark_status(ax, h: History, color: str) -> None:
 
 
 def _png(fig) -> bytes:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=90)
+    data = png_bytes(fig, 90)
     plt.close(fig)
-    return buffer.getvalue()
+    return data
 
 
 def plot_runs(runs: dict[str, History], path: str | Path, output: Signal, input_: Signal,
@@ -116,6 +115,9 @@ def runs_figure(runs: dict[str, History], output: Signal, input_: Signal, title:
         _mark_status(axes[0], h, color)
         axes[1].plot(h.t, _finite(output.shown(y_rm - h.y)), color=color,
                      label=f"y_rm - {output.name} ({label})")
+        axes[2].plot(h.t, _finite(input_.shown(h.diagnostic("delta_c_unclipped"))),
+                     color=color, ls="--", lw=0.8, label=f"inversion, before limits ({label})",
+                     scaley=False)  # the axis is the command's: this may leave it
         axes[2].plot(h.t, _finite(input_.shown(h.delta_c)), color=color, lw=2.0, alpha=0.5,
                      label=f"commanded ({label})")
         axes[2].plot(h.t, _finite(input_.shown(h.delta_applied)), color=color, ls=":",
