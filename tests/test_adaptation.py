@@ -309,7 +309,8 @@ def test_freeze_keeps_the_weights_from_learning_while_saturated():
         design, history, states = _run(change, command, 20.0)
         sl, pl = design.step.state_layout.slices(), design.step.param_layout.slices()
         # the magnitude hedge: the weights are limited when the magnitude clamp acts
-        limited = np.abs(history.delta_c) > design.spec.actuator.magnitude_limit
+        limited = np.abs(history.diagnostic("delta_c_unclipped")) \
+            > design.spec.actuator.magnitude_limit  # the inversion's command, before the clip
         w = states[:, sl["W"]]
         params = design.step.params()
         decay = 1.0 - design.spec.sample_time * params[pl["gamma_w"]][0] * params[pl["k"]][0]
