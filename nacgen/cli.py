@@ -328,8 +328,8 @@ def cmd_tune(args) -> int:
 
 def cmd_margin(args) -> int:
     from nacgen import pipeline
-    from nacgen.margins import margins, report
     from nacgen.design.spec import load_design
+    from nacgen.margins import margins, report
     from nacgen.margins.search import delay_resolution
 
     spec = load_design(args.design)  # the file alone: checks before any work

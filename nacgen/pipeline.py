@@ -41,8 +41,7 @@ from nacgen.design.linear import LinearDesign, linear_design
 from nacgen.design.spec import DesignSpec, closest, load_design
 from nacgen.errors import DesignCheckError, DesignFileError, GenerationError, NacgenError
 from nacgen.fileio import scratch
-from nacgen.native.backends import BACKENDS as BACKENDS  # noqa: F401  (the CLI's choices)
-from nacgen.native.backends import CompiledStep, check_kind, make_backend
+from nacgen.native.backends import CompiledStep, make_backend
 from nacgen.native.drivers import CompiledDrivers
 from nacgen.plant import checks as plant_checks
 from nacgen.plant.checks import InputMap

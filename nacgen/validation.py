@@ -28,7 +28,7 @@ from nacgen import pipeline
 from nacgen.errors import NacgenWarning
 from nacgen.fileio import json_text, write_folder
 from nacgen.outputs import VALIDATION, claim_folder
-from nacgen.simulation.metrics import scored_error
+from nacgen.simulation.metrics import NETWORK_WORSE, network_excess, scored_error
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
 
@@ -135,17 +135,12 @@ def _validate(design, out_dir, duration, progress, generated, force) -> list[dic
     return rows
 
 
-#: A scenario's error with the network more than this share above the error without it
-#: makes the run with the network unhealthy (the network must never make things worse; a
-#: tenth leaves room for the noise of one run).
-NETWORK_WORSE = 0.10
-
-
 def judge_network(scenarios: dict[str, Scenario], rows: list[dict]) -> None:
-    """Mark each run with the network whose scored error
-    (:func:`~nacgen.simulation.metrics.scored_error`) is more than :data:`NETWORK_WORSE`
-    above the same scenario's run without it: ``network_worse`` True, a reason, unhealthy.
-    Rows without the network get ``network_worse`` False."""
+    """Mark each run with the network whose scored error is more than
+    :data:`~nacgen.simulation.metrics.NETWORK_WORSE` above the same scenario's run without
+    it (:func:`~nacgen.simulation.metrics.network_excess`, which ignores differences
+    within a hundredth of the command): ``network_worse`` True, a reason, unhealthy. Rows
+    without the network get ``network_worse`` False."""
     off = {r["scenario"]: r for r in rows if not r["nn"]}
     for row in rows:
         row["network_worse"] = False
@@ -154,7 +149,7 @@ def judge_network(scenarios: dict[str, Scenario], rows: list[dict]) -> None:
             continue
         scenario = scenarios[row["scenario"]]
         on_error, off_error = scored_error(row, scenario), scored_error(other, scenario)
-        if on_error > (1.0 + NETWORK_WORSE) * off_error:
+        if network_excess(row, other, scenario) > NETWORK_WORSE:
             row["network_worse"] = True
             row["healthy"] = False
             row["reasons"] = [*row["reasons"], f"network worse than without it: "

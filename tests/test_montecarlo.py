@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from nacgen import pipeline
 from nacgen.design.uncertainty import Distribution, RandomCommandSpec
 from nacgen.montecarlo import ClusterOptions, campaign_spec, clopper_pearson, run_campaign
 from nacgen.montecarlo.commands import random_profile

@@ -152,3 +152,15 @@ def test_operation_classes_can_be_left_out(r50):
     names = set(pipeline.prepare_spec(spec, r50.source).scenarios)
     assert "hold-infeasible" not in names and not any(n.startswith("recover") for n in names)
     assert "hold-tracked-50%" in names
+
+
+def test_a_difference_within_a_hundredth_of_the_command_is_not_a_worse_network(r50):
+    """Both settled: 0.007 against 0.001 after a 5.35 peak is tracking either way; the same
+    ratio on errors above the floor is a worse network."""
+    scenarios = {"recover": r50.scenario("nominal")}
+    for on_error, off_error, worse in ((0.007, 0.001, False), (0.7, 0.1, True)):
+        rows = [{"scenario": "recover", "nn": nn, "rms_ideal_error": e, "max_abs_y_c": 5.35,
+                 "healthy": True, "reasons": []}
+                for nn, e in ((True, on_error), (False, off_error))]
+        validation.judge_network(scenarios, rows)
+        assert rows[0]["network_worse"] is worse and rows[0]["healthy"] is not worse

@@ -157,7 +157,6 @@ def state_intact(x: dict, p: dict, params_ok: ca.SX) -> ca.SX:
     """
     linear = ca.vertcat(*(x[n] for n in x if n not in MEASURED + WEIGHTS))
     measured = ca.vertcat(*(x[n] for n in x if n in MEASURED))
-    n_y = measured.numel()
     ss_v, ss_w = ca.sumsqr(x["V"]), ca.sumsqr(x["W"])
     in_range = ca.logic_and(
         ca.logic_and(one_norm(linear) <= STATE_BOUND, all_within(measured, INPUT_BOUND)),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from nacgen.compat import deprecated_metric_aliases
@@ -52,22 +54,23 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
             reach: Reach | None = None) -> dict:
     """Summary numbers of a run.
 
-    ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference
-    model's trajectory: a held or reset step reports the state's own y_rm, never
-    0), ``rms_ideal_error``/``max_ideal_error`` of ``y_ideal - y`` (the reference
-    model without hedging, :func:`~nacgen.simulation.health.ideal_response`),
-    ``rms_command_error`` of ``y_c - y``, ``rms_true_ideal_error``/``max_true_ideal_error``
-    of ``y_ideal - y_true`` (y is the measured output, the true one plus the output
-    disturbance; without one they are the ideal errors), all in the output's unit shown
-    (``unit``); ``max_abs_delta_c`` in the input's model unit; ``count_<bit>`` the
-    samples with each status bit; ``time_at_weight_bound_s``; ``healthy`` and its
-    ``reasons``; ``wrong_side_s`` (:func:`wrong_side_s`), and of :func:`drift_metrics`
-    ``rms_ideal_error_window`` over the scenario's last ``window`` s and ``late_early_ratio``.
-    ``max_norm_W``/``max_norm_V`` the largest ``||W||_F``/``||V||_F``; ``lost_reference``
-    (:func:`~nacgen.simulation.health.lost_reference`, also a reason of ``healthy``). ``reach``
-    (the true plant's DC gain and the reference model's settling time) enables the latch-up
-    reason. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated), for an
-    output shown in degrees only (:func:`~nacgen.compat.deprecated_metric_aliases`).
+    ``rms_error``/``max_error`` are of ``y_rm - y`` (y_rm the hedged reference model's
+    trajectory: a held or reset step reports the state's own y_rm, never 0),
+    ``rms_ideal_error``/``max_ideal_error`` of ``y_ideal - y`` (the reference model without
+    hedging, :func:`~nacgen.simulation.health.ideal_response`), ``rms_command_error`` of
+    ``y_c - y``, ``max_abs_y_c`` the command's peak,
+    ``rms_true_ideal_error``/``max_true_ideal_error`` of ``y_ideal - y_true`` (y is the
+    measured output, the true one plus the output disturbance; without one they are the
+    ideal errors), all in the output's unit shown (``unit``); ``max_abs_delta_c`` in the
+    input's model unit; ``count_<bit>`` the samples with each status bit;
+    ``time_at_weight_bound_s``; ``healthy`` and its ``reasons``; ``wrong_side_s``
+    (:func:`wrong_side_s`), and of :func:`drift_metrics` ``rms_ideal_error_window`` over the
+    scenario's last ``window`` s and ``late_early_ratio``. ``max_norm_W``/``max_norm_V`` the
+    largest ``||W||_F``/``||V||_F``; ``lost_reference``
+    (:func:`~nacgen.simulation.health.lost_reference`, also a reason of ``healthy``).
+    ``reach`` (the true plant's DC gain and the reference model's settling time) enables the
+    latch-up reason. The ``*_deg`` keys of nacgen 0.1 follow for one release (deprecated),
+    for an output shown in degrees only (:func:`~nacgen.compat.deprecated_metric_aliases`).
     ``y_ideal`` may pass the ideal response already computed (by
     :func:`~nacgen.simulation.health.ideal_responses` for a batch: the same numbers).
     """
@@ -83,6 +86,7 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
                    "rms_ideal_error": _rms(e_ideal),
                    "max_ideal_error": float(np.max(np.abs(e_ideal))),
                    "rms_command_error": _rms(ec),
+                   "max_abs_y_c": float(np.max(np.abs(history.y_c))),
                    "rms_true_ideal_error": _rms(e_true),
                    "max_true_ideal_error": float(np.max(np.abs(e_true)))}
     dt = float(history.t[1] - history.t[0]) if history.t.size > 1 else 0.0
@@ -111,6 +115,27 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
         "wall_s": history.wall_s,
         **deprecated_metric_aliases(model_units, output),
     }
+
+
+#: A scenario's scored error with the network more than this share above the error
+#: without it is a network that made the scenario worse (it must never; a tenth leaves
+#: room for the noise of one run) ...
+NETWORK_WORSE = 0.10
+#: ... when the two differ by more than this share of the command's peak: two errors below
+#: a hundredth of the command are both tracking, whatever their ratio (R-50's recover-0
+#: settles within 0.007 deg with the network and 0.001 deg without, after 5.35 deg).
+NETWORK_FLOOR = 0.01
+
+
+def network_excess(on: dict, off: dict, scenario) -> float:
+    """How much worse the run with the network (summary ``on``) is than the run without
+    (``off``): ``e_on / e_off - 1`` of their :func:`scored_error`, or 0 when it is not
+    worse, or worse by at most :data:`NETWORK_FLOOR` times the command's peak."""
+    e_on, e_off = scored_error(on, scenario), scored_error(off, scenario)
+    floor = NETWORK_FLOOR * max(on.get("max_abs_y_c", 0.0), off.get("max_abs_y_c", 0.0))
+    if e_on - e_off <= floor:
+        return 0.0
+    return math.inf if e_off <= 0 else e_on / e_off - 1.0
 
 
 def scored_error(row: dict, scenario) -> float:

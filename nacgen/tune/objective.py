@@ -15,7 +15,8 @@ scenario with its own actuator limits the error against the hedged reference,
 * ``rate_limited``: the share of samples beyond 5 % with the actuator limited, summed over
   the noise scenarios with the design's own actuator;
 * ``network_worse``: ``max(0, e_on / e_off - 1)`` summed over the scored scenarios (the
-  network must never be worse than without);
+  network must never be worse than without; a difference within a hundredth of the
+  command's peak counts 0: :func:`~nacgen.simulation.metrics.network_excess`);
 * ``network_benefit``: ``max(0, network_factor e_on / e_off - 1)`` on the nominal scenario
   (``[tune] network_factor``: how many times better the network must make it);
 * ``drift``: ``max(0, late_early_ratio - 1.2)`` summed over the long runs;
@@ -31,7 +32,7 @@ from __future__ import annotations
 import fnmatch
 from dataclasses import dataclass, field, replace
 
-from nacgen.simulation.metrics import scored_error
+from nacgen.simulation.metrics import network_excess, scored_error
 from nacgen.simulation.scenarios import Scenario
 
 #: The score of a candidate that cannot be built (its poles cannot be placed, ...).
@@ -120,9 +121,7 @@ def score(scenarios: dict[str, Scenario], rows: list[dict], tune, norms: dict | 
         relative = errors[name] / max(norms[name], 1e-12)
         if worst is None or relative > terms["tracking"]:
             terms["tracking"], worst = relative, name
-        if scored_error(off[name], s) > 0:
-            terms["network_worse"] += min(RATIO_CAP, max(
-                0.0, errors[name] / scored_error(off[name], s) - 1.0))
+        terms["network_worse"] += min(RATIO_CAP, network_excess(row, off[name], s))
     off_nominal = scored_error(off["nominal"], scenarios["nominal"])
     if off_nominal > 0:
         terms["network_benefit"] = min(RATIO_CAP, max(
