@@ -164,3 +164,16 @@ def test_a_difference_within_a_hundredth_of_the_command_is_not_a_worse_network(r
                 for nn, e in ((True, on_error), (False, off_error))]
         validation.judge_network(scenarios, rows)
         assert rows[0]["network_worse"] is worse and rows[0]["healthy"] is not worse
+
+
+def test_a_known_unhealthy_class_is_judged_as_ever_and_expected_unhealthy(r50):
+    from nacgen import pipeline
+    from nacgen.errors import DesignFileError
+    op = replace(r50.spec.operation, known_unhealthy=("sine-*",))
+    known = pipeline.prepare_spec(replace(r50.spec, operation=op), r50.source)
+    assert [n for n, s in known.scenarios.items() if not s.expect_healthy] == \
+        [n for n, s in r50.scenarios.items() if not s.expect_healthy or n.startswith("sine-")]
+    assert "known unhealthy" in known.scenarios["sine-crossover"].description
+    typo = replace(r50.spec.operation, known_unhealthy=("sine-crosover",))
+    with pytest.raises(DesignFileError, match="'sine-crosover' match no class"):
+        pipeline.prepare_spec(replace(r50.spec, operation=typo), r50.source)

@@ -59,7 +59,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=95ae70273b34d47ba05b7885c7a04df5a747ca44dca116291ef061ee7a9e1e05";
+  return "design=r50_pitch;record=c9c1fed451ff65fb896c4712cbe9947826843966cc7d9955d2f63f413a2c1446";
 }
 
 int r50_pitch_controller_init(double y, double* state) {

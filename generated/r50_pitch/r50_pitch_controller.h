@@ -33,8 +33,8 @@
 #include "r50_pitch_step.h"
 
 /* sizes */
-#define R50_PITCH_NX 144                     /* controller state entries */
-#define R50_PITCH_NP 11                      /* runtime parameters */
+#define R50_PITCH_NX 146                     /* controller state entries */
+#define R50_PITCH_NP 14                      /* runtime parameters */
 #define R50_PITCH_NYBAR 1                    /* measured outputs besides y */
 #define R50_PITCH_NDIAG 11                   /* diagnostics */
 #define R50_PITCH_SAMPLE_TIME 0.01           /* controller sample time, s */
@@ -55,7 +55,11 @@
 #define R50_PITCH_STATE_V_HIST_SIZE 7
 #define R50_PITCH_STATE_Y_HIST_OFFSET 128
 #define R50_PITCH_STATE_Y_HIST_SIZE 15
-#define R50_PITCH_STATE_DELTA_C_HAT_OFFSET 143
+#define R50_PITCH_STATE_COMMAND_PREV_OFFSET 143
+#define R50_PITCH_STATE_COMMAND_PREV_SIZE 1
+#define R50_PITCH_STATE_HOLD_TIMER_OFFSET 144
+#define R50_PITCH_STATE_HOLD_TIMER_SIZE 1
+#define R50_PITCH_STATE_DELTA_C_HAT_OFFSET 145
 #define R50_PITCH_STATE_DELTA_C_HAT_SIZE 1
 
 /* runtime parameters: index */
@@ -68,8 +72,11 @@
 #define R50_PITCH_PARAM_W_NORM_BOUND 6
 #define R50_PITCH_PARAM_MAGNITUDE_LIMIT 7
 #define R50_PITCH_PARAM_RATE_LIMIT 8
-#define R50_PITCH_PARAM_M_Q_HAT 9
-#define R50_PITCH_PARAM_M_DELTA_HAT 10
+#define R50_PITCH_PARAM_LIMITED_LEAK 9
+#define R50_PITCH_PARAM_HOLD_TIME 10
+#define R50_PITCH_PARAM_HOLD_RAMP 11
+#define R50_PITCH_PARAM_M_Q_HAT 12
+#define R50_PITCH_PARAM_M_DELTA_HAT 13
 
 /* diagnostics: index */
 #define R50_PITCH_DIAG_V 0

@@ -206,6 +206,9 @@ class OperationSpec:
     sine_fraction: float = 0.5  # of the output amplitude the actuator can drive at the frequency
     sine_actuator_factor: float = 0.5  # sine-actuator at this many times the actuator bandwidth
     exclude: tuple[str, ...] = ()  # classes left out, by name pattern ("hold-infeasible")
+    # classes run and judged as ever but expected unhealthy, by name pattern: a limitation
+    # the design states (its comment says why), which validate reports and does not fail on
+    known_unhealthy: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

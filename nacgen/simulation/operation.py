@@ -28,8 +28,10 @@ so a new plant gets them without writing them:
 * ``random-long``: random steps within +-``random_amplitude``, each held for a random time;
 * ``delay-near-margin``: the nominal command with a true input delay of ``delay`` s.
 
-``exclude`` leaves classes out by name pattern. Every scenario's description says what it
-is and what it was sized from.
+``exclude`` leaves classes out by name pattern; ``known_unhealthy`` keeps them, judged as
+ever, but expected unhealthy (a limitation the design file states: validate reports the
+runs and their reasons and does not fail on them). Every scenario's description says what
+it is and what it was sized from.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ import numpy as np
 
 from nacgen.design.linear import ReferenceModel
 from nacgen.design.spec import DesignSpec, OperationSpec
+from nacgen.errors import DesignFileError
 from nacgen.plant.model import Plant, Signal
 from nacgen.simulation.feasibility import (
     REACH_SPAN,
@@ -286,4 +289,19 @@ def operating_scenarios(spec: DesignSpec, plant: Plant, rm: ReferenceModel,
     if op.delay > 0:
         out.append(replace(nominal, name="delay-near-margin", input_delay=op.delay,
                            description=f"nominal with a true input delay of {op.delay:g} s"))
-    return [s for s in out if not any(fnmatch.fnmatchcase(s.name, p) for p in op.exclude)]
+    unmatched = [p for p in op.known_unhealthy
+                 if not any(fnmatch.fnmatchcase(s.name, p) for s in out)]
+    if unmatched:
+        raise DesignFileError(f"operation.known_unhealthy: {', '.join(map(repr, unmatched))} "
+                              f"match no class (the classes: {', '.join(s.name for s in out)})")
+    return [_known(s, op.known_unhealthy) for s in out
+            if not any(fnmatch.fnmatchcase(s.name, p) for p in op.exclude)]
+
+
+def _known(scenario: Scenario, patterns: tuple[str, ...]) -> Scenario:
+    """``scenario`` expected unhealthy when a ``known_unhealthy`` pattern names it."""
+    if not any(fnmatch.fnmatchcase(scenario.name, p) for p in patterns):
+        return scenario
+    return replace(scenario, expect_healthy=False,
+                   description=f"{scenario.description} [known unhealthy: the design file's "
+                   "[operation] known_unhealthy]")
