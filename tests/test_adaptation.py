@@ -208,6 +208,8 @@ def test_integrator_frozen_and_clamped_by_hand():
 def _r50(tmp_path, adaptation_lines: str = "", compensator_lines: str = ""):
     text = R50.read_text().replace('"r50_pitch_plant.py', f'"{R50.parent.as_posix()}/'
                                    'r50_pitch_plant.py')
+    for key in re.findall(r"^(\w+) =", adaptation_lines, flags=re.M):  # the committed value
+        text = re.sub(rf"^{key} = .*\n", "", text, flags=re.M)  # gives way to the test's
     text = text.replace("[adaptation]", f"[adaptation]\n{adaptation_lines}", 1)
     text = text.replace("[compensator]", f"[compensator]\n{compensator_lines}", 1)
     path = tmp_path / "d.toml"
@@ -269,11 +271,15 @@ class Recorder:
         return out
 
 
+#: The paper's weight law (27), the options of the committed design off.
+PAPER_LAW = with_options(limited="none", hold_time=0.0)
+
+
 def _run(spec_change, command: StepCommand, duration: float, name: str = "r50_pitch"):
-    """A closed loop of the design with ``spec_change`` on the symbolic step: its history
-    and every state."""
+    """A closed loop of the design with ``spec_change`` on the symbolic step (None: the
+    paper's law, :data:`PAPER_LAW`): its history and every state."""
     base = variant(name)
-    spec = spec_change(base.spec) if spec_change else base.spec
+    spec = (spec_change or PAPER_LAW)(base.spec)
     design = pipeline.prepare_spec(spec, design_path(name).resolve())
     recorder = Recorder(pipeline.backend(design, "symbolic"))
     runner = PythonRunner(design.spec, design.plant, design.step, recorder)
@@ -287,7 +293,7 @@ def test_hold_pause_lets_the_weights_relax_to_w0_on_a_sustained_command():
     and the damping takes W back to W0 (= 0); without the pause the weights stay learned."""
     command = StepCommand([1.0], [1.0])
     _, plain, _ = _run(None, command, 40.0)
-    design, paused, states = _run(with_options(hold_time=5.0), command, 40.0)
+    design, paused, states = _run(with_options(limited="none", hold_time=5.0), command, 40.0)
     t, ts = paused.t, design.spec.sample_time
     peak = np.max(paused.w_norm[(t > 1.0) & (t < 7.0)])
     assert peak > 0.01
@@ -305,7 +311,7 @@ def test_freeze_keeps_the_weights_from_learning_while_saturated():
     by the damping, W(k+1) - W0 = (1 - T_s gamma_w k)(W(k) - W0); without anti-windup they
     learn there."""
     command = StepCommand([1.0], [12.0])  # deg: beyond the DC limit (2.67 deg)
-    for change, frozen in ((with_options(limited="freeze"), True), (None, False)):
+    for change, frozen in ((with_options(limited="freeze", hold_time=0.0), True), (None, False)):
         design, history, states = _run(change, command, 20.0)
         sl, pl = design.step.state_layout.slices(), design.step.param_layout.slices()
         # the magnitude hedge: the weights are limited when the magnitude clamp acts
@@ -327,11 +333,11 @@ def test_freeze_keeps_the_weights_from_learning_while_saturated():
 @pytest.mark.parametrize("level", [3.0, 6.0])
 def test_hold_pause_recovers_r50_after_a_saturating_hold(level):
     """R-50, a command beyond its reach held 60 s, then 0 for 120 s (issue 18's latch-up:
-    the committed design ends at the actuator's limit, theta at -2.7 deg): with
+    the paper's law ends at the actuator's limit, theta at -2.7 deg): with
     hold_time = 5 s the actuator is off its limit from 10 s after the return and theta back
     at 0 over the last 30 s."""
     base = variant("r50_pitch")
-    design = pipeline.prepare_spec(with_options(hold_time=5.0)(base.spec),
+    design = pipeline.prepare_spec(with_options(limited="none", hold_time=5.0)(base.spec),
                                    design_path("r50_pitch").resolve())
     runner = pipeline.c_runner(design, pipeline.fresh_drivers(design))
     history = runner.run([Scenario("latch", "", 180.0, StepCommand([1.0, 61.0], [level, 0.0]))])[0]
