@@ -5,11 +5,19 @@ refused with a NacgenError naming the argument; nothing reaches the C (the sanit
 child of test_hardening.py makes the same calls under AddressSanitizer).
 """
 
+import re
+
 import numpy as np
 import pytest
 
 from nacgen.errors import NacgenError
 from nacgen.native.drivers import RunSettings
+from tests.helpers import ROOT
+
+#: The committed R-50 sizes (state, runtime parameters, diagnostics), from its header.
+_HEADER = (ROOT / "generated" / "r50_pitch" / "r50_pitch_controller.h").read_text()
+NX, NP, NDIAG = (int(re.search(rf"#define R50_PITCH_{m} (\d+)", _HEADER).group(1))
+                 for m in ("NX", "NP", "NDIAG"))
 
 
 def bad_vectors(n: int) -> list[tuple[str, object]]:
@@ -28,7 +36,7 @@ def _call_bad(fn, name: str, value, expect: str = "") -> None:
     assert "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("what,value", bad_vectors(144))
+@pytest.mark.parametrize("what,value", bad_vectors(NX))
 def test_step_refuses_a_bad_state(r50, compiled, what, value):
     if what == "strided":  # step() copies its inputs: a strided view is fine there
         compiled.step(value, 0.0, [0.0], 0.0, r50.step.params())
@@ -36,7 +44,7 @@ def test_step_refuses_a_bad_state(r50, compiled, what, value):
     _call_bad(lambda v: compiled.step(v, 0.0, [0.0], 0.0, r50.step.params()), "state", value)
 
 
-@pytest.mark.parametrize("what,value", bad_vectors(11))
+@pytest.mark.parametrize("what,value", bad_vectors(NP))
 def test_step_and_set_params_refuse_bad_params(r50, compiled, what, value):
     state = r50.step.initial_state()
     if what == "strided":
@@ -63,7 +71,7 @@ def test_step_refuses_a_bad_ybar_and_does_not_broadcast(r50, compiled):
 
 def test_step_loop_checks_everything(r50, r50_drivers):
     state, params = r50.step.initial_state(), r50.step.params()
-    for what, value in bad_vectors(144):
+    for what, value in bad_vectors(NX):
         if what != "strided":
             _call_bad(lambda v: r50_drivers.step_loop(3, v, 0.0, [0.0], 0.0, params), "state",
                       value)
@@ -85,11 +93,11 @@ def test_step_batch_checks_inputs_and_output_buffers(r50, r50_drivers):
               np.asfortranarray(params), "expected a C-contiguous")
     read_only = np.zeros(n)
     read_only.flags.writeable = False
-    out = (np.zeros((n, 144)), read_only, np.zeros((n, 10)))
+    out = (np.zeros((n, NX)), read_only, np.zeros((n, NDIAG)))
     _call_bad(lambda v: r50_drivers.step_batch(states, y, ybar, y_c, params, out=v), "delta_c",
               out, "the array is read-only")
     _call_bad(lambda v: r50_drivers.step_batch(states, y, ybar, y_c, params, out=v),
-              "state_next", (np.zeros((n, 143)), np.zeros(n), np.zeros((n, 10))))
+              "state_next", (np.zeros((n, NX - 1)), np.zeros(n), np.zeros((n, NDIAG))))
 
 
 def test_sim_checks_every_array_and_the_settings(r50, r50_drivers):

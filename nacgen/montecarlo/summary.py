@@ -75,7 +75,17 @@ def worst_runs(table: Table, rank_by: str, n: int) -> list[dict[str, Scalar]]:
 
 
 def summarise(table: Table, model: Sequence[str], unit: str) -> dict[str, Any]:
-    """The ``summary.json`` record of a campaign's table."""
+    """The ``summary.json`` record of a campaign's table.
+
+    Raises
+    ------
+    ValueError
+        An error metric holds a value that is not a number (a chunk edited by hand).
+    """
+    numeric = table.numeric_metrics()
+    for m in ERROR_METRICS:
+        if m in table.columns and m not in numeric:
+            raise ValueError(f"{m} holds a value that is not a number")
     n = len(table.rows)
     k = sum(bool(v) for v in table.column("healthy"))
     lower, upper = clopper_pearson(k, n, CONFIDENCE)
@@ -90,7 +100,7 @@ def summarise(table: Table, model: Sequence[str], unit: str) -> dict[str, Any]:
         "model": list(model), "sampled": list(table.sampled), "unit": unit,
         "error_metrics": [m for m in ERROR_METRICS if m in table.columns], "rank_by": RANK_BY,
         "metrics": {m: describe([float(v) for v in table.column(m)])
-                    for m in table.numeric_metrics()},
+                    for m in numeric},
         "flag_fractions": {m: sum(table.column(m)) / n for m in table.bool_metrics()},
         "unhealthy_reasons": reasons,
         "worst_runs": worst_runs(table, RANK_BY, N_WORST),
