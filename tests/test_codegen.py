@@ -115,7 +115,7 @@ def test_loader_refuses_other_casadi_version(r50, tmp_path):
 
 def test_loader_refuses_wrong_sizes(r50, compiled):
     sizes_in, sizes_out = _sizes(r50.step.function)
-    with pytest.raises(BuildError, match="input 0 is 144x1 .* expected 999 dense entries"):
+    with pytest.raises(BuildError, match=r"input 0 is \d+x1 .* expected 999 dense entries"):
         CompiledFunction(compiled.compiled.library, r50.step.name, [999] + sizes_in[1:],
                          sizes_out)
 

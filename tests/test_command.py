@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
-from nacgen.controller.guard import INPUT_BOUND, INTEGRITY_SLACK, PARAM_BOUND
+from nacgen.controller.guard import INPUT_BOUND, INTEGRITY_SLACK, MEASURED, PARAM_BOUND
 from nacgen.controller.status import HELD, Status
 from nacgen.controller.step import DIAGNOSTICS, STATUS_INDEX
 from tests.helpers import DESIGNS, float_capable, prepared
@@ -53,7 +53,7 @@ def in_range_inputs(design, n: int, seed: int = 24):
         if name in ("V", "W"):
             bound = params[:, pl[f"{name.lower()}_norm_bound"]][:, 0]
             states[:, s] = _ball(rng, n, size, INTEGRITY_SLACK * bound)
-        elif name in ("y_hist", "ybar_hist"):
+        elif name in MEASURED:  # the y (ybar) history and the hold pause's last command
             states[:, s] = np.clip(_signed(rng, (n, size), 6.0), -INPUT_BOUND, INPUT_BOUND)
         elif name == "delta_c_hat":
             limit = params[:, pl["magnitude_limit"]][:, 0]
