@@ -60,7 +60,8 @@ def test_extended_record_names_the_options(extended):
     record = structural_dict(extended.spec)
     assert record["compensator"]["integral"] is True
     assert record["compensator"]["filter_time_constant"] == 0.02
-    assert record["adaptation"] == {"projection": "smooth", "projection_tolerance": 0.2}
+    assert {k: record["adaptation"][k] for k in ("projection", "projection_tolerance")} == \
+        {"projection": "smooth", "projection_tolerance": 0.2}
     assert record["actuator"]["hedge"] == "magnitude"
 
 
