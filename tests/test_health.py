@@ -12,7 +12,7 @@ from nacgen.simulation import plot
 from nacgen.simulation.health import ideal_response
 from nacgen.simulation.metrics import lost_reference
 from nacgen.simulation.scenarios import Scale
-from tests.helpers import run_cli, run_cli_process
+from tests.helpers import run_cli, run_cli_process, write_design
 
 
 def test_y_ideal_is_the_reference_model_simulated_by_python_control(r50):
@@ -56,8 +56,10 @@ def test_a_healthy_run_says_so(r50, r50_drivers):
                                                     "state_reset"))
 
 
-def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed(fresh):
-    design = fresh.design_file("r50_pitch")
+def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed(tmp_path):
+    # the paper's weight law (the committed anti-windup keeps the weights off their bound)
+    design = write_design(tmp_path, {"limited": '"none"', "hold_time": "0.0"})
+    assert run_cli("generate", design).returncode == 0
     faster = ("--set", "gamma_w=1", "--set", "gamma_v=1", "--set", "k=1")  # less leakage
     result = run_cli("simulate", design, "--scenario", "limits-unhedged", "--json", *faster)
     assert result.returncode == 1
