@@ -19,7 +19,7 @@ from nacgen.margins import Criterion, criterion, loop, margins
 from nacgen.margins.search import MarginRuns, probe_scenario, run_searches, scan_then_bisect
 from nacgen.simulation.history import History
 from nacgen.simulation.setup import run_setup
-from tests.helpers import R50, ROOT, assert_one_line_error, run_cli
+from tests.helpers import R50, ROOT, assert_one_line_error, run_cli, write_design
 
 LTI = ROOT / "tests" / "designs" / "lti.toml"
 
@@ -357,7 +357,9 @@ def test_margin_json_without_the_network_reports_both(tmp_path):
 
 
 def test_margin_text_and_user_errors(tmp_path):
-    result = run_cli("margin", R50, "--hold", "150", "--out", tmp_path)
+    paper = write_design(tmp_path, {"limited": '"none"', "hold_time": "0.0"})  # no pause
+    assert run_cli("generate", paper).returncode == 0
+    result = run_cli("margin", paper, "--hold", "150", "--out", tmp_path)
     assert_one_line_error(result, "fails at the design's own delay and gain")
     assert_one_line_error(run_cli("margin", R50, "--scenario", "nope"), "unknown scenario")
     assert run_cli("margin", R50, "--factor", "0.5").returncode == 2

@@ -137,10 +137,13 @@ def test_ybar_samples_in_the_network_input(r50):
 def test_hedging_check_warns_for_a_design_that_relies_on_the_hedge(r50, r50_drivers):
     runner = pipeline.c_runner(r50, r50_drivers)
     assert hedging_check(r50, runner) is None
-    tight = replace(r50, scenarios={**r50.scenarios, "nominal": replace(
-        r50.scenario("nominal"), actuator=(0.05, 0.5),
+    # the paper's law (the committed anti-windup keeps even this one off the hedge)
+    paper = pipeline.prepare_spec(replace(r50.spec, adaptation=replace(
+        r50.spec.adaptation, limited="none", hold_time=0.0)), r50.source)
+    tight = replace(paper, scenarios={**paper.scenarios, "nominal": replace(
+        paper.scenario("nominal"), actuator=(0.05, 0.5),
         params={"gamma_w": 1.0, "gamma_v": 1.0, "k": 1.0})})  # faster, less leakage
-    note = hedging_check(tight, runner)
+    note = hedging_check(tight, pipeline.c_runner(paper, pipeline.fresh_drivers(paper)))
     assert note is not None and "relies on the hedge" in note
 
 
