@@ -65,6 +65,8 @@ RECOVER_FACTOR = 2.0
 HOLD_REACH = 0.9
 #: A sine class's command amplitude is at most this many times the nominal command's peak.
 SINE_COMMAND_CAP = 10.0
+#: The sine classes (:func:`sines`), each when its frequency is known.
+SINE_CLASSES = ("sine-crossover", "sine-actuator")
 #: The sines start after this many seconds (the loop at rest first).
 SINE_START = 1.0
 
@@ -289,11 +291,12 @@ def operating_scenarios(spec: DesignSpec, plant: Plant, rm: ReferenceModel,
     if op.delay > 0:
         out.append(replace(nominal, name="delay-near-margin", input_delay=op.delay,
                            description=f"nominal with a true input delay of {op.delay:g} s"))
-    unmatched = [p for p in op.known_unhealthy
-                 if not any(fnmatch.fnmatchcase(s.name, p) for s in out)]
+    names = [s.name for s in out] + [n for n in SINE_CLASSES if n not in {s.name for s in out}]
+    unmatched = [p for p in op.known_unhealthy  # (the sines may be unsized here: no margins)
+                 if not any(fnmatch.fnmatchcase(n, p) for n in names)]
     if unmatched:
         raise DesignFileError(f"operation.known_unhealthy: {', '.join(map(repr, unmatched))} "
-                              f"match no class (the classes: {', '.join(s.name for s in out)})")
+                              f"match no class (the classes: {', '.join(names)})")
     return [_known(s, op.known_unhealthy) for s in out
             if not any(fnmatch.fnmatchcase(s.name, p) for p in op.exclude)]
 
