@@ -184,12 +184,22 @@ def differences(old: dict | None, new: dict, compact: bool = False) -> list[str]
     return lines
 
 
+def run_verdict(row: dict) -> dict:
+    """A row of validate's summary.json with the run's own verdict: validate's comparison
+    with the run without the network (``network_worse``, its reason) taken out, as a
+    baseline holds it."""
+    if not row.get("network_worse"):
+        return row
+    reasons = [r for r in row["reasons"] if not r.startswith("network worse than without")]
+    return {**row, "healthy": not reasons, "reasons": reasons}
+
+
 def docs_current(name: str, rows: list[dict]) -> bool:
     """Whether ``docs/validation/<name>/summary.json`` holds these rows' metrics."""
     path = VALIDATION / name / "summary.json"
     if not path.is_file():
         return False
-    committed = json.loads(path.read_text())
+    committed = [run_verdict(row) for row in json.loads(path.read_text())]
     return len(committed) == len(rows) and all(
         (c["scenario"], c["nn"]) == (r["scenario"], r["nn"])
         and not metric_changes({k: c.get(k) for k in (*METRICS, *FLAGS)}, r)

@@ -81,7 +81,7 @@ def test_committed_validation_matches_the_baseline(name):
     baseline = rebaseline.load(name)
     assert baseline is not None, f"tests/baselines/{name}.json is missing: {HINT}"
     rows = json.loads((rebaseline.VALIDATION / name / "summary.json").read_text())
-    committed = {run_key(r["scenario"], r["nn"]): r for r in rows}
+    committed = {run_key(r["scenario"], r["nn"]): rebaseline.run_verdict(r) for r in rows}
     problems = []
     for run in baseline["runs"]:
         key = run_key(run["scenario"], run["nn"])

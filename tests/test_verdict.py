@@ -10,6 +10,7 @@ import pytest
 from nacgen import validation
 from nacgen.controller.step import DIAGNOSTICS
 from nacgen.simulation.health import (
+    AT_LIMIT,
     DRIFT_FLOOR,
     LATCH_SETTLINGS,
     REACH,
@@ -59,9 +60,18 @@ def test_saturation_that_is_no_latch_up_passes(case):
         applied[:int(latch_time() / TS) - 1] = LIMIT
     elif case == "beyond reach":  # pinned throughout, but the command is beyond the DC limit
         applied[:], y_c[:] = LIMIT, 1.01 * REACH * REACH_OF.dc_limit(LIMIT)
-    else:  # just inside the limit throughout
-        applied[:] = LIMIT * (1 - 1e-6)
+    else:  # below the band at the limit throughout
+        applied[:] = LIMIT * (1 - 1.01 * AT_LIMIT)
     assert latch_up(history(n, y_c=y_c, applied=applied), REACH_OF) is None
+
+
+def test_an_input_held_a_hair_inside_the_limit_is_latched():
+    """An anti-windup that stops the input just short of the limit (R-50 with limited =
+    "freeze" and no hold pause) is as latched as one at it."""
+    n = int(3 * latch_time() / TS)
+    applied = np.zeros(n)
+    applied[n // 4:] = -LIMIT * (1 - 0.5 * AT_LIMIT) * (1 + 0.01 * np.sin(np.arange(n - n // 4)))
+    assert latch_up(history(n, applied=applied), REACH_OF) is not None
 
 
 def test_the_reach_scales_to_another_magnitude_limit():

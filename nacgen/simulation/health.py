@@ -48,8 +48,12 @@ LATCH_SETTLINGS = 5.0
 #: The command is within reach when ``|y_c|`` is at most this share of the DC limit
 #: (``magnitude_limit * |G(0)|``, the largest output the input can hold at steady state).
 REACH = 0.9
-#: The applied input counts as at its magnitude limit within this relative distance.
-AT_LIMIT = 1e-9
+#: The applied input counts as at its magnitude limit within this relative distance: an
+#: anti-windup that holds it a hair inside the limit is as latched (R-50 with
+#: ``limited = "freeze"`` and no hold pause sits at 0.99-1.00 of the limit for the last 80 s
+#: after a 3 deg command returned to 0, only 31 % of the samples exactly at it). A command
+#: within reach (:data:`REACH`) needs at most about 90 % of the limit at steady state.
+AT_LIMIT = 0.05
 #: The reference is lost when ``max |y_ideal - y|`` exceeds this many times ``max |y_c|``.
 LOST_FACTOR = 2.0
 #: Drift: the weights' excursion over the last quarter more than this many times the second
