@@ -48,15 +48,18 @@ def test_c_and_python_simulate_it_alike(r50, compiled, r50_drivers, extra):
     assert np.max(np.abs(h_c.y_true - plain.y)) > 1e-4  # the controller reacted
 
 
-def test_the_measured_and_the_true_error_are_both_reported(r50, r50_drivers):
+def test_the_measured_and_the_true_error_are_both_reported(r50):
     """The controller makes the measured output track, so the true output carries the slow
     disturbance's opposite: its ideal error is about the disturbance's rms; without a
-    disturbance both errors are the same numbers."""
+    disturbance both errors are the same numbers. The paper's law: the committed hold
+    pause stops the network on this constant command (0.163 deg measured, 0.351 true)."""
+    ad = dataclasses.replace(r50.spec.adaptation, limited="none", hold_time=0.0)
+    design = pipeline.prepare_spec(dataclasses.replace(r50.spec, adaptation=ad), r50.source)
     hold = dataclasses.replace(r50.scenario("nominal"), duration=40.0,
                                command=r50.scenario("nominal").command.__class__((0.0,), (0.0,)))
     disturbed = dataclasses.replace(hold, **{**SLOW, "output_disturbance_start": 0.0})
     (_, plain), (history, summary) = pipeline.run(
-        r50, pipeline.c_runner(r50, r50_drivers), [hold, disturbed])
+        design, pipeline.c_runner(design, pipeline.fresh_drivers(design)), [hold, disturbed])
     rms = math.degrees(math.radians(0.5) / math.sqrt(2))
     assert summary["rms_true_ideal_error"] == pytest.approx(rms, rel=0.2)
     assert summary["rms_ideal_error"] < 0.3 * summary["rms_true_ideal_error"]

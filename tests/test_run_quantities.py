@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from nacgen import pipeline
 from nacgen.controller import checks
 from nacgen.design import run_quantities as rq
 from nacgen.design import runtime_parameters as rp
@@ -147,6 +148,14 @@ def every():
     return variant(EVERY)
 
 
+@pytest.fixture(scope="module")
+def plain(r50):
+    """R-50 with every option off (the committed design has the weight laws' anti-windup
+    and hold pause)."""
+    ad = dataclasses.replace(r50.spec.adaptation, limited="none", hold_time=0.0)
+    return pipeline.prepare_spec(dataclasses.replace(r50.spec, adaptation=ad), r50.source)
+
+
 def test_the_design_has_every_parameter_in_declared_order(every, r50):
     names = every.step.param_layout.names
     assert names[:len(rp.NAMES)] == rp.NAMES
@@ -181,17 +190,17 @@ def test_a_default_comes_from_its_key_and_leaves_the_code_alone(every, param):
 
 @pytest.mark.parametrize("param", [p for p in rp.RUNTIME_PARAMETERS if p.when],
                          ids=lambda p: p.name)
-def test_an_options_parameter_exists_only_with_its_option(every, r50, param):
-    assert param.present(every.spec) and not param.present(r50.spec)
+def test_an_options_parameter_exists_only_with_its_option(every, plain, param):
+    assert param.present(every.spec) and not param.present(plain.spec)
     assert param.name in every.step.param_layout.names
-    assert param.name not in r50.step.param_layout.names
+    assert param.name not in plain.step.param_layout.names
 
 
 @pytest.mark.parametrize("param", rp.switches(), ids=lambda p: p.name)
-def test_a_switch_is_recorded_as_on_not_by_its_value(every, r50, param):
+def test_a_switch_is_recorded_as_on_not_by_its_value(every, plain, param):
     section, key = param.design_key.split(".")
     assert structural_dict(every.spec)[section][key] is True
-    assert key not in structural_dict(r50.spec).get(section, {})
+    assert key not in structural_dict(plain.spec).get(section, {})
 
 
 def _imports(path: Path, modules: set[str]) -> set[str]:
