@@ -295,12 +295,15 @@ def test_the_status_word_is_compared_exactly():
 
 
 def test_a_near_zero_diagnostic_is_judged_against_its_operands(r50, compiled):
-    """R-50 with its magnitude limit just below the nominal run's peak command: the hedge
+    """R-50 with its magnitude limit 0.5 % below the nominal run's peak command: the hedge
     v_h is 0 but at a few samples, where it is a difference of two pseudo-controls of about
     3. A one-ulp difference of those (what a libm's exp makes) is about 900 eps of v_h's own
     range (nacgen 0.2's measure failed the design at 838), but within the tolerance of the
     operand scale; a difference a thousand times larger is beyond it, naming v_h."""
-    design = pipeline.with_overrides(r50, {"magnitude_limit": 0.0855})
+    nominal = dataclasses.replace(r50.scenario("nominal"), duration=12.0)
+    _, summary = pipeline.simulate(r50, nominal, compiled)
+    peak = summary["max_abs_delta_c"]  # 0.0866 rad
+    design = pipeline.with_overrides(r50, {"magnitude_limit": 0.995 * peak})
     rec = pil.record(design, compiled, dataclasses.replace(design.scenario("nominal"),
                                                            duration=12.0))
     names = pil.entry_names(design.step.state_layout)
