@@ -37,9 +37,7 @@ def test_600s_run_does_not_drift(runs):
 
 def test_disturbed_saturated_run_recovers(runs):
     history, summary = runs["limits-disturbed"]
-    # 1.036 deg: the hold pause stops learning the persistent disturbance on each held
-    # step (0.957 without it, design/README.md)
-    assert summary["rms_error"] < 1.1
+    assert summary["rms_error"] < 1.0
     assert np.all(np.abs(history.delta_applied) <= 0.05 + 1e-15)
     e = np.degrees(history.diagnostic("y_rm") - history.y)
     assert float(np.sqrt(np.mean(e[-2000:] ** 2))) < 1.0  # the last 20 s track

@@ -52,7 +52,7 @@ def test_the_measured_and_the_true_error_are_both_reported(r50):
     """The controller makes the measured output track, so the true output carries the slow
     disturbance's opposite: its ideal error is about the disturbance's rms; without a
     disturbance both errors are the same numbers. The paper's law: the committed hold
-    pause stops the network on this constant command (0.163 deg measured, 0.351 true)."""
+    pause stops the network on this constant command (design/README.md)."""
     ad = dataclasses.replace(r50.spec.adaptation, limited="none", hold_time=0.0)
     design = pipeline.prepare_spec(dataclasses.replace(r50.spec, adaptation=ad), r50.source)
     hold = dataclasses.replace(r50.scenario("nominal"), duration=40.0,
