@@ -208,8 +208,9 @@ def test_integrator_frozen_and_clamped_by_hand():
 def _r50(tmp_path, adaptation_lines: str = "", compensator_lines: str = ""):
     text = R50.read_text().replace('"r50_pitch_plant.py', f'"{R50.parent.as_posix()}/'
                                    'r50_pitch_plant.py')
-    for key in re.findall(r"^(\w+) =", adaptation_lines, flags=re.M):  # the committed value
-        text = re.sub(rf"^{key} = .*\n", "", text, flags=re.M)  # gives way to the test's
+    for key in ("limited", "limited_leak", "hold_time", "hold_ramp",  # the paper's law: the
+                *re.findall(r"^(\w+) =", adaptation_lines, flags=re.M)):  # committed options
+        text = re.sub(rf"^{key} = .*\n", "", text, flags=re.M)  # off, the test's own in
     text = text.replace("[adaptation]", f"[adaptation]\n{adaptation_lines}", 1)
     text = text.replace("[compensator]", f"[compensator]\n{compensator_lines}", 1)
     path = tmp_path / "d.toml"
@@ -272,7 +273,7 @@ class Recorder:
 
 
 #: The paper's weight law (27), the options of the committed design off.
-PAPER_LAW = with_options(limited="none", hold_time=0.0)
+PAPER_LAW = with_options(limited="none", hold_time=0.0, hold_ramp=1.0)
 
 
 def _run(spec_change, command: StepCommand, duration: float, name: str = "r50_pitch"):
@@ -293,7 +294,8 @@ def test_hold_pause_lets_the_weights_relax_to_w0_on_a_sustained_command():
     and the damping takes W back to W0 (= 0); without the pause the weights stay learned."""
     command = StepCommand([1.0], [1.0])
     _, plain, _ = _run(None, command, 40.0)
-    design, paused, states = _run(with_options(limited="none", hold_time=5.0), command, 40.0)
+    design, paused, states = _run(with_options(limited="none", hold_time=5.0, hold_ramp=1.0),
+                                  command, 40.0)
     t, ts = paused.t, design.spec.sample_time
     peak = np.max(paused.w_norm[(t > 1.0) & (t < 7.0)])
     assert peak > 0.01
@@ -337,7 +339,7 @@ def test_hold_pause_recovers_r50_after_a_saturating_hold(level):
     hold_time = 5 s the actuator is off its limit from 10 s after the return and theta back
     at 0 over the last 30 s."""
     base = variant("r50_pitch")
-    design = pipeline.prepare_spec(with_options(limited="none", hold_time=5.0)(base.spec),
+    design = pipeline.prepare_spec(with_options(hold_time=5.0, hold_ramp=1.0)(base.spec),
                                    design_path("r50_pitch").resolve())
     runner = pipeline.c_runner(design, pipeline.fresh_drivers(design))
     history = runner.run([Scenario("latch", "", 180.0, StepCommand([1.0, 61.0], [level, 0.0]))])[0]

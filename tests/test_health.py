@@ -58,7 +58,7 @@ def test_a_healthy_run_says_so(r50, r50_drivers):
 
 def test_simulate_exits_1_for_an_unhealthy_run_unless_allowed(tmp_path):
     # the paper's weight law (the committed anti-windup keeps the weights off their bound)
-    design = write_design(tmp_path, {"limited": '"none"', "hold_time": "0.0"})
+    design = write_design(tmp_path, {"hold_time": "0.0"})
     assert run_cli("generate", design).returncode == 0
     faster = ("--set", "gamma_w=1", "--set", "gamma_v=1", "--set", "k=1")  # less leakage
     result = run_cli("simulate", design, "--scenario", "limits-unhedged", "--json", *faster)

@@ -357,7 +357,7 @@ def test_margin_json_without_the_network_reports_both(tmp_path):
 
 
 def test_margin_text_and_user_errors(tmp_path):
-    paper = write_design(tmp_path, {"limited": '"none"', "hold_time": "0.0"})  # no pause
+    paper = write_design(tmp_path, {"hold_time": "0.0"})  # no pause
     assert run_cli("generate", paper).returncode == 0
     result = run_cli("margin", paper, "--hold", "150", "--out", tmp_path)
     assert_one_line_error(result, "fails at the design's own delay and gain")

@@ -1,7 +1,7 @@
 """R-50 after saturation (issue 18): a command beyond the plant's reach held 60 s, then 0 for
 120 s. The committed design lets go: the actuator leaves its limit within 10 s of the
 return and the last 30 s track y_ideal within 0.3 deg; the design without the hold pause
-and the anti-windup of the weights latches up, and the verdict says so."""
+latches up, and the verdict says so."""
 
 from __future__ import annotations
 
@@ -50,8 +50,8 @@ def test_the_committed_r50_lets_go_after_saturating(r50, r50_drivers, amplitude)
 
 
 def test_the_paper_law_latches_up_and_the_verdict_says_so(r50):
-    """The same design with the options off (the paper's weight law as it stands)."""
-    ad = replace(r50.spec.adaptation, limited="none", hold_time=0.0)
+    """The same design with the hold pause off (the paper's weight law as it stands)."""
+    ad = replace(r50.spec.adaptation, hold_time=0.0)
     plain = pipeline.prepare_spec(replace(r50.spec, adaptation=ad), r50.source)
     drivers = pipeline.fresh_drivers(plain)
     (history, summary), = pipeline.simulate_many(plain, [latch_run(plain, 6.0)], drivers)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from nacgen import pipeline
+from nacgen.controller.step import DIAGNOSTICS
 from nacgen.errors import BuildError
 from nacgen.native.toolchain import HARDENED_FLAGS
 from nacgen.target import pil, stack
@@ -235,7 +236,8 @@ NAMES = ["delta_c", "diag v", "diag status", "state a[0]", "state a[1]", "state 
 def test_entry_names_follow_the_layouts(r50):
     names = pil.entry_names(r50.step.state_layout)
     assert names[:3] == ["delta_c", "diag v", "diag v_rm"] and "diag status" in names
-    assert names[11:14] == ["state x_rm[0]", "state x_rm[1]", "state x_rm[2]"]
+    first = 1 + len(DIAGNOSTICS)  # delta_c, then the diagnostics, then the state
+    assert names[first:first + 3] == ["state x_rm[0]", "state x_rm[1]", "state x_rm[2]"]
     assert "state W[10]" in names and names[-1] == "state delta_c_hat[0]"
     assert len(names) == 1 + r50.step.function.numel_out(2) + r50.step.state_layout.size
 

@@ -59,7 +59,7 @@ int r50_pitch_controller_step(const double* state, double y, const double* ybar,
 }
 
 const char* r50_pitch_nacgen_identity(void) {
-  return "design=r50_pitch;record=c9c1fed451ff65fb896c4712cbe9947826843966cc7d9955d2f63f413a2c1446";
+  return "design=r50_pitch;record=ff58f0eadc03f3ce7058c9ec11ff06e762aadadb5b61abf368411e6e7e69abe8";
 }
 
 int r50_pitch_controller_init(double y, double* state) {

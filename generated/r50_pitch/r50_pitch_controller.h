@@ -34,7 +34,7 @@
 
 /* sizes */
 #define R50_PITCH_NX 146                     /* controller state entries */
-#define R50_PITCH_NP 14                      /* runtime parameters */
+#define R50_PITCH_NP 13                      /* runtime parameters */
 #define R50_PITCH_NYBAR 1                    /* measured outputs besides y */
 #define R50_PITCH_NDIAG 11                   /* diagnostics */
 #define R50_PITCH_SAMPLE_TIME 0.01           /* controller sample time, s */
@@ -72,11 +72,10 @@
 #define R50_PITCH_PARAM_W_NORM_BOUND 6
 #define R50_PITCH_PARAM_MAGNITUDE_LIMIT 7
 #define R50_PITCH_PARAM_RATE_LIMIT 8
-#define R50_PITCH_PARAM_LIMITED_LEAK 9
-#define R50_PITCH_PARAM_HOLD_TIME 10
-#define R50_PITCH_PARAM_HOLD_RAMP 11
-#define R50_PITCH_PARAM_M_Q_HAT 12
-#define R50_PITCH_PARAM_M_DELTA_HAT 13
+#define R50_PITCH_PARAM_HOLD_TIME 9
+#define R50_PITCH_PARAM_HOLD_RAMP 10
+#define R50_PITCH_PARAM_M_Q_HAT 11
+#define R50_PITCH_PARAM_M_DELTA_HAT 12
 
 /* diagnostics: index */
 #define R50_PITCH_DIAG_V 0
