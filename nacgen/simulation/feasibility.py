@@ -191,6 +191,31 @@ def dc_reach(plant: Plant, magnitude_limit: float) -> float:
     return float(min(reach))
 
 
+#: A saturated open-loop response escapes when its state leaves this bound (or is not finite).
+ESCAPE_BOUND = 1e6
+
+
+def saturated_escape(plant: Plant, magnitude_limit: float, duration: float,
+                     sample_time: float) -> bool:
+    """Whether the *true* plant, from rest, leaves :data:`ESCAPE_BOUND` within ``duration``
+    s with its input held at ``+magnitude_limit`` or at ``-magnitude_limit`` (RK4 steps of
+    ``sample_time``): a finite escape (a softening spring), after which no input brings it
+    back. A command beyond reach then drives the loop to the escape: the classes beyond
+    reach are left out for such a plant (:mod:`nacgen.simulation.operation`).
+    """
+    from nacgen.plant.discrete import rk4_step
+
+    step, p = rk4_step(plant), plant.nominal_parameters
+    n = int(np.ceil(duration / sample_time))
+    for u in (magnitude_limit, -magnitude_limit):
+        x = np.zeros(plant.n)
+        for _ in range(n):
+            x = np.array(step(x, u, sample_time, p)).ravel()
+            if not (np.all(np.isfinite(x)) and np.max(np.abs(x)) <= ESCAPE_BOUND):
+                return True
+    return False
+
+
 def hold_limits(plant: Plant, rm: ReferenceModel, duration: float, magnitude_limit: float,
                 rate_limit: float, sample_time: float) -> HoldLimits:
     """The largest step the plant can hold for ``duration`` s, and the DC bound.

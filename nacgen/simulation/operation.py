@@ -38,13 +38,14 @@ from __future__ import annotations
 
 import fnmatch
 import math
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from nacgen.design.linear import ReferenceModel
 from nacgen.design.spec import DesignSpec, OperationSpec
-from nacgen.errors import DesignFileError
+from nacgen.errors import DesignFileError, NacgenWarning
 from nacgen.plant.model import Plant, Signal
 from nacgen.simulation.feasibility import (
     REACH_SPAN,
@@ -52,6 +53,7 @@ from nacgen.simulation.feasibility import (
     dc_reach,
     frequency_gain,
     hold_limits,
+    saturated_escape,
 )
 from nacgen.simulation.scenarios import Noise, Scenario, SineCommand, StepCommand
 
@@ -91,6 +93,9 @@ class Sizing:
         The true plant's unmodelled actuator bandwidth, rad/s (None: none).
     actuator_damping : float
         Its damping ratio.
+    escapes : bool
+        The true plant escapes in finite time with its input held at a limit
+        (:func:`~nacgen.simulation.feasibility.saturated_escape`): no class beyond reach.
     """
 
     limits: HoldLimits
@@ -99,6 +104,7 @@ class Sizing:
     crossover: float | None = None
     actuator_bandwidth: float | None = None
     actuator_damping: float = 0.7
+    escapes: bool = False
 
 
 def limits(spec: DesignSpec, plant: Plant, rm: ReferenceModel) -> HoldLimits:
@@ -118,8 +124,11 @@ def sizing(spec: DesignSpec, plant: Plant, rm: ReferenceModel, crossover: float 
     # (a plant that holds every output searched has no DC limit: the levels beyond it are
     # then sized on the search's span, see ``beyond``)
     bandwidth, damping = actuator if actuator else (None, 0.7)
+    op = spec.operation
+    escapes = saturated_escape(plant, spec.actuator.magnitude_limit,
+                               max(op.hold_duration, op.recover_hold), spec.sample_time)
     return Sizing(capped, lin.dc, true_dc >= REACH_SPAN * lin.dc * (1 - 1e-9), crossover,
-                  bandwidth, damping)
+                  bandwidth, damping, escapes)
 
 
 def _unit(output: Signal) -> str:
@@ -163,6 +172,8 @@ def holds(op: OperationSpec, size: Sizing, output: Signal) -> list[Scenario]:
         out.append(_hold(f"hold-dc-{100 * op.dc_hold_fraction:g}%", op.dc_hold_fraction * lim.dc,
                          op, output, f"{100 * op.dc_hold_fraction:g} % of {_dc_text(size, output)}"
                          ", beyond the trackable hold"))
+    if size.escapes and not op.infeasible_hold:  # beyond reach is beyond recovery there
+        return out
     if op.infeasible_hold:
         level = output.model(op.infeasible_hold)
         side = "beyond" if level > lim.dc else "within"
@@ -178,6 +189,8 @@ def holds(op: OperationSpec, size: Sizing, output: Signal) -> list[Scenario]:
 def recover(op: OperationSpec, size: Sizing, output: Signal) -> list[Scenario]:
     """The recover classes: beyond reach for ``recover_hold`` s, then back within reach."""
     lim = size.limits
+    if size.escapes and not op.recover_level:  # beyond reach is beyond recovery there
+        return []
     level, does = beyond(size, RECOVER_FACTOR)
     high = op.recover_level if op.recover_level else output.shown(level)
     back = START + op.recover_hold
@@ -280,6 +293,11 @@ def operating_scenarios(spec: DesignSpec, plant: Plant, rm: ReferenceModel,
     ``size`` (:func:`sizing` of the design when None, without crossover or actuator)."""
     op, output = spec.operation, plant.output_signal
     size = size if size is not None else sizing(spec, plant, rm)
+    if size.escapes and not (op.infeasible_hold and op.recover_level):
+        warnings.warn(f"{spec.name}: the true plant escapes in finite time with its input held "
+                      "at the magnitude limit: the classes beyond reach (hold-infeasible, "
+                      "recover-*) are left out ([operation] infeasible_hold and recover_level "
+                      "put them back at a level you choose)", NacgenWarning, stacklevel=2)
     peak = command_peak(nominal, spec.sample_time, output)
     out = holds(op, size, output) + recover(op, size, output) \
         + sines(spec, plant, rm, size, peak) + noise(op, nominal, output)
