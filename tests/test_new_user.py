@@ -133,12 +133,13 @@ def test_validate_reports_in_radians_with_the_plants_labels(user_project):
     assert "rms_error (rad)" in summary and "count_input_rejected" in summary
     rows = json.loads((out / "summary.json").read_text())
     names = {r["scenario"] for r in rows}
-    # the user's two, and the hold, recover and crossover-sine classes every design gets
-    # (nacgen/simulation/operation.py)
+    # the user's two, and the hold and crossover-sine classes (nacgen/simulation/
+    # operation.py); wing rock's softening phi^3 escapes in finite time with the aileron at
+    # its limit, so no class beyond reach (hold-infeasible, recover-*)
     assert {"nominal", "weak-aileron"} <= names
     assert {n for n in names - {"nominal", "weak-aileron"}} == {
-        "hold-tracked-50%", "hold-tracked-90%", "hold-dc-60%", "hold-infeasible", "recover-0",
-        "recover-50%", "sine-crossover"}
+        "hold-tracked-50%", "hold-tracked-90%", "hold-dc-60%", "sine-crossover"}
+    assert all(r["finite"] for r in rows)
 
 
 def test_figures_carry_the_plants_names_and_no_r50_label(user_project):

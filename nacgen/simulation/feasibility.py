@@ -191,8 +191,10 @@ def dc_reach(plant: Plant, magnitude_limit: float) -> float:
     return float(min(reach))
 
 
-#: A saturated open-loop response escapes when its state leaves this bound (or is not finite).
-ESCAPE_BOUND = 1e6
+#: A saturated open-loop response escapes when its state leaves this bound (or is not
+#: finite): a finite escape time, not the steady growth of an integrator (wing rock's roll
+#: angle under a held torque grows as t^2 and comes back with the opposite input).
+ESCAPE_BOUND = 1e100
 
 
 def saturated_escape(plant: Plant, magnitude_limit: float, duration: float,
