@@ -91,7 +91,10 @@ def test_loop_and_batch_counts_of_the_python_api(r50_drivers, r50):
 
 
 INTERRUPTED_LOOP = """
-import sys, time
+import signal, sys, time
+# Python's own Ctrl-C, even when the test runs in the background (an asynchronous command
+# of a shell without job control, or a worker, inherits SIGINT ignored)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from nacgen import pipeline
 design = pipeline.prepare(sys.argv[1])
 drivers = pipeline.drivers(design, sys.argv[2])
