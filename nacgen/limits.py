@@ -71,7 +71,7 @@ def stated_number(x: float) -> str:
     return re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{x:g}")
 
 
-#: How the README states each bound: a phrase it must hold (whitespace-insensitive).
+#: How docs/reliability.md states each bound: a phrase it must hold (whitespace-insensitive).
 STATED = {
     "n1": f"n1 <= {DESIGN['n1']}",
     "n2": f"n2 <= {DESIGN['n2']}",

@@ -15,13 +15,17 @@ from nacgen.plant import discrete
 from nacgen.simulation import setup
 from tests.helpers import ROOT
 
-README = re.sub(r"\s+", " ", (ROOT / "README.md").read_text(encoding="utf-8"))
+#: Where the bounds are stated for users (pages README.md links): the step's guard and the
+#: resource limits.
+PAGES = ("controller-step.md", "reliability.md")
+README = re.sub(r"\s+", " ", " ".join((ROOT / "docs" / page).read_text(encoding="utf-8")
+                                      for page in PAGES))
 
 
 @pytest.mark.parametrize("name", sorted(limits.STATED))
 def test_the_readme_states_each_bound(name):
     phrase = re.sub(r"\s+", " ", limits.STATED[name])
-    assert phrase in README, f"README.md does not state {name} as {phrase!r}"
+    assert phrase in README, f"docs/{PAGES} do not state {name} as {phrase!r}"
 
 
 def test_every_bound_is_stated():

@@ -263,10 +263,10 @@ def test_validate_of_a_float_design_adds_the_float_column(tmp_path):
 
 
 def test_the_readme_firmware_snippet_compiles_against_a_float_generation(r50, tmp_path):
-    """The README's "Taking the controller into a firmware project" snippet, its file-scope
+    """docs/target.md's "Taking the controller into a firmware project" snippet, its file-scope
     lines as they are and its statements in a function, compiled against the float C under
     the strict flags: every header, macro and call it names exists."""
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "target.md").read_text()
     start = readme.index("**Taking the controller into a firmware project**")
     block = readme[readme.index("```c", start) + 4:readme.index("```", readme.index("```c",
                                                                                  start) + 4)]
