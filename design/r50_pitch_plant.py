@@ -86,6 +86,14 @@ def model() -> ApproximateModel:
                             (DERIVATIVES["Mq"], DERIVATIVES["Md"]), derivs)
 
 
+def model_numpy(y: float, ybar, estimates) -> tuple[list[float], float]:
+    """:func:`model` in plain Python, for the benchmark's numpy step (``nacgen bench``):
+    ``(base, gain)`` with the derivatives ``base + [0, 0, gain] delta_c``."""
+    q = ybar[0]
+    m_q, m_d = estimates[0], estimates[1]
+    return [q, m_q * q, m_q * m_q * q], m_d / TAU
+
+
 #: +-10 deg pitch steps of the core issue.
 STEPS = StepCommand((0.0, 1.0, 6.0, 11.0, 16.0), (0.0, 10.0, 0.0, -10.0, 0.0))
 #: Actuator limits of the ``limits`` scenarios: 0.05 rad and 0.5 rad/s.

@@ -5,9 +5,9 @@
 * one controller step per call from Python: the compiled C through ctypes,
   pure with copies in and out (``ctypes_step_us``) and with the state kept in
   the C buffers (``ctypes_advance_us``, :meth:`CompiledStep.advance`), the
-  CasADi Function (``casadi_step_us``) and, when the project's
-  ``benchmarks/numpy_step.py`` is at hand (a checkout), the numpy reference
-  step (``numpy_step_us``; null otherwise);
+  CasADi Function (``casadi_step_us``) and, when the design's model has a numpy
+  twin, the numpy reference step (``numpy_step_us``, :mod:`nacgen.verify.numpy_step`;
+  null otherwise, with ``numpy_absent`` saying why);
 * many steps in C: ``NAME_step_loop`` over N steps (``c_loop_step_us``, per step)
   and ``NAME_step_batch`` of many controllers (``batch_step_us``, per controller);
 * the instruction count: CasADi's ``Function.n_instructions()`` and, when
@@ -27,7 +27,6 @@ on a time.
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import platform
 import re
@@ -268,22 +267,17 @@ def _ratio(a: float | None, b: float | None) -> float | None:
 
 
 def project_baselines(prepared) -> dict:
-    """Baselines of a checkout: the numpy step of ``<project>/benchmarks/numpy_step.py``.
+    """The numpy baseline: :class:`~nacgen.verify.numpy_step.ReferenceStep` of ``prepared``.
 
-    The numpy step is a benchmark baseline and test oracle kept out of the
-    package; without it (an installed nacgen, a design outside the repository, a
-    model it has no numpy twin for) the numpy figures are null.
+    ``{"numpy": step}``, or ``{"numpy_absent": why}`` when the design has none (a model
+    not affine in u, or without a numpy twin): the report says why the figure is missing.
     """
-    path = pipeline.project_root(prepared) / "benchmarks" / "numpy_step.py"
-    if not path.is_file():
-        return {}
-    spec = importlib.util.spec_from_file_location("nacgen_bench_numpy_step", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    from nacgen.verify.numpy_step import ReferenceStep
+
     try:
-        return {"numpy": module.ReferenceStep(prepared)}
-    except NacgenError:
-        return {}
+        return {"numpy": ReferenceStep(prepared)}
+    except NacgenError as exc:
+        return {"numpy_absent": str(exc)}
 
 
 def scenario_steps(prepared, duration: float) -> int:
@@ -374,7 +368,9 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
         "batch_step_us": (batches, batch * BATCH_CALLS),
     }
     medians = _interleaved(jobs, repeats)
-    result: dict = {"design": prepared.spec.name, "numpy_step_us": None}
+    result: dict = {"design": prepared.spec.name, "numpy_step_us": None,
+                    **({"numpy_absent": baselines["numpy_absent"]}
+                       if "numpy_absent" in (baselines or {}) else {})}
     result.update({key: 1e6 * t for key, t in medians.items()})
     result["batch_over_c_loop"] = result["batch_step_us"] / result["c_loop_step_us"]
     result["n_instructions"] = int(step.function.n_instructions())
@@ -444,6 +440,7 @@ def format_report(result: dict) -> str:
         row("compiled C via ctypes, state in C: advance()", _fmt(r["ctypes_advance_us"])),
         row("CasADi Function from Python", _fmt(r["casadi_step_us"])),
         row("numpy reference", _fmt(r["numpy_step_us"])),
+        *([f"    ({r['numpy_absent']})"] if r.get("numpy_absent") else []),
         row(f"C step loop, {st['loop_steps']} steps per call", _fmt(r["c_loop_step_us"])),
         row(f"C step batch, {st['batch']} controllers per call", _fmt(r["batch_step_us"])),
         row("floor: callgrind instructions / clock", _fmt(r["floor_step_us"])),

@@ -30,8 +30,7 @@ from nacgen.controller.step import DIAGNOSTICS, STATUS_INDEX
 from nacgen.fmi.variables import DERIVED_SETTINGS, NORMED_SEGMENTS, smallest_positive
 from nacgen.native.toolchain import HARDENED_FLAGS, compile_c
 from nacgen.simulation.setup import run_setup
-from nacgen.verify import hardening
-from tests import oracle
+from nacgen.verify import hardening, oracle
 from tests.fmi_master import ERROR, WARNING, FMICallException, Slave, closed_loop
 from tests.helpers import DESIGNS, assert_one_line_error, prepared, run_cli
 

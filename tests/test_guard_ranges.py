@@ -4,7 +4,7 @@ parameter and each input just inside and just outside each bound of its document
 at NaN and at +-inf; the incoming state's integrity bounds likewise.
 
 The cases are generated from the step's own parameter layout and inputs (``y``, each entry
-of ``ybar``, ``y_c``), with the documented ranges of tests/oracle.py (``RANGES``): a new
+of ``ybar``, ``y_c``), with the documented ranges of nacgen/verify/oracle.py (``RANGES``): a new
 runtime parameter without a documented range fails here, and one whose check is missing
 from nacgen/controller/guard.py fails its "just outside" cases. Every case also compares
 the symbolic and the compiled step with the oracle.
@@ -20,7 +20,7 @@ import pytest
 
 from nacgen import pipeline
 from nacgen.pipeline import PreparedDesign
-from tests import oracle
+from nacgen.verify import oracle
 from tests.helpers import DESIGNS, GUARD_VARIANTS, fresh_compiled, variant
 from tests.oracle import OracleError, OracleStep, Range
 

@@ -1,4 +1,4 @@
-"""The per-step oracle (tests/oracle.py, numpy, written from the documented equations)
+"""The per-step oracle (nacgen/verify/oracle.py, numpy, written from the documented equations)
 against the symbolic and the compiled step, for every committed design and the variants
 that reach the other branches (helpers.VARIANTS): r = 1, 2, 3; exact inversion and Newton
 with its "best" and "hold" fallbacks; ybar samples in mu; integral action, measurement
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from nacgen.pipeline import PreparedDesign
-from tests import oracle
+from nacgen.verify import oracle
 from tests.helpers import DESIGNS, VARIANTS, fresh_compiled, random_inputs, variant
 from tests.oracle import OracleStep
 

@@ -1,12 +1,11 @@
 """The numpy reference step against the symbolic CasADi step, and its guard."""
 
-import dataclasses
 
 import numpy as np
 import pytest
 
-from benchmarks.numpy_step import ReferenceStep
 from nacgen.errors import DesignCheckError
+from nacgen.verify.numpy_step import ReferenceStep
 from tests.helpers import assert_matches_symbolic
 
 
@@ -79,10 +78,18 @@ def test_corrupt_state_reset(r50, reference, symbolic):
     assert ref[2][-1] == 16
 
 
-def test_unknown_model_is_refused(r50):
-    other = dataclasses.replace(r50, spec=dataclasses.replace(r50.spec, model="x:y"))
-    with pytest.raises(DesignCheckError, match="no numpy model for 'x:y'"):
-        ReferenceStep(other)
+def test_model_without_numpy_twin_is_refused(prepared_designs):
+    """The roll-rate module defines no ``model_numpy``: refused, the message names it."""
+    with pytest.raises(DesignCheckError, match="no numpy twin .define model_numpy"):
+        ReferenceStep(prepared_designs["roll_rate"])
+
+
+def test_bench_says_why_the_numpy_baseline_is_absent(prepared_designs):
+    from nacgen.bench import project_baselines
+
+    assert set(project_baselines(prepared_designs["r50_pitch"])) == {"numpy"}
+    absent = project_baselines(prepared_designs["pendulum"])
+    assert list(absent) == ["numpy_absent"] and "not affine in u" in absent["numpy_absent"]
 
 
 def test_wrong_numpy_model_is_refused(r50):

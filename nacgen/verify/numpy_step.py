@@ -1,72 +1,64 @@
 """The controller step written directly in numpy: the benchmark's like-for-like baseline.
 
-Not library code: a benchmark baseline (``nacgen bench`` loads it from a checkout's
-``benchmarks/`` folder). ``ReferenceStep(prepared).step(state, y, ybar, y_c, params) ->
-(state_next, delta_c, diag)`` is the tests' per-step oracle (``tests/oracle.py``: equations
-(11)-(35), guard and status, in numpy, from the documented equations) driven by a
-hand-written numpy model of the plant's derivatives, so that ``step`` makes no CasADi
-call: the way a user would write the controller with numpy and no code generation.
+``ReferenceStep(prepared).step(state, y, ybar, y_c, params) -> (state_next, delta_c,
+diag)`` is the per-step oracle (:mod:`nacgen.verify.oracle`: equations (11)-(35), guard
+and status, in numpy, from the documented equations) driven by a hand-written numpy model
+of the plant's derivatives, so that ``step`` makes no CasADi call: the way a user would
+write the controller with numpy and no code generation. ``nacgen bench`` times it
+(``numpy_step_us``).
 
 What it supports
 ----------------
 The approximate model must be affine in u (the oracle inverts it exactly, (34)), and
 there must be a hand-written numpy counterpart of its derivatives: a function
 ``(y, ybar, estimates) -> (base, gain)`` with ``[y', ..., y^(r)] = base + [0, ..., 0,
-gain] u``. :data:`NUMPY_MODELS` holds one for the R-50 model (33),
-``r50_pitch_plant.py:model``; another can be passed as ``derivatives=``. At construction
-the numpy model is compared with the design's CasADi model at random points, so a wrong
-or missing one raises :class:`~nacgen.errors.DesignCheckError` instead of benchmarking
-something else.
+gain] u``, named after the model's function with ``_numpy`` appended, in the model's own
+module (:func:`numpy_twin`: ``model_numpy`` beside ``model`` in
+the committed r = 3 design's plant module); another can be passed as ``derivatives=``. At
+construction the numpy model is compared with the design's CasADi model at random points,
+so a wrong or missing one raises :class:`~nacgen.errors.DesignCheckError` instead of
+benchmarking something else.
 """
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from collections.abc import Callable
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from nacgen.controller import inversion
 from nacgen.errors import DesignCheckError
+from nacgen.verify import oracle
 
-#: The R-50 actuator time constant tau, s (design/r50_pitch_plant.py; the check against
-#: the design's CasADi model at construction catches a mismatch).
-R50_TAU = 0.04
-
-#: ``(y, ybar, theta) -> (base, gain)``: the model's derivatives at u = 0 and du-gain of y^(r).
+#: ``(y, ybar, estimates) -> (base, gain)``: a numpy model affine in u.
 Derivatives = Callable[[float, np.ndarray, np.ndarray], tuple[np.ndarray, float]]
 
-#: The oracle's module name once loaded (from tests/oracle.py of this checkout).
-ORACLE_MODULE = "nacgen_bench_oracle"
-
-
-def _oracle():
-    """``tests/oracle.py`` of this checkout (loaded by path: ``tests`` need not be importable)."""
-    if ORACLE_MODULE not in sys.modules:
-        path = Path(__file__).resolve().parents[1] / "tests" / "oracle.py"
-        spec = importlib.util.spec_from_file_location(ORACLE_MODULE, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[ORACLE_MODULE] = module
-        spec.loader.exec_module(module)
-    return sys.modules[ORACLE_MODULE]
-
-
-def r50_pitch_derivatives(y: float, ybar: np.ndarray, theta: np.ndarray
-                          ) -> tuple[np.ndarray, float]:
-    """The R-50 model (33) in numpy: ``[q, M_q q, M_q^2 q] + [0, 0, M_delta / tau] u``."""
-    q = ybar[0]
-    m_q, m_d = theta[0], theta[1]
-    return np.array([q, m_q * q, m_q * m_q * q]), m_d / R50_TAU
-
-
-#: Hand-written numpy models, by the design file's ``model`` reference.
-NUMPY_MODELS: dict[str, Derivatives] = {"r50_pitch_plant.py:model": r50_pitch_derivatives}
+#: What a model function's numpy twin is called: its name with this appended.
+TWIN_SUFFIX = "_numpy"
 
 #: Largest relative difference accepted between the numpy and the CasADi model.
 MODEL_TOLERANCE = 1e-12
+
+
+def numpy_twin(prepared) -> Derivatives:
+    """The numpy twin of the design's model: ``<function>_numpy`` in the model's module.
+
+    Raises
+    ------
+    DesignCheckError
+        The model's module defines no such function.
+    """
+    from nacgen import pipeline
+
+    function = pipeline.resolve(prepared.spec.model, prepared.source.resolve().parent)
+    name = getattr(function, "__name__", "model") + TWIN_SUFFIX
+    twin = getattr(function, "__globals__", {}).get(name)  # the module the model is in
+    if not callable(twin):
+        raise DesignCheckError(f"numpy reference: the model {prepared.spec.model!r} has no "
+                               f"numpy twin (define {name}(y, ybar, estimates) -> (base, "
+                               "gain) in its module)")
+    return twin
 
 
 class NumpyModel:
@@ -124,8 +116,8 @@ class ReferenceStep:
     prepared : nacgen.pipeline.PreparedDesign
         The design (spec, approximate model, linear design).
     derivatives : callable, optional
-        The numpy model ``(y, ybar, theta) -> (base, gain)``; default from
-        :data:`NUMPY_MODELS` by ``prepared.spec.model``.
+        The numpy model ``(y, ybar, theta) -> (base, gain)``; default
+        :func:`numpy_twin`.
 
     Raises
     ------
@@ -137,17 +129,13 @@ class ReferenceStep:
     name = "numpy"
 
     def __init__(self, prepared, derivatives: Derivatives | None = None):
-        spec, model = prepared.spec, prepared.model
+        model = prepared.model
         if not inversion.is_affine(model):
             raise DesignCheckError("numpy reference: the approximate model is not affine in u; "
                                    "only the exact inversion (34) is implemented")
         if derivatives is None:
-            if spec.model not in NUMPY_MODELS:
-                raise DesignCheckError(f"numpy reference: no numpy model for {spec.model!r} "
-                                       f"(known: {', '.join(NUMPY_MODELS)}); pass derivatives=")
-            derivatives = NUMPY_MODELS[spec.model]
+            derivatives = numpy_twin(prepared)
         check_model(model, derivatives)
-        oracle = _oracle()
         try:
             self._step = oracle.OracleStep(prepared, NumpyModel(derivatives))
         except oracle.OracleError as exc:
