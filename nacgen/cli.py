@@ -49,6 +49,8 @@ if TYPE_CHECKING:
 
 #: Where ``nacgen demo`` finds its default design: ``[tool.nacgen] default-design``.
 PROJECT_FILE = "pyproject.toml"
+#: The design ``nacgen demo`` and ``bench`` run outside a project (nacgen's example).
+BUNDLED_DESIGN = "r50_pitch.toml"
 #: The figure ``nacgen demo`` writes into its folder.
 DEMO_FIGURE = "nominal.png"
 
@@ -84,22 +86,46 @@ def assignment(text: str) -> tuple[str, float]:
     return name.strip(), number
 
 
-def default_design(folder: Path | None = None) -> Path:
-    """The project's default design: ``[tool.nacgen] default-design`` of ./pyproject.toml.
+def default_design(folder: Path | None = None) -> tuple[Path, bool]:
+    """``(design file, bundled)``: ``[tool.nacgen] default-design`` of ./pyproject.toml,
+    else (``bundled`` True) the example nacgen ships (:data:`BUNDLED_DESIGN` in
+    :func:`nacgen.compat.designs_folder`: the checkout's ``design/`` or the installed copy).
 
     Raises
     ------
     DesignFileError
-        No such entry (then a design file must be given).
+        Neither exists (then a design file must be given).
     """
+    from nacgen.compat import designs_folder
+
     path = (folder or Path.cwd()) / PROJECT_FILE
     try:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
-        design = table["tool"]["nacgen"]["default-design"]
+        return path.parent / table["tool"]["nacgen"]["default-design"], False
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError):
-        raise DesignFileError(f"no design file given, and {path} has no [tool.nacgen] "
-                              f"default-design: name a design file") from None
-    return path.parent / design
+        bundled = designs_folder() / BUNDLED_DESIGN
+    if not bundled.is_file():
+        raise DesignFileError(f"no design file given, {path} has no [tool.nacgen] "
+                              f"default-design and nacgen's example {bundled} is missing: "
+                              "name a design file")
+    return bundled, True
+
+
+def _design_or_default(args, generate: bool = False) -> tuple[PreparedDesign, Path | None]:
+    """The design of ``demo``/``bench`` (:func:`default_design` when none is given) and
+    its generated folder: ``--generated``, else ``./generated/NAME`` for the bundled
+    example (never inside the installation or the checkout's committed files; with
+    ``generate``, written there when missing or stale), else the design's default (None)."""
+    from nacgen import pipeline
+
+    path, bundled = (Path(args.design), False) if args.design else default_design()
+    design = pipeline.prepare(path, cache=True)
+    if args.generated or not bundled:
+        return design, Path(args.generated) if args.generated else None
+    folder = Path("generated") / design.spec.name
+    if generate and pipeline.check(design, folder):
+        print(f"generated {pipeline.generate(design, folder)}", file=sys.stderr)
+    return design, folder
 
 
 def cmd_generate(args) -> int:
@@ -244,8 +270,8 @@ def _demo(args) -> int:
     from nacgen import pipeline
     from nacgen.simulation.plot import render_runs
 
-    design = pipeline.prepare(args.design or default_design(), cache=True)
-    generated = pipeline.generate(design, args.generated)
+    design, folder = _design_or_default(args)
+    generated = pipeline.generate(design, folder)
     print(f"generated {generated}")
     controller = pipeline.backend(design, "compiled", generated)
     print(f"built {controller.compiled.library.name}")
@@ -280,12 +306,11 @@ def cmd_validate(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from nacgen import pipeline
     from nacgen.bench import format_report, project_baselines, run_bench
 
-    design = pipeline.prepare(args.design, cache=True)
+    design, generated = _design_or_default(args, generate=True)
     result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design),
-                       generated=args.generated)
+                       generated=generated)
     print(json_text(result, indent=2) if args.json else format_report(result))
     return 0
 
@@ -444,7 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
         if optional:
             p.add_argument("design", nargs="?", default=None,
                            help="design file (TOML); default: [tool.nacgen] default-design "
-                                "of ./pyproject.toml")
+                                "of ./pyproject.toml, else nacgen's bundled example (its "
+                                "generated files in ./generated/)")
         else:
             p.add_argument("design", help="design file (TOML)")
         return p
@@ -552,7 +578,8 @@ def build_parser() -> argparse.ArgumentParser:
     with_force(p, "an --out that is not a validation folder nacgen wrote")
     p.set_defaults(func=cmd_validate)
 
-    p = with_design("bench", "time the step and the closed loop in every backend")
+    p = with_design("bench", "time the step and the closed loop in every backend",
+                    optional=True)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
     with_generated(p)

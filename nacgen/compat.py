@@ -6,7 +6,8 @@ will be removed in 0.3. This module is the only place that knows the old names.
 
 * :func:`moved_reference`: ``module:function`` references of design files whose
   target moved out of the package into the repository's ``design/`` folder
-  (the table is data: ``design/moved_references.toml``);
+  (the table is data: ``design/moved_references.toml``; an installed nacgen has that
+  folder's design files under ``<prefix>/share/nacgen/design``, :func:`designs_folder`);
 * :func:`model_keywords`: the keyword names of :class:`~nacgen.plant.ApproximateModel`;
 * :func:`scale_string`: ``"x0.5"`` runtime-parameter factors (now :class:`Scale`);
 * :func:`command_keyword`: ``values_deg=`` / ``amplitude_deg=`` of the commands;
@@ -18,6 +19,9 @@ from __future__ import annotations
 
 import math
 import re
+import site
+import sys
+import sysconfig
 import tomllib
 import warnings
 from pathlib import Path
@@ -26,7 +30,31 @@ from nacgen.errors import NacgenDeprecationWarning, NacgenError
 
 #: Where the moved modules are in a checkout of nacgen, with the table of moves.
 REPOSITORY_DESIGNS = Path(__file__).resolve().parents[1] / "design"
-MOVED_TABLE = REPOSITORY_DESIGNS / "moved_references.toml"
+#: The table of moves, in the designs folder.
+MOVED_TABLE_NAME = "moved_references.toml"
+#: Where ``pip install`` puts the design folder (pyproject's data-files), under a prefix.
+INSTALLED_DESIGNS = Path("share") / "nacgen" / "design"
+
+
+def designs_folder() -> Path:
+    """The committed designs: the checkout's ``design/``, else the installed copy.
+
+    A checkout (or an editable install) has ``design/`` beside the package; a wheel
+    installs its design files and plant modules under ``<prefix>/share/nacgen/design``
+    (the prefix the package is installed under, that of the environment, or the user
+    base of ``pip install --user``).
+    """
+    if (REPOSITORY_DESIGNS / MOVED_TABLE_NAME).is_file():
+        return REPOSITORY_DESIGNS
+    package = Path(__file__).resolve().parent
+    # <prefix>/lib/pythonX.Y/site-packages/nacgen (POSIX), <prefix>/Lib/site-packages/nacgen
+    prefixes = [*package.parents[2:4], sysconfig.get_path("data"), sys.prefix,
+                site.getuserbase()]
+    for prefix in prefixes:
+        candidate = Path(prefix) / INSTALLED_DESIGNS
+        if (candidate / MOVED_TABLE_NAME).is_file():
+            return candidate
+    return REPOSITORY_DESIGNS
 
 _OLD_MODEL_KEYWORDS = {"theta": "parameters", "theta_names": "parameter_names",
                        "theta_nominal": "parameter_nominal"}
@@ -41,7 +69,8 @@ def _warn(old: str, new: str) -> None:
 
 def _moves() -> dict[str, str]:
     try:
-        return dict(tomllib.loads(MOVED_TABLE.read_text(encoding="utf-8"))["references"])
+        table = (designs_folder() / MOVED_TABLE_NAME).read_text(encoding="utf-8")
+        return dict(tomllib.loads(table)["references"])
     except (OSError, tomllib.TOMLDecodeError, KeyError):
         return {}
 
@@ -52,14 +81,14 @@ def moved_reference(reference: str) -> tuple[Path, str] | None:
     Raises
     ------
     NacgenError
-        The reference moved but its file is not in this installation's
-        repository ``design/`` folder: the message says where it went.
+        The reference moved but its file is not in this installation's designs
+        folder (:func:`designs_folder`): the message says where it went.
     """
     target = _moves().get(reference)
     if target is None:
         return None
     file, _, attr = target.partition(":")
-    path = REPOSITORY_DESIGNS / file
+    path = designs_folder() / file
     if not path.is_file():
         raise NacgenError(f"reference {reference!r} moved to design/{target} in nacgen 0.2; "
                           f"copy that file beside your design file and write '{target}'")

@@ -106,9 +106,20 @@ def test_unwritable_output_folder(tmp_path):
     assert_one_line_error(run_cli("generate", R50, "--out", blocker / "gen"), "cannot write")
 
 
-def test_demo_default_design_comes_from_the_project_file(tmp_path, monkeypatch):
+def test_default_design_comes_from_the_project_file(tmp_path, monkeypatch):
+    from nacgen.cli import BUNDLED_DESIGN, default_design
+
+    (tmp_path / "pyproject.toml").write_text('[tool.nacgen]\ndefault-design = "d/x.toml"\n')
+    assert default_design(tmp_path) == (tmp_path / "d" / "x.toml", False)
+    (tmp_path / "pyproject.toml").write_text("[project]\nname = 'other'\n")
+    path, bundled = default_design(tmp_path)
+    assert bundled and path.name == BUNDLED_DESIGN and path.is_file()
+
+
+def test_without_a_bundled_example_the_error_says_name_a_design(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert_one_line_error(run_cli("demo"), "default-design")
+    monkeypatch.setattr("nacgen.cli.BUNDLED_DESIGN", "absent.toml")
+    assert_one_line_error(run_cli("demo"), "name a design file")
 
 
 #: Commands that read or write a design's generated folder (target, tune and fmu build from
