@@ -125,7 +125,8 @@ def parameter_range(name: str, estimates: tuple[str, ...]) -> Range:
     if name in estimates:
         return ESTIMATE
     raise OracleError(f"runtime parameter {name!r} has no documented range: add it to "
-                      "nacgen/verify/oracle.py RANGES (and its check to nacgen/controller/guard.py)")
+                      "nacgen/verify/oracle.py RANGES (and its check to "
+                      "nacgen/controller/guard.py)")
 
 
 def delay_samples(spec: DesignSpec) -> int:
