@@ -1,4 +1,4 @@
-"""nacgen: neural-network augmented adaptive flight control, from equations to verified C.
+"""nacgen: neural-network augmented adaptive output feedback, from equations to verified C.
 
 The stages, one subpackage each: :mod:`nacgen.plant` -> :mod:`nacgen.design`
 -> :mod:`nacgen.controller` -> :mod:`nacgen.codegen` -> :mod:`nacgen.native`

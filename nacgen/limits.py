@@ -59,7 +59,7 @@ MIN_RESOLUTION_SHARE = 1e-6
 MAX_CALL_SAMPLES = 20_000_000
 #: Python API: controllers of one call of the C step batch.
 MAX_BATCH = 1_000_000
-#: Python API: steps of one step loop (about half an hour of R-50 steps).
+#: Python API: steps of one step loop (about 2.8 hours of steps at 100 Hz).
 MAX_LOOP_STEPS = 1_000_000_000
 #: Python API: steps of the step loop per C call (a Ctrl-C is seen between calls).
 LOOP_CHUNK = 100_000

@@ -39,8 +39,6 @@ from nacgen.errors import GenerationError
 Precision = Literal["double", "float"]
 __all__ = ["PRECISIONS", "Precision", "c_literal", "double_residue", "require_single",
            "template_values", "to_single_precision"]
-#: Bytes of a ``casadi_real`` of each precision.
-REAL_BYTES = {"double": 8, "float": 4}
 #: The largest finite float.
 FLT_MAX = float(np.finfo(np.float32).max)
 

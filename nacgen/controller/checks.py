@@ -59,8 +59,8 @@ def check_first_sample(step: ControllerStep, y0: float, n_ybar: int) -> None:
 
 #: Smallest Newton tolerance of a float generation: 8 float epsilons. A float residual
 #: of the inversion is of the order of the float epsilon, so a tighter test fails at
-#: nearly every sample and the step holds its command (measured on the pendulum with the
-#: file's 1e-9: 119 of 300 random samples fell back; 1e-6: none).
+#: nearly every sample and the step holds its command (measured on the committed
+#: non-affine r = 2 design with the file's 1e-9: 119 of 300 random samples fell back; 1e-6: none).
 FLOAT_NEWTON_TOLERANCE = 8 * float(np.finfo(np.float32).eps)
 
 

@@ -278,10 +278,3 @@ def merge(out_dir: Path, spec: CampaignSpec) -> tuple[tuple[str, ...], list[list
         raise ChunkError(f"chunks were sampled by NumPy {', '.join(map(str, versions))}: the "
                          "table would not be reproducible; install one NumPy on every worker")
     return columns or (), rows
-
-
-def read_table(path: Path) -> tuple[list[str], list[list[str]]]:
-    """The header and the rows (as text) of a ``runs.csv``."""
-    with open(path, newline="", encoding="utf-8") as f:
-        lines = list(csv.reader(f))
-    return lines[0], lines[1:]

@@ -26,8 +26,6 @@ from nacgen.plant.model import Plant
 
 #: Largest input delay the C closed-loop driver holds, in RK4 substeps.
 MAX_DELAY_SUBSTEPS = limits.MAX_DELAY_SUBSTEPS
-#: Parameters of the unmodelled actuator: bandwidth omega (rad/s), damping zeta.
-ACTUATOR_PARAMETERS = ("bandwidth", "damping")
 
 
 def _rk4(f, x, u, h, p):

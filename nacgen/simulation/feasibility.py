@@ -4,7 +4,7 @@ For the true plant linearised at rest, ``x' = A x + B u``, ``y = C x`` of relati
 r (``C A^(r-1) B != 0``), the output follows the reference model's response y_d exactly
 when ``u = (y_d^(r) - C A^r x) / (C A^(r-1) B)``: the plant's zero dynamics driven by the
 reference (the causal inverse). A zero of the plant in the right half plane makes that
-input grow like ``exp(z t)`` even for a constant command: the committed helicopter
+input grow like ``exp(z t)`` even for a constant command: the committed r = 3
 design's output has a zero at +0.0139 rad/s, so holding it exactly for 120 s needs about
 0.55 rad of cyclic per degree, while its DC gain alone would allow 2.7 deg within the
 0.35 rad limit. A hold is *feasible* when this input stays within the actuator's magnitude
@@ -163,7 +163,8 @@ def dc_reach(plant: Plant, magnitude_limit: float) -> float:
     steady state continues the branch (an output the plant cannot hold at any input: a
     softening nonlinearity); that last step is bisected. The search stops at
     :data:`REACH_SPAN` linear DC limits (a plant that holds more is credited that much).
-    A linear plant gives its linear DC limit; roll rate's quadratic damping a third of it.
+    A linear plant gives its linear DC limit; a quadratic damping (the r = 1 design's)
+    a third of it.
     A plant with an integrator holds any output: inf.
     """
     linear = dc_gain(plant) * magnitude_limit
@@ -192,8 +193,8 @@ def dc_reach(plant: Plant, magnitude_limit: float) -> float:
 
 
 #: A saturated open-loop response escapes when its state leaves this bound (or is not
-#: finite): a finite escape time, not the steady growth of an integrator (wing rock's roll
-#: angle under a held torque grows as t^2 and comes back with the opposite input).
+#: finite): a finite escape time, not the steady growth of an integrator (a double
+#: integrator's output under a held input grows as t^2 and comes back with the opposite input).
 ESCAPE_BOUND = 1e100
 
 

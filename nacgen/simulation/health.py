@@ -43,13 +43,13 @@ PINNED_FRACTION = 0.05
 AT_BOUND = 1e-9
 #: A latch-up: the actuator at its magnitude limit for longer than this many settling times
 #: of the reference model with the command within reach. Five settling times is long
-#: past any transient the reference model asks for (R-50: 5 x 2 s = 10 s).
+#: past any transient the reference model asks for (the r = 3 design: 5 x 2 s = 10 s).
 LATCH_SETTLINGS = 5.0
 #: The command is within reach when ``|y_c|`` is at most this share of the DC limit
 #: (``magnitude_limit * |G(0)|``, the largest output the input can hold at steady state).
 REACH = 0.9
 #: The applied input counts as at its magnitude limit within this relative distance: an
-#: anti-windup that holds it a hair inside the limit is as latched (R-50 with
+#: anti-windup that holds it a hair inside the limit is as latched (the r = 3 design with
 #: ``limited = "freeze"`` and no hold pause sits at 0.99-1.00 of the limit for the last 80 s
 #: after a 3 deg command returned to 0, only 31 % of the samples exactly at it). A command
 #: within reach (:data:`REACH`) needs at most about 90 % of the limit at steady state.

@@ -122,8 +122,8 @@ def metrics(history: History, output: Signal, reference: ReferenceModel,
 #: room for the noise of one run) ...
 NETWORK_WORSE = 0.10
 #: ... when the two differ by more than this share of the command's peak: two errors below
-#: a hundredth of the command are both tracking, whatever their ratio (R-50's recover-0
-#: settles within 0.007 deg with the network and 0.001 deg without, after 5.35 deg).
+#: a hundredth of the command are both tracking, whatever their ratio (the r = 3 design's
+#: recover-0 settles within 0.007 deg with the network and 0.001 deg without, after 5.35 deg).
 NETWORK_FLOOR = 0.01
 
 

@@ -81,11 +81,6 @@ def plot_runs(runs: dict[str, History], path: str | Path, output: Signal, input_
     return write_file(path, render_runs(runs, output, input_, title))
 
 
-def plot_summary(rows: list[dict], path: str | Path, output: Signal, title: str = "") -> Path:
-    """Write :func:`render_summary` to ``path`` (atomically)."""
-    return write_file(path, render_summary(rows, output, title))
-
-
 def render_runs(runs: dict[str, History], output: Signal, input_: Signal,
                 title: str = "") -> bytes:
     """PNG of the output, error, input, v_ad and v_h, weight norms of one or more runs."""

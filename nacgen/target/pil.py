@@ -41,9 +41,9 @@ with eps the precision's machine epsilon and N the samples replayed. Its derivat
   judged against the pseudo-controls it is computed from, not its own near-zero range;
 * differences of earlier samples stay in the state; summed over N samples of independent
   sign they grow as sqrt(N) (a random walk), hence ``rho = PIL_ULPS sqrt(N)`` (89 for
-  the 2000 samples of R-50's nominal run; measured on the committed designs' default
-  runs at most 1.1 eps S, 2.0 with R-50's magnitude limit just below the nominal peak, and
-  60 over R-50's 12,000 saturated samples of ``hold-infeasible``, whose rho is 219).
+  a 2000-sample run; measured on the committed designs' default runs at most 1.1 eps S,
+  2.0 with the r = 3 design's magnitude limit just below its nominal peak, and 60 over
+  its 12,000 saturated samples of ``hold-infeasible``, whose rho is 219).
 
 The status word is compared exactly (a flag is a decision, not a rounding). A changed
 constant in the target build moves the outputs by its relative change times their
