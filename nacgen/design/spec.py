@@ -348,92 +348,120 @@ def _build(cls, table: dict, where: str):
     return cls(**kwargs)
 
 
+def _need(cond: bool, msg: str) -> None:
+    """Raise :class:`DesignFileError` with ``msg`` unless ``cond``."""
+    if not cond:
+        raise DesignFileError(msg)
+
+
 def _validate(spec: DesignSpec) -> None:
-    """Checks that need only the file (the plant-dependent ones are in the linear design)."""
+    """Checks that need only the file (the plant-dependent ones are in the linear design),
+    in the file's order: timing and name, the linear parts, the network, the adaptation
+    and actuator, the inversion and the rest."""
+    for check in (_validate_timing, _validate_linear, _validate_network,
+                  _validate_adaptation, _validate_rest):
+        check(spec)
+
+
+def _validate_timing(spec: DesignSpec) -> None:
+    """Relative degree, sample time, plant substeps, name."""
     r = spec.relative_degree
+    _need(r >= 1, f"relative_degree must be >= 1, got {r}")
+    _need(spec.sample_time > 0, f"sample_time must be > 0, got {spec.sample_time}")
+    _need(LIMITS["sample_time_min"] <= spec.sample_time <= LIMITS["sample_time_max"],
+          f"sample_time = {spec.sample_time} s is outside {LIMITS['sample_time_min']:g}.."
+          f"{LIMITS['sample_time_max']:g} s")
+    _need(1 <= spec.plant_substeps <= LIMITS["plant_substeps"],
+          f"plant_substeps must be 1..{LIMITS['plant_substeps']}, got {spec.plant_substeps}")
+    _need(c_identifier(spec.name), f"name must be a C identifier (ASCII letters, digits, _; "
+          f"not a C keyword), got {spec.name!r}")
 
-    def need(cond: bool, msg: str) -> None:
-        if not cond:
-            raise DesignFileError(msg)
 
-    need(r >= 1, f"relative_degree must be >= 1, got {r}")
-    need(spec.sample_time > 0, f"sample_time must be > 0, got {spec.sample_time}")
-    need(LIMITS["sample_time_min"] <= spec.sample_time <= LIMITS["sample_time_max"],
-         f"sample_time = {spec.sample_time} s is outside {LIMITS['sample_time_min']:g}.."
-         f"{LIMITS['sample_time_max']:g} s")
-    need(1 <= spec.plant_substeps <= LIMITS["plant_substeps"],
-         f"plant_substeps must be 1..{LIMITS['plant_substeps']}, got {spec.plant_substeps}")
-    need(c_identifier(spec.name), f"name must be a C identifier (ASCII letters, digits, _; "
-         f"not a C keyword), got {spec.name!r}")
-    need(spec.target.b0 > 0, "target.b0 must be > 0")
-    need(len(spec.target.a) == r, f"target.a has {len(spec.target.a)} entries, but "
-         f"relative_degree = {r} needs {r} (a_0..a_{r - 1}): fix target.a, or relative_degree "
-         f"if it is not the plant's")
-    need(len(spec.reference_model.poles) == r, f"reference_model.poles: need {r} poles")
+def _validate_linear(spec: DesignSpec) -> None:
+    """The target dynamics, reference model (30), compensator (17), observer (19), Q."""
+    r = spec.relative_degree
+    _need(spec.target.b0 > 0, "target.b0 must be > 0")
+    _need(len(spec.target.a) == r, f"target.a has {len(spec.target.a)} entries, but "
+          f"relative_degree = {r} needs {r} (a_0..a_{r - 1}): fix target.a, or relative_degree "
+          f"if it is not the plant's")
+    _need(len(spec.reference_model.poles) == r, f"reference_model.poles: need {r} poles")
     n_i = int(spec.compensator.integral)
-    need(len(spec.compensator.feedback_poles) == r + n_i,
-         f"compensator.feedback_poles: need {r + n_i} poles"
-         + (" (r + 1 with integral action)" if n_i else ""))
-    need(len(spec.compensator.observer_poles) == r - 1,
-         f"compensator.observer_poles: need {r - 1} poles")
+    _need(len(spec.compensator.feedback_poles) == r + n_i,
+          f"compensator.feedback_poles: need {r + n_i} poles"
+          + (" (r + 1 with integral action)" if n_i else ""))
+    _need(len(spec.compensator.observer_poles) == r - 1,
+          f"compensator.observer_poles: need {r - 1} poles")
     tau_f = spec.compensator.filter_time_constant
-    need(tau_f == 0 or 2 * spec.sample_time <= tau_f <= 1.0,
-         f"compensator.filter_time_constant must be 0 (none) or {2 * spec.sample_time:g}..1 s "
-         f"(at least 2 samples), got {tau_f}")
+    _need(tau_f == 0 or 2 * spec.sample_time <= tau_f <= 1.0,
+          f"compensator.filter_time_constant must be 0 (none) or {2 * spec.sample_time:g}..1 s "
+          f"(at least 2 samples), got {tau_f}")
     n_e = 2 * r - 1 + spec.compensator.extra_states
     extra = spec.compensator.extra_states
-    need(len(spec.observer.poles) == n_e, f"observer.poles: need {n_e} poles"
-         + (f" (2r - 1 + {extra} for the compensator's extensions)" if extra else ""))
-    need(len(spec.lyapunov.q_diag) == n_e, f"lyapunov.q_diag: need {n_e} entries")
-    need(all(q > 0 for q in spec.lyapunov.q_diag), "lyapunov.q_diag: entries must be > 0 (Q > 0)")
+    _need(len(spec.observer.poles) == n_e, f"observer.poles: need {n_e} poles"
+          + (f" (2r - 1 + {extra} for the compensator's extensions)" if extra else ""))
+    _need(len(spec.lyapunov.q_diag) == n_e, f"lyapunov.q_diag: need {n_e} entries")
+    _need(all(q > 0 for q in spec.lyapunov.q_diag), "lyapunov.q_diag: entries must be > 0 (Q > 0)")
+
+
+def _validate_network(spec: DesignSpec) -> None:
+    """The network (21), (25): sizes, scales, its delay line."""
+    r = spec.relative_degree
     net = spec.network
-    need(net.n1 >= r, f"network.n1 must be >= relative_degree={r}")
-    need(net.n1 <= LIMITS["n1"], f"network.n1 = {net.n1} exceeds the limit {LIMITS['n1']}")
-    need(1 <= net.n2 <= LIMITS["n2"], f"network.n2 must be 1..{LIMITS['n2']}, got {net.n2}")
+    _need(net.n1 >= r, f"network.n1 must be >= relative_degree={r}")
+    _need(net.n1 <= LIMITS["n1"], f"network.n1 = {net.n1} exceeds the limit {LIMITS['n1']}")
+    _need(1 <= net.n2 <= LIMITS["n2"], f"network.n2 must be 1..{LIMITS['n2']}, got {net.n2}")
     n_mu = 1 + 2 * net.n1 - r
     weights = n_mu * net.n2 + net.n2 + 1
-    need(weights <= LIMITS["weights"], f"network: n1 = {net.n1}, n2 = {net.n2} give {weights} "
-         f"weights, above the limit {LIMITS['weights']}")
-    need(net.seed >= 0, f"network.seed must be >= 0, got {net.seed}")
-    need(0 <= net.ybar_samples <= LIMITS["n1"], f"network.ybar_samples must be 0.."
-         f"{LIMITS['n1']}, got {net.ybar_samples}")
-    need(net.ybar_scale > 0, "network.ybar_scale must be > 0")
-    need(net.activation_potential > 0, "network.activation_potential must be > 0")
-    need(net.y_scale > 0 and net.v_scale > 0, "network.y_scale and v_scale must be > 0")
-    need(net.init_scale >= 0, "network.init_scale must be >= 0")
+    _need(weights <= LIMITS["weights"], f"network: n1 = {net.n1}, n2 = {net.n2} give {weights} "
+          f"weights, above the limit {LIMITS['weights']}")
+    _need(net.seed >= 0, f"network.seed must be >= 0, got {net.seed}")
+    _need(0 <= net.ybar_samples <= LIMITS["n1"], f"network.ybar_samples must be 0.."
+          f"{LIMITS['n1']}, got {net.ybar_samples}")
+    _need(net.ybar_scale > 0, "network.ybar_scale must be > 0")
+    _need(net.activation_potential > 0, "network.activation_potential must be > 0")
+    _need(net.y_scale > 0 and net.v_scale > 0, "network.y_scale and v_scale must be > 0")
+    _need(net.init_scale >= 0, "network.init_scale must be >= 0")
     ratio = net.sample_spacing / spec.sample_time
-    need(net.sample_spacing > 0 and abs(ratio - round(ratio)) < 1e-9,
-         "network.sample_spacing must be a positive multiple of sample_time")
+    _need(net.sample_spacing > 0 and abs(ratio - round(ratio)) < 1e-9,
+          "network.sample_spacing must be a positive multiple of sample_time")
     line = (net.n1 - 1) * round(ratio)
-    need(line <= LIMITS["delay_line"], f"network: n1 = {net.n1} samples spaced "
-         f"{net.sample_spacing} s hold {line} samples, above the limit {LIMITS['delay_line']}")
+    _need(line <= LIMITS["delay_line"], f"network: n1 = {net.n1} samples spaced "
+          f"{net.sample_spacing} s hold {line} samples, above the limit {LIMITS['delay_line']}")
+
+
+def _validate_adaptation(spec: DesignSpec) -> None:
+    """The weight laws (27), the hedge (35), the options."""
     ad = spec.adaptation
-    need(ad.projection in PROJECTIONS, f"adaptation.projection must be one of "
-         f"{', '.join(repr(p) for p in PROJECTIONS)}, got {ad.projection!r}")
-    need(0 < ad.projection_tolerance < 1, "adaptation.projection_tolerance must be in (0, 1), "
-         f"got {ad.projection_tolerance}")
-    need(spec.actuator.hedge in HEDGES, f"actuator.hedge must be one of "
-         f"{', '.join(repr(h) for h in HEDGES)}, got {spec.actuator.hedge!r}")
-    _validate_options(spec, need)
-    need(ad.gamma_v >= 0 and ad.gamma_w >= 0 and ad.k >= 0, "adaptation gains must be >= 0")
-    need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
-    need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
-         "actuator limits must be > 0")
-    need(abs(spec.actuator.safe_command) <= spec.actuator.magnitude_limit,
-         f"actuator.safe_command = {spec.actuator.safe_command} is outside the magnitude "
-         f"limit +-{spec.actuator.magnitude_limit}")
-    need(1 <= spec.inversion.newton_iterations <= LIMITS["newton_iterations"],
-         f"inversion.newton_iterations must be 1..{LIMITS['newton_iterations']}")
-    need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
-    need(spec.inversion.fallback in ("best", "hold"),
-         f"inversion.fallback must be 'best' or 'hold', got {spec.inversion.fallback!r}")
-    _validate_operation(spec.operation, need)
-    need(spec.tune.delay_floor >= 0, "tune.delay_floor must be >= 0")
-    need(spec.tune.network_factor >= 0, "tune.network_factor must be >= 0")
-    need(all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
-             for v in spec.tune.targets.values()), "tune.targets: each must be a number > 0")
-    need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
-         f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
+    _need(ad.projection in PROJECTIONS, f"adaptation.projection must be one of "
+          f"{', '.join(repr(p) for p in PROJECTIONS)}, got {ad.projection!r}")
+    _need(0 < ad.projection_tolerance < 1, "adaptation.projection_tolerance must be in (0, 1), "
+          f"got {ad.projection_tolerance}")
+    _need(spec.actuator.hedge in HEDGES, f"actuator.hedge must be one of "
+          f"{', '.join(repr(h) for h in HEDGES)}, got {spec.actuator.hedge!r}")
+    _validate_options(spec, _need)
+    _need(ad.gamma_v >= 0 and ad.gamma_w >= 0 and ad.k >= 0, "adaptation gains must be >= 0")
+    _need(ad.v_norm_bound > 0 and ad.w_norm_bound > 0, "adaptation norm bounds must be > 0")
+    _need(spec.actuator.magnitude_limit > 0 and spec.actuator.rate_limit > 0,
+          "actuator limits must be > 0")
+    _need(abs(spec.actuator.safe_command) <= spec.actuator.magnitude_limit,
+          f"actuator.safe_command = {spec.actuator.safe_command} is outside the magnitude "
+          f"limit +-{spec.actuator.magnitude_limit}")
+
+
+def _validate_rest(spec: DesignSpec) -> None:
+    """Inversion (34), operation classes, tune, code generation."""
+    _need(1 <= spec.inversion.newton_iterations <= LIMITS["newton_iterations"],
+          f"inversion.newton_iterations must be 1..{LIMITS['newton_iterations']}")
+    _need(spec.inversion.tolerance > 0, "inversion.tolerance must be > 0")
+    _need(spec.inversion.fallback in ("best", "hold"),
+          f"inversion.fallback must be 'best' or 'hold', got {spec.inversion.fallback!r}")
+    _validate_operation(spec.operation, _need)
+    _need(spec.tune.delay_floor >= 0, "tune.delay_floor must be >= 0")
+    _need(spec.tune.network_factor >= 0, "tune.network_factor must be >= 0")
+    _need(all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+              for v in spec.tune.targets.values()), "tune.targets: each must be a number > 0")
+    _need(spec.codegen.precision in PRECISIONS, f"codegen.precision must be one of "
+          f"{', '.join(repr(p) for p in PRECISIONS)}, got {spec.codegen.precision!r}")
 
 
 def window_samples(seconds: float, sample_time: float) -> int | None:

@@ -142,6 +142,25 @@ def closed_loop_report(prepared, scenario, precision: str, host) -> dict:
     return float_vs_double(prepared, scenario, backends)
 
 
+def _pil_fields(samples: int, comparison: dict, precision: str, exact: bool,
+                sample_time: float) -> dict:
+    """The ``pil_*`` entries of the report: the target's run against the host's."""
+    within = comparison["bit_identical"] if exact else comparison["within_tolerance"]
+    return {
+        "pil_samples": samples, "pil_exp": "portable" if exact else "libm",
+        "pil_max_abs_diff": max(comparison["max_abs_diff"].values()),
+        "pil_max_abs_diff_per_output": comparison["max_abs_diff"],
+        "pil_max_eps_of_scale": comparison["max_eps_of_scale"],
+        "pil_max_eps_of_range": comparison["max_eps_of_range"],
+        "pil_bound_eps": 0.0 if exact else comparison["tolerance_eps"],
+        "pil_within_bound": within, "pil_bit_identical": comparison["bit_identical"],
+        **{f"pil_{key}": comparison[key] for key in (
+            "differing_samples", "first_differing_sample", "first_difference",
+            "first_beyond", "worst", "entries_beyond", "samples_beyond")},
+        "pil_explanation": _explanation(precision, comparison, exact, sample_time),
+    }
+
+
 def target_report(prepared, mcu_name: str = "cortex-m4f", precision: str | None = None,
                   scenario: str = "nominal", exact: bool = False) -> tuple[dict, dict]:
     """Build, measure and run the controller on ``mcu_name``: the report and the files
@@ -183,7 +202,6 @@ def target_report(prepared, mcu_name: str = "cortex-m4f", precision: str | None 
         closed_loop = closed_loop_report(prepared, run_scenario, precision,
                                          None if exact else host)
         names = size.symbol_names(images.firmware) | size.symbol_names(images.pil)
-        within = comparison["bit_identical"] if exact else comparison["within_tolerance"]
         report = {
             "design": name, "mcu": core.name, "board": core.machine,
             "description": core.description, "precision": precision, "scenario": scenario,
@@ -196,22 +214,7 @@ def target_report(prepared, mcu_name: str = "cortex-m4f", precision: str | None 
             "double_symbols": size.double_symbols(names),
             "stack_bytes": stacks["controller_step"]["bytes"], "stack_limit_bytes": STACK_LIMIT,
             "stack": {**stacks, "measured_bytes": run.stack_bytes},
-            "pil_samples": run.samples, "pil_exp": "portable" if exact else "libm",
-            "pil_max_abs_diff": max(comparison["max_abs_diff"].values()),
-            "pil_max_abs_diff_per_output": comparison["max_abs_diff"],
-            "pil_max_eps_of_scale": comparison["max_eps_of_scale"],
-            "pil_max_eps_of_range": comparison["max_eps_of_range"],
-            "pil_bound_eps": 0.0 if exact else comparison["tolerance_eps"],
-            "pil_within_bound": within, "pil_bit_identical": comparison["bit_identical"],
-            "pil_differing_samples": comparison["differing_samples"],
-            "pil_first_differing_sample": comparison["first_differing_sample"],
-            "pil_first_difference": comparison["first_difference"],
-            "pil_first_beyond": comparison["first_beyond"],
-            "pil_worst": comparison["worst"],
-            "pil_entries_beyond": comparison["entries_beyond"],
-            "pil_samples_beyond": comparison["samples_beyond"],
-            "pil_explanation": _explanation(precision, comparison, exact,
-                                            prepared.spec.sample_time),
+            **_pil_fields(run.samples, comparison, precision, exact, prepared.spec.sample_time),
             "float_vs_double_rms_error_diff": closed_loop["rms_error_diff"],
             "float_vs_double": closed_loop,
             "instructions_per_step": instructions["mean"] if instructions else None,
