@@ -67,11 +67,30 @@ def test_tuned_file_keeps_comments_and_every_other_key(tuned, detuned):
     assert any("# k = 0.1 pins W near W0" in line for line in after)
 
 
-def test_tune_is_reproducible_from_its_seed(tuned, detuned, tmp_path):
+def test_the_search_is_reproducible_from_its_seed():
+    """CMA-ES over a deterministic objective visits the same points from the same seed
+    (and others from another): with evaluations that are deterministic (below), a tune
+    is reproducible from its seed without running a second one."""
+    space = space_of(load_design(ROLL))
+
+    def runs(seed: int):
+        from nacgen.tune.objective import Evaluation
+
+        def evaluate_many(points):
+            return [Evaluation(float(np.sum((np.asarray(z) - 0.3) ** 2))) for z in points]
+        result = search(space, budget=BUDGET, seed=seed, evaluate_many=evaluate_many)
+        return [key for key, _ in result.history], result.best_z.tolist()
+
+    assert runs(3) == runs(3)
+    assert runs(3)[0] != runs(4)[0]
+
+
+def test_an_evaluation_is_deterministic(tuned, detuned):
+    """The starting design evaluated again scores what the tune scored it, to the bit."""
     report, _ = tuned
-    again = tune(detuned, budget=BUDGET, seed=3, out=tmp_path / "again.toml")
-    assert again.values_after == report.values_after
-    assert again.after.objective == report.after.objective
+    again = evaluate(Candidate(load_design(detuned), str(detuned.resolve())))
+    assert again.objective == report.before.objective
+    assert again.errors == report.before.errors
 
 
 def test_a_repeated_candidate_is_not_evaluated_again():
