@@ -1,7 +1,7 @@
 """R-50 helicopter pitch channel (9)-(10), the designer's model (31)-(33) and the scenarios.
 
 Stability derivatives are the paper's table, with the row order of
-READING-NOTES.md (the extracted matrix is scrambled) and ``Z_theta = -0.2358``.
+docs/reading-notes.md (the extracted matrix is scrambled) and ``Z_theta = -0.2358``.
 State ``x = [u, q, theta, beta, w, delta]``; input ``delta_c`` (longitudinal
 cyclic, rad) delayed by 0.03 s; measured outputs ``[q, theta]`` (10), with the
 controlled output ``y = theta`` (rad, shown in degrees) and ``ybar = q``.

@@ -1,4 +1,4 @@
-"""Plant facts of READING-NOTES.md for the R-50 pitch channel (9)-(10)."""
+"""Plant facts of docs/reading-notes.md for the R-50 pitch channel (9)-(10)."""
 
 import math
 

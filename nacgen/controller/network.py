@@ -4,7 +4,7 @@ Shapes, with ``n_mu`` the length of the input mu (25) including its bias 1:
 ``V`` is n_mu x n2 (its first row holds the hidden biases b_v θ_v),
 ``W`` is (n2 + 1) x 1 (its first entry is the output bias b_w θ_w).
 The hidden vector is augmented with that bias entry: ``sigma_bar = [1; sigma]``,
-and ``sigma'`` is (n2 + 1) x n2 with a zero first row (READING-NOTES).
+and ``sigma'`` is (n2 + 1) x n2 with a zero first row (docs/reading-notes.md).
 """
 
 from __future__ import annotations

@@ -105,7 +105,7 @@ class ReferenceModel:
     """Reference model (30) in phase variables ``x_rm = [y_rm, ..., y_rm^(r-1)]``.
 
     ``y_rm^(r) = -alpha . x_rm + alpha_0 y_c - b0 v_h``: unit DC gain, the hedge
-    v_h entering the highest-derivative channel (READING-NOTES, (35)).
+    v_h entering the highest-derivative channel (docs/reading-notes.md, (35)).
     """
 
     alpha: np.ndarray  # alpha_0 .. alpha_{r-1}
