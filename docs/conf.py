@@ -8,9 +8,12 @@ pages, so a link between them reads the same on the site as in the repository)::
 
 Sphinx, as python-control and acados do: myst-parser reads the Markdown pages as they are,
 numpydoc the docstrings, autodoc the modules (``docs/_ext/nacgen_api.py`` lists them from
-the package, so a new module cannot be left out), ``docs/_ext/nacgen_cli.py`` the command line from
-:func:`nacgen.cli.build_parser` (its ``--help``, verbatim), and ``docs/_ext/nacgen_results.py`` renders the measured
-tables from the committed result files at build time.
+the package, so a new module cannot be left out), ``docs/_ext/nacgen_cli.py`` renders the
+command line from :func:`nacgen.cli.build_parser` (its ``--help``, verbatim), and
+``docs/_ext/nacgen_results.py`` the measured tables from the committed result files.
+MkDocs with mkdocstrings would do the pages and the API as well, but its strict mode does
+not check the docstrings' own cross-references, and the CLI and the result tables would be
+plugins of another ecosystem; Sphinx does all of it with one tool and fails on any warning.
 """
 
 import sys

@@ -36,6 +36,13 @@ def help_text(parser: argparse.ArgumentParser) -> str:
             os.environ["COLUMNS"] = old
 
 
+def literal(text: str) -> nodes.literal_block:
+    """A literal block shown as plain text (no highlighting)."""
+    block = nodes.literal_block(text, text)
+    block["language"] = "text"
+    return block
+
+
 class CliDirective(SphinxDirective):
     """A section per command, its ``--help`` as a literal block."""
 
@@ -43,11 +50,11 @@ class CliDirective(SphinxDirective):
         from nacgen.cli import build_parser
 
         parser = build_parser()
-        out: list[nodes.Node] = [nodes.literal_block(text=help_text(parser))]
+        out: list[nodes.Node] = [literal(help_text(parser))]
         for name, sub in commands(parser).items():
             section = nodes.section(ids=[nodes.make_id(f"nacgen-{name}")])
             section += nodes.title(text=f"nacgen {name}")
-            section += nodes.literal_block(text=help_text(sub))
+            section += literal(help_text(sub))
             out.append(section)
         return out
 

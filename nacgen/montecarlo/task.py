@@ -50,7 +50,8 @@ def metric_columns(summary: dict[str, Any]) -> dict[str, Scalar]:
 
 
 def run_row(draw: RunDraw, summary: dict[str, Any]) -> dict[str, Scalar]:
-    """One run's row: index, sampled values, metrics, healthy and its reasons (joined by ``"; "``)."""
+    """One run's row: index, sampled values, metrics, healthy and its reasons (joined
+    by ``"; "``)."""
     return {"index": draw.index, **draw.values, **metric_columns(summary),
             "healthy": bool(summary["healthy"]), "reasons": "; ".join(summary["reasons"])}
 
