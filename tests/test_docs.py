@@ -25,6 +25,8 @@ CITATION = re.compile(r"(?<![\w./<>-])((?:\.{1,2}/)?[\w*][\w./<>*-]*\.(?:md|rst|
 #: (``docutils.parsers.rst``), or a file a test writes (``folder / "notes.md"``).
 NOT_CITATION = (re.compile(r"\w+\.md(\.\w|\s*=[^=])|\w+(\.\w+)+\.rst\b"),
                 re.compile(r"/ [\"']$"))
+#: This file: its citations are the check's own examples, of missing documents too.
+OWN_EXAMPLES = "tests/test_docs.py"
 #: Placeholders in a cited path (``docs/validation/NAME/summary.md``): any one name.
 PLACEHOLDER = re.compile(r"<[^>]+>|\b(NAME|DESIGN|SCENARIO)\b")
 
@@ -61,7 +63,7 @@ def missing_citations(root: Path) -> list[str]:
     present = set(files)
     found = []
     for name in files:
-        if name.startswith("generated/"):
+        if name.startswith("generated/") or name == OWN_EXAMPLES:
             continue
         try:
             text = (root / name).read_text(encoding="utf-8")
@@ -153,6 +155,18 @@ def test_no_page_holds_a_hand_copied_measured_table():
     for page in (ROOT / "docs").glob("*.md"):
         text = page.read_text()
         assert not [h for h in headers if h in text], page.name
+
+
+def test_the_api_reference_has_a_page_per_subpackage():
+    import pkgutil
+
+    import nacgen
+
+    packages = {m.name for m in pkgutil.iter_modules(nacgen.__path__) if m.ispkg}
+    pages = {p.stem for p in (ROOT / "docs" / "api").glob("*.rst")} - {"index"}
+    index = (ROOT / "docs" / "api" / "index.rst").read_text()
+    assert pages == packages | {"nacgen"}
+    assert all(f"   {name}\n" in index for name in pages)
 
 
 # --- the build -------------------------------------------------------------------------
