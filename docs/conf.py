@@ -33,7 +33,6 @@ extensions = [
     "myst_parser",
     "numpydoc",
     "sphinx.ext.autodoc",
-    "sphinx.ext.mathjax",
     "nacgen_api",
     "nacgen_cli",
     "nacgen_results",
@@ -53,11 +52,10 @@ exclude_patterns = [
 ]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 
-myst_enable_extensions = ["colon_fence", "dollarmath"]
+myst_enable_extensions = ["colon_fence"]   # no dollarmath: a "$" in prose stays a "$"
 myst_heading_anchors = 3
 # A link to a file that is no page (a design file, a source file) is a missing reference,
-# which -W turns into an error; the pages link to files by their path in backticks instead.
-suppress_warnings: list[str] = []
+# which -W turns into an error; the pages name such files by their path in backticks.
 
 # Every reference must resolve (-n), with the documented exceptions below. A reference in a
 # docstring to a module constant or a helper the reference does not document (about fifty
