@@ -13,9 +13,9 @@ run's metrics and a few sampled points of each history. Where the metrics of a d
 changed, its ``docs/validation/<name>/`` (figures, summary.json, summary.md) is rewritten
 too, by ``nacgen.validation.validate``.
 
-It prints every number that changed, old -> new, and each design's rms errors as in the
-README's tables (which it does not edit): text for the commit message of an intended
-change. The runs are deterministic, so an unchanged controller prints nothing.
+It prints every number that changed, old -> new, and each design's rms errors, NN on and
+off: text for the commit message of an intended change (the documentation renders its
+tables from ``docs/validation/<name>/summary.json``, so none is edited by hand). The runs are deterministic, so an unchanged controller prints nothing.
 """
 
 from __future__ import annotations
@@ -207,7 +207,7 @@ def docs_current(name: str, rows: list[dict]) -> bool:
 
 
 def readme_table(new: dict) -> str:
-    """The design's rms errors, NN on and off, as the README's tables show them."""
+    """The design's rms errors, NN on and off, as a table for the commit message."""
     by_key = {(r["scenario"], r["nn"]): r["metrics"]["rms_error"] for r in new["runs"]}
     lines = [f"{new['design']}, rms_error:", "| scenario | NN on | NN off |", "| --- | --- | --- |"]
     for scenario in dict.fromkeys(r["scenario"] for r in new["runs"]):
