@@ -15,7 +15,8 @@ too, by ``nacgen.validation.validate``.
 
 It prints every number that changed, old -> new, and each design's rms errors, NN on and
 off: text for the commit message of an intended change (the documentation renders its
-tables from ``docs/validation/<name>/summary.json``, so none is edited by hand). The runs are deterministic, so an unchanged controller prints nothing.
+tables from ``docs/validation/<name>/summary.json``, so none is edited by hand).
+The runs are deterministic, so an unchanged controller prints nothing.
 """
 
 from __future__ import annotations
