@@ -375,6 +375,16 @@ def cmd_fmu(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from nacgen.report import write_report
+
+    out, ev = write_report(args.out, args.design, args.force, montecarlo=args.montecarlo,
+                           target=args.target, runs=args.runs, generated=args.generated)
+    skipped = [s for s in ("montecarlo", "target", "misra") if getattr(ev, s) is None]
+    print(f"wrote {out}" + (f" (not applicable: {', '.join(skipped)})" if skipped else ""))
+    return 0
+
+
 def cmd_new(args) -> int:
     from nacgen.starter import write_starter
 
@@ -626,6 +636,17 @@ def build_parser() -> argparse.ArgumentParser:
                         "parameters) as a second FMU, to assemble the closed loop")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_fmu)
+
+    p = with_design("report", "write one self-contained HTML report of the design's evidence")
+    p.add_argument("--out", default="report.html", help="the HTML file (default: report.html)")
+    p.add_argument("--montecarlo", metavar="DIR",
+                   help="a finished campaign folder of nacgen montecarlo to report")
+    p.add_argument("--runs", type=count,
+                   help="run a small Monte Carlo campaign of N runs for the report instead")
+    p.add_argument("--target", metavar="DIR", help="a folder of nacgen target to report")
+    with_generated(p)
+    with_force(p, "an --out file that is not a report nacgen wrote")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("new", help="write a starter design file and plant module",
                        parents=[common])

@@ -71,6 +71,12 @@ def prefix(design_name: str) -> str:
     return design_name.upper()
 
 
+def macro(design_name: str, kind: str, name: str) -> str:
+    """The C macro of an entry of the controller's interface: ``kind`` ``STATE`` (a state
+    segment, then ``_OFFSET``/``_SIZE``), ``PARAM`` or ``DIAG`` (an index)."""
+    return f"{prefix(design_name)}_{kind}_{name.upper()}"
+
+
 @dataclass(frozen=True)
 class Sizes:
     """The sizes a design's controller and drivers are generated for."""
@@ -109,14 +115,14 @@ def controller_macros(design_name: str, sizes: Sizes, state: Layout, params: Lay
                      "command after a reset"),
              "", "/* controller state: offset and size of each segment */"]
     for entry in state.to_record():
-        name = f"{p}_STATE_{entry['name'].upper()}"
+        name = macro(design_name, "STATE", entry["name"])
         lines += [_define(f"{name}_OFFSET", entry["offset"]), _define(f"{name}_SIZE",
                                                                       entry["size"])]
     lines += ["", "/* runtime parameters: index */"]
-    lines += [_define(f"{p}_PARAM_{e['name'].upper()}", e["offset"])
+    lines += [_define(macro(design_name, "PARAM", e["name"]), e["offset"])
               for e in params.to_record()]
     lines += ["", "/* diagnostics: index */"]
-    lines += [_define(f"{p}_DIAG_{name.upper()}", i) for i, name in enumerate(diagnostics)]
+    lines += [_define(macro(design_name, "DIAG", name), i) for i, name in enumerate(diagnostics)]
     lines += ["", "/* bits of the STATUS diagnostic */"]
     lines += [_define(f"{p}_STATUS_{bit.name}", int(bit), bit.meaning) for bit in Status]
     lines.append(_define(f"{p}_STATUS_HELD", int(HELD), "bits after which the state is held"))

@@ -90,6 +90,26 @@ DIAGNOSTIC_MEANINGS = {
     "delta_c_unclipped": "the inversion's command (34) before the actuator's limits",
     "status": "status word, the sum of the bits that apply (Status)",
 }
+#: What each segment of the controller state is (:func:`state_layout`).
+STATE_MEANINGS = {
+    "x_rm": "the reference model's state (30)",
+    "eta": "the linear compensator's state (17)",
+    "E_hat": "the observer's estimate of the error state E (19)",
+    "V": "the network's input weights (21), updated by (27)",
+    "W": "the network's output weights with the bias (26), updated by (27)",
+    "v_hist": "the delayed samples of v in the network's input (8), (25)",
+    "y_hist": "the delayed samples of y in the network's input (8), (25)",
+    "ybar_hist": "the delayed samples of the further measured outputs in the network's "
+                 "input (25)",
+    "command_prev": "the previous command (the weight laws' hold-time option)",
+    "hold_timer": "the time since the command last changed (the hold-time option)",
+    "q_sigma": "the window of sigma_bar samples of the Q-modification option",
+    "q_delta": "the window of model-error samples of the Q-modification option",
+    "cl_mu": "the stored network inputs of concurrent learning",
+    "cl_delta": "the stored model errors of concurrent learning",
+    "cl_count": "the number of points concurrent learning has stored",
+    "delta_c_hat": "the actuator estimate: the last command within the limits (35)",
+}
 #: Where the status word sits in the diagnostics vector.
 STATUS_INDEX = DIAGNOSTICS.index("status")
 

@@ -79,9 +79,9 @@ class RuntimeParameter:
 
 #: The base runtime parameters, in the order of the step's ``params``.
 RUNTIME_PARAMETERS: tuple[RuntimeParameter, ...] = (
-    RuntimeParameter("nn_enabled", "", "flag", None, "the network's output on (1) or off (0)",
+    RuntimeParameter("nn_enabled", "", "flag", None, "the network's output: 1 on, 0 off",
                      "nn"),
-    RuntimeParameter("hedging_enabled", "", "flag", None, "the hedge (35) on (1) or off (0)",
+    RuntimeParameter("hedging_enabled", "", "flag", None, "the hedge (35): 1 on, 0 off",
                      "hedging"),
     RuntimeParameter("gamma_v", "", "gain", "adaptation.gamma_v", "learning rate of V (27)"),
     RuntimeParameter("gamma_w", "", "gain", "adaptation.gamma_w", "learning rate of W (27)"),
