@@ -153,20 +153,28 @@ def run_margins(design, generated: Path) -> list[MarginEvidence]:
     return out
 
 
+def _result(folder: Path, option: str, name: str, command: str, keys: tuple[str, ...]
+            ) -> dict:
+    """The result file ``name`` of a ``command`` folder given as ``option``, with ``keys``."""
+    path = folder / name
+    if not folder.is_dir():
+        raise ReportInputError(f"{option} {folder}: no such folder")
+    if not path.is_file():
+        raise ReportInputError(f"{option} {folder}: no {name} (not a finished folder of "
+                               f"{command})")
+    found = _json(path)
+    if not isinstance(found, dict) or not all(key in found for key in keys):
+        raise ReportInputError(f"{path} is not a result of {command}")
+    return found
+
+
 def read_campaign(folder: Path) -> CampaignEvidence:
     """A Monte Carlo campaign folder (``nacgen montecarlo --out``): its summary, figures
     and manifest."""
     from nacgen.montecarlo.store import read_manifest
 
-    path = folder / "summary.json"
-    if not folder.is_dir():
-        raise ReportInputError(f"--montecarlo {folder}: no such folder")
-    if not path.is_file():
-        raise ReportInputError(f"--montecarlo {folder}: no summary.json (not a finished "
-                               "campaign of nacgen montecarlo)")
-    summary = _json(path)
-    if not isinstance(summary, dict) or "runs" not in summary or "metrics" not in summary:
-        raise ReportInputError(f"{path} is not a Monte Carlo summary (nacgen montecarlo)")
+    summary = _result(folder, "--montecarlo", "summary.json", "nacgen montecarlo",
+                      ("runs", "healthy", "metrics"))
     return CampaignEvidence(summary, _pngs(folder, summary.get("figures", [])),
                             read_manifest(folder), folder)
 
@@ -189,14 +197,7 @@ def run_campaign(design, generated: Path, runs: int) -> CampaignEvidence:
 
 def read_target(folder: Path) -> dict:
     """``report.json`` of a ``nacgen target --out`` folder."""
-    path = folder / "report.json"
-    if not path.is_file():
-        raise ReportInputError(f"--target {folder}: no report.json (not a folder of "
-                               "nacgen target)")
-    found = _json(path)
-    if not isinstance(found, dict) or "mcu" not in found or "stack_bytes" not in found:
-        raise ReportInputError(f"{path} is not a report of nacgen target")
-    return found
+    return _result(folder, "--target", "report.json", "nacgen target", ("mcu", "stack_bytes"))
 
 
 def gather(design_file: str | Path, montecarlo: str | Path | None = None,

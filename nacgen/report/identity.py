@@ -8,6 +8,7 @@ import platform
 from pathlib import Path
 
 from nacgen import __version__
+from nacgen.fileio import MANIFEST
 from nacgen.report import html
 from nacgen.report.evidence import Evidence
 from nacgen.report.section import Section
@@ -29,9 +30,10 @@ def design_files(ev: Evidence) -> list[Path]:
 
 
 def generated_files(ev: Evidence) -> list[Path]:
-    """Every file of the generated folder, by name."""
+    """Every file of the generated folder, by name (its manifest too; no temporary file of
+    a write under way)."""
     return sorted(p for p in ev.generated.iterdir() if p.is_file()
-                  and not p.name.startswith("."))
+                  and (not p.name.startswith(".") or p.name == MANIFEST))
 
 
 def versions() -> dict[str, str]:
