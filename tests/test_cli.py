@@ -114,7 +114,7 @@ def test_demo_default_design_comes_from_the_project_file(tmp_path, monkeypatch):
 #: Commands that read or write a design's generated folder (target, tune and fmu build from
 #: a fresh generation of their own and read none).
 GENERATED_COMMANDS = ("generate", "check", "simulate", "validate", "margin", "montecarlo",
-                      "bench", "demo")
+                      "bench", "demo", "report")
 
 
 @pytest.mark.parametrize("command", GENERATED_COMMANDS)

@@ -9,6 +9,7 @@ and MISRA records copied beside it, and the committed Monte Carlo campaign
 
 from __future__ import annotations
 
+import fnmatch
 import hashlib
 import io
 import json
@@ -230,9 +231,14 @@ def test_r50_known_limitations_name_every_unhealthy_run(r50_page, r50):
     root, out = r50
     rows = json.loads((root / "docs/validation/r50_pitch/summary.json").read_text())
     opened = r50_page
-    stated = {(r["scenario"], r["network"]) for r in opened.table("#limitations table")}
+    shown = opened.table("#limitations table")
+    stated = {(r["scenario"], r["network"]) for r in shown}
     unhealthy = {(r["scenario"], "on" if r["nn"] else "off") for r in rows if not r["healthy"]}
     assert unhealthy <= stated
+    for row in shown:  # a known_unhealthy pattern stated names the scenario
+        _, _, patterns = row["expectation"].partition("known_unhealthy: ")
+        assert all(fnmatch.fnmatchcase(row["scenario"], p)
+                   for p in patterns.rstrip(")").split(", ") if p), row
 
 
 def test_starter_report_states_what_does_not_apply(browser, starter):

@@ -14,9 +14,12 @@ def expectation(ev: Evidence, scenario: str) -> str:
     """What the design expects of a scenario's runs."""
     if ev.design.scenarios[scenario].expect_healthy:
         return "expected healthy"
-    patterns = ev.design.spec.operation.known_unhealthy
-    return ("expected unhealthy ([operation] known_unhealthy: " + ", ".join(patterns) + ")"
-            if patterns else "expected unhealthy (the scenario library says so)")
+    from nacgen.simulation.operation import known_by
+
+    patterns = known_by(scenario, ev.design.spec.operation.known_unhealthy)
+    return ("expected unhealthy (the design file's [operation] known_unhealthy: "
+            + ", ".join(patterns) + ")" if patterns
+            else "expected unhealthy (so declared by the scenario library)")
 
 
 def validation_rows(ev: Evidence) -> list[tuple]:

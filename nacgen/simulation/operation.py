@@ -319,9 +319,14 @@ def operating_scenarios(spec: DesignSpec, plant: Plant, rm: ReferenceModel,
             if not any(fnmatch.fnmatchcase(s.name, p) for p in op.exclude)]
 
 
+def known_by(name: str, patterns: tuple[str, ...]) -> list[str]:
+    """The ``[operation] known_unhealthy`` patterns that name scenario ``name``."""
+    return [p for p in patterns if fnmatch.fnmatchcase(name, p)]
+
+
 def _known(scenario: Scenario, patterns: tuple[str, ...]) -> Scenario:
     """``scenario`` expected unhealthy when a ``known_unhealthy`` pattern names it."""
-    if not any(fnmatch.fnmatchcase(scenario.name, p) for p in patterns):
+    if not known_by(scenario.name, patterns):
         return scenario
     return replace(scenario, expect_healthy=False,
                    description=f"{scenario.description} [known unhealthy: the design file's "
