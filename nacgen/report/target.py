@@ -33,4 +33,6 @@ def section(ev: Evidence) -> Section:
                                               "(written by nacgen target).")
                    + html.definitions(rows) + verdict,
                    (f"nacgen target {ev.design_file} --mcu {t['mcu']} --precision "
-                    f"{t['precision']} --scenario {t['scenario']} --out {ev.target_dir}",))
+                    f"{t['precision']} --scenario {t['scenario']}"
+                    + (" --exact" if t.get("pil_exp") == "portable" else "")
+                    + f" --out {ev.target_dir}",))
