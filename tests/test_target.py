@@ -428,3 +428,15 @@ def test_failures_name_each_failed_check():
     good = {**report, "pil_within_bound": True, "double_symbols": [], "stack_bytes": 1432,
             "stack": {"controller_step": {"unbounded": []}}}
     assert failures(good) == []
+
+
+def test_the_report_reads_every_key_it_shows_from_the_target_folder(m4f_float):
+    """``nacgen report --target DIR``: report.json read back as printed, and every key the
+    report's target section shows is in it (none shown as missing)."""
+    from nacgen.report.evidence import read_target
+    from nacgen.report.target import ROWS
+
+    printed, out = m4f_float
+    found = read_target(out)
+    assert found == printed
+    assert [key for _, key in ROWS if key not in found] == []
