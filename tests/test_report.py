@@ -75,7 +75,7 @@ class Opened:
         return self.page.eval_on_selector(selector, """t => {
             const heads = [...t.querySelectorAll('thead th')].map(h => h.textContent);
             return [...t.querySelectorAll('tbody tr')].map(r => Object.fromEntries(
-                [...r.querySelectorAll('td')].map((c, i) => [heads[i], c.textContent])));
+                [...r.querySelectorAll('th, td')].map((c, i) => [heads[i], c.textContent])));
         }""")
 
 
@@ -88,6 +88,9 @@ def _problems(opened: Opened) -> list[str]:
     out += [f"image not decoded: {i['alt']!r}" for i in images
             if not (i["complete"] and i["width"] > 0 and i["height"] > 0)]
     out += [f"image without alt text #{n}" for n, i in enumerate(images) if not i["alt"]]
+    headless = opened.page.eval_on_selector_all(
+        "table", "ts => ts.filter(t => !t.querySelector('thead th')).length")
+    out += [f"{headless} table(s) without a header row"] if headless else []
     from matplotlib.image import imread
 
     shot = imread(io.BytesIO(opened.page.screenshot(full_page=False)), format="png")
@@ -284,3 +287,15 @@ def test_runs_n_runs_a_small_campaign_for_the_report(starter):
     assert campaign.figures
     assert all(png.startswith(b"\x89PNG") for png in campaign.figures.values())
     assert 0 <= campaign.summary["healthy"] <= 4 and campaign.manifest["seed"] == 0
+
+
+def test_r50_linear_design_is_the_design_record(r50_page, r50):
+    record = json.loads((r50[0] / "generated/r50_pitch/design_record.json").read_text())
+    tables = {name: r50_page.table(f"#linear table >> nth={i}")
+              for i, name in enumerate(("poles", "Abar", "Cbar", "K", "P", "Q"))}
+    for name in ("Abar", "Cbar", "K", "P", "Q"):
+        shown = [[cells[str(j + 1)] for j in range(len(cells) - 1)] for cells in tables[name]]
+        assert len(shown) == len(record[name])
+        wrong = [(name, i, j) for i, row in enumerate(record[name]) for j, v in enumerate(row)
+                 if _differs(shown[i][j], float(v))]
+        assert wrong == []

@@ -55,9 +55,10 @@ def linear_section(ev: Evidence) -> Section:
     body = (poles
             + html.paragraph(f"Target G_d (12): numerator {target['num']}, denominator "
                              f"{target['den']}.")
-            + "<h3>Abar (18)</h3>" + html.matrix(r["Abar"])
-            + "<h3>Cbar</h3>" + html.matrix(r["Cbar"])
-            + "<h3>K, the observer gain (20)</h3>" + html.matrix(r["K"])
-            + "<h3>P: Abar<sup>T</sup> P + P Abar = -Q (27)</h3>" + html.matrix(r["P"])
-            + "<h3>Q</h3>" + html.matrix(r["Q"]))
+            + "<h3>Abar (18)</h3>" + html.matrix(r["Abar"], "Abar, the error dynamics (18)")
+            + "<h3>Cbar</h3>" + html.matrix(r["Cbar"], "Cbar, the measured error (19)")
+            + "<h3>K, the observer gain (20)</h3>" + html.matrix(r["K"], "K (20)")
+            + "<h3>P: Abar<sup>T</sup> P + P Abar = -Q (27)</h3>"
+            + html.matrix(r["P"], "P, the Lyapunov solution of (27)")
+            + "<h3>Q</h3>" + html.matrix(r["Q"], "Q of (27)"))
     return Section("linear", "Linear design", body, (f"nacgen generate {ev.design_file}",))

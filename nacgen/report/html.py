@@ -71,11 +71,17 @@ def table(headers: Sequence[str], rows: Iterable[Sequence], caption: str = "",
             f"<tbody>{''.join(body)}</tbody></table></div>")
 
 
-def matrix(rows) -> str:
-    """A numeric matrix (or vector) as a table without header, entries by :func:`number`."""
+def matrix(rows, caption: str) -> str:
+    """A numeric matrix (or column) as a table: column numbers in the header, row numbers
+    in the first column (from 1), entries by :func:`number`."""
     rows = [list(r) if isinstance(r, (list, tuple)) else [r] for r in rows]
-    body = "".join("<tr>" + "".join(cell(v) for v in r) + "</tr>" for r in rows)
-    return f'<div class="wide"><table class="matrix"><tbody>{body}</tbody></table></div>'
+    width = max((len(r) for r in rows), default=0)
+    head = '<th scope="col">row</th>' + "".join(f'<th scope="col">{j + 1}</th>'
+                                               for j in range(width))
+    body = "".join(f'<tr><th scope="row">{i + 1}</th>' + "".join(cell(v) for v in r)
+                   + "</tr>" for i, r in enumerate(rows))
+    return (f'<div class="wide"><table class="matrix"><caption>{text(caption)}</caption>'
+            f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>")
 
 
 def figure(png: bytes, alt: str, caption: str = "") -> str:
