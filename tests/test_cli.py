@@ -125,7 +125,7 @@ def test_without_a_bundled_example_the_error_says_name_a_design(tmp_path, monkey
 #: Commands that read or write a design's generated folder (target, tune and fmu build from
 #: a fresh generation of their own and read none).
 GENERATED_COMMANDS = ("generate", "check", "simulate", "validate", "margin", "montecarlo",
-                      "bench", "demo")
+                      "bench", "demo", "report")
 
 
 @pytest.mark.parametrize("command", GENERATED_COMMANDS)
