@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 import os
 import sys
 import time
@@ -19,7 +18,7 @@ import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nacgen.choices import BACKENDS, PRECISIONS
+from nacgen import arguments
 from nacgen.errors import (
     DesignFileError,
     NacgenDeprecationWarning,
@@ -28,7 +27,6 @@ from nacgen.errors import (
 )
 from nacgen.fileio import json_text, write_folder
 from nacgen.montecarlo.connect import tls_files
-from nacgen.montecarlo.spec import CHUNK_SIZE
 from nacgen.outputs import (
     DEMO,
     GENERATED,
@@ -42,7 +40,6 @@ from nacgen.outputs import (
     write_into,
     written_png,
 )
-from nacgen.target.mcu import MCUS
 
 if TYPE_CHECKING:
     from nacgen.pipeline import PreparedDesign
@@ -70,20 +67,6 @@ def _generated(args, design) -> Path:
 
     folder = getattr(args, "generated", None)
     return Path(folder) if folder else pipeline.generated_dir(design)
-
-
-def assignment(text: str) -> tuple[str, float]:
-    """An argparse type: ``NAME=VALUE`` with a number."""
-    name, sep, value = text.partition("=")
-    if not sep or not name.strip():
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
-    try:
-        number = float(value)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{name}: {value!r} is not a number") from None
-    if not math.isfinite(number):
-        raise argparse.ArgumentTypeError(f"{name}: {value!r} is not finite")
-    return name.strip(), number
 
 
 def default_design(folder: Path | None = None) -> tuple[Path, bool]:
@@ -418,281 +401,27 @@ def cmd_new(args) -> int:
     return 0
 
 
-def seconds(text: str) -> float:
-    """An argparse type: a finite duration > 0, in seconds."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number of seconds > 0, got {text}")
-    return value
-
-
-def _integer(text: str, low: int) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < low:
-        raise argparse.ArgumentTypeError(f"must be >= {low}, got {text}")
-    return value
-
-
-def factor(text: str) -> float:
-    """An argparse type: a number >= 1, or ``inf`` (no limit)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value >= 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1 (or inf), got {text}")
-    return value
-
-
-def count(text: str) -> int:
-    """An argparse type: an integer >= 1."""
-    return _integer(text, 1)
-
-
-def natural(text: str) -> int:
-    """An argparse type: an integer >= 0."""
-    return _integer(text, 0)
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse, with usage errors as one ``nacgen: error:`` line (exit 2)."""
-
-    def error(self, message: str):
-        self.exit(2, f"nacgen: error: {self.prog}: {message} (see {self.prog} --help)\n")
+#: The handler of each command of :data:`nacgen.arguments.COMMANDS`.
+HANDLERS = {
+    "generate": cmd_generate,
+    "check": cmd_check,
+    "simulate": cmd_simulate,
+    "montecarlo": cmd_montecarlo,
+    "validate": cmd_validate,
+    "bench": cmd_bench,
+    "target": cmd_target,
+    "tune": cmd_tune,
+    "margin": cmd_margin,
+    "fmu": cmd_fmu,
+    "report": cmd_report,
+    "new": cmd_new,
+    "demo": cmd_demo,
+}
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="nacgen", description=__doc__)
-    common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true",
-                        help="show the traceback of an error (also NACGEN_DEBUG=1)")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    def with_design(name: str, help_: str, optional: bool = False):
-        p = sub.add_parser(name, help=help_, description=help_, parents=[common])
-        if optional:
-            p.add_argument("design", nargs="?", default=None,
-                           help="design file (TOML); default: [tool.nacgen] default-design "
-                                "of ./pyproject.toml, else nacgen's bundled example (its "
-                                "generated files in ./generated/)")
-        else:
-            p.add_argument("design", help="design file (TOML)")
-        return p
-
-    generated_help = ("generated folder (default: <project>/generated/NAME when the design "
-                      "file is in <project>/design/ and <project>/generated exists, else "
-                      "generated/NAME next to the design file)")
-    set_help = ("override a runtime parameter's default, e.g. --set gamma_w=0.2 (the step's "
-                "gains, limits, model estimates, the true plant's parameters or its run "
-                "quantities as in [true_plant], e.g. input_gain); repeatable")
-
-    def with_generated(p, out_alias: bool = False):
-        flags = ("--generated", "--out") if out_alias else ("--generated",)
-        p.add_argument(*flags, dest="generated", help=generated_help)
-
-    def with_force(p, what: str) -> None:
-        p.add_argument("--force", action="store_true",
-                       help=f"write even over {what} (refused otherwise, before any work)")
-
-    def with_tls(p) -> None:
-        for flag, what in (("--tls-ca-file", "the certificate authority of a tls:// "
-                                             "scheduler's cluster (PEM)"),
-                           ("--tls-cert", "this client's certificate for a tls:// scheduler"),
-                           ("--tls-key", "this client's private key (unless in --tls-cert)")):
-            p.add_argument(flag, metavar="FILE", help=what)
-
-    def with_precision(p, what: str) -> None:
-        p.add_argument("--precision", choices=PRECISIONS,
-                       help=f"{what} (default: the design file's [codegen] precision, "
-                            f"else double)")
-
-    p = with_design("generate", "regenerate the C code, Function and design record")
-    with_generated(p, out_alias=True)
-    with_precision(p, "scalar type of the generated C")
-    with_force(p, "a target that is not a generated folder nacgen wrote")
-    p.set_defaults(func=cmd_generate)
-
-    p = with_design("check", "fail when the generated files differ from a fresh generation")
-    with_generated(p, out_alias=True)
-    with_precision(p, "precision the files were generated in")
-    p.set_defaults(func=cmd_check)
-
-    p = with_design("simulate", "run one closed-loop scenario")
-    p.add_argument("--scenario", help="a scenario of the design's library (default: nominal)")
-    p.add_argument("--backend", default="compiled", choices=BACKENDS)
-    p.add_argument("--no-nn", action="store_true", help="switch the network off")
-    p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", help="write a figure to this PNG file")
-    p.add_argument("--out", help="results folder: the run's figure and summary.json (a "
-                                 "generated folder here means --generated, as in nacgen 0.1)")
-    with_generated(p)
-    with_precision(p, "precision of the generated C the compiled backend runs")
-    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
-                   help=set_help)
-    p.add_argument("--allow-unhealthy", action="store_true",
-                   help="exit 0 even when the run is not healthy (exploratory runs)")
-    p.add_argument("--case", metavar="DIR:INDEX",
-                   help="replay run INDEX of the Monte Carlo campaign in DIR exactly (in the "
-                        "generated C loop, as the campaign ran it)")
-    with_force(p, "an --out that is not a simulation folder nacgen wrote, a --plot file "
-                  "that is not a figure nacgen wrote")
-    p.set_defaults(func=cmd_simulate)
-
-    p = with_design("montecarlo", "run a Monte Carlo campaign over the design's [uncertainty]")
-    p.add_argument("--runs", type=count, help="number of runs N (default on --resume: the "
-                   "campaign's)")
-    p.add_argument("--seed", type=natural, help="seed S: run i draws from SeedSequence(S, "
-                   "spawn_key=(i,)) (default 0; on --resume the campaign's)")
-    p.add_argument("--workers", type=count, help="local worker processes, one thread each "
-                   "(default and most: one per usable core)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="tcp://host:port or tls://host:port (with --tls-*) of a running Dask "
-                        "scheduler to use instead")
-    p.add_argument("--ship", choices=("path", "upload"), default="path",
-                   help="how workers get the design and library: their paths (shared file "
-                        "system, default) or Dask's upload")
-    p.add_argument("--out", default="montecarlo-out", help="campaign folder (default: "
-                   "montecarlo-out)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish the interrupted campaign in --out (same table)")
-    p.add_argument("--chunk-size", type=count,
-                   help=f"runs per task, one C call each (default {CHUNK_SIZE})")
-    p.add_argument("--inline", action="store_true", help="no Dask: run the chunks in this "
-                   "process (debugging)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--figures", action="store_true",
-                   help="also render figures/ (histograms, scatter matrix; matplotlib, seconds "
-                        "for a large campaign; with --resume of a finished campaign: add them)")
-    with_generated(p)
-    with_tls(p)
-    with_force(p, "an --out holding files that are no campaign's (they are kept)")
-    p.set_defaults(func=cmd_montecarlo)
-
-    p = with_design("validate", "run the scenario library (NN on/off) and write figures")
-    p.add_argument("--out", default="validate-out", help="results folder (default: "
-                                                         "validate-out)")
-    p.add_argument("--duration", type=seconds, help="cap every scenario at this many seconds")
-    with_generated(p)
-    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
-                   help=set_help)
-    p.add_argument("--allow-unhealthy", action="store_true",
-                   help="exit 0 even when a run expected healthy is not")
-    with_force(p, "an --out that is not a validation folder nacgen wrote")
-    p.set_defaults(func=cmd_validate)
-
-    p = with_design("bench", "time the step and the closed loop in every backend",
-                    optional=True)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
-    with_generated(p)
-    p.set_defaults(func=cmd_bench)
-
-    p = with_design("target", "cross-build for a Cortex-M core: size, stack, PIL under QEMU")
-    p.add_argument("--mcu", default="cortex-m4f", choices=tuple(MCUS))
-    with_precision(p, "scalar type of the target build")
-    p.add_argument("--scenario", default="nominal",
-                   help="the scenario whose step inputs the PIL replays (default: nominal)")
-    p.add_argument("--exact", action="store_true",
-                   help="PIL bit for bit: one portable exp linked on host and target")
-    p.add_argument("--out", default="target-out", help="folder of the report and the images")
-    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
-    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
-                   help=set_help)
-    with_force(p, "an --out that is not a target folder nacgen wrote")
-    p.set_defaults(func=cmd_target)
-
-    p = with_design("tune", "search gains and structure (CMA-ES) for the design's worst case")
-    p.add_argument("--budget", type=count, required=True,
-                   help="evaluations (each: the whole library, NN on and off, in C)")
-    p.add_argument("--workers", type=count, default=1,
-                   help="local worker processes (Dask; 1: in this process; at most the "
-                        "usable cores)")
-    p.add_argument("--scheduler", help="tcp://host:port or tls://host:port (with --tls-*) of "
-                                       "a running Dask scheduler")
-    p.add_argument("--out", help="the tuned design file (default: DESIGN.tuned.toml beside "
-                                 "the design file; the design file itself is never changed "
-                                 "unless named here)")
-    p.add_argument("--name", help="the tuned design's name, its generated/NAME (default: the "
-                                  "--out file's stem when it is a C identifier, else "
-                                  "NAME_tuned), so the original's generated code is kept")
-    p.add_argument("--seed", type=int, default=1, help="seed of the search (default 1)")
-    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
-    with_tls(p)
-    with_force(p, "an --out file that exists")
-    p.set_defaults(func=cmd_tune)
-
-    p = with_design("margin", "time-delay and gain margins by search on the C closed loop")
-    p.add_argument("--scenario", default="margin",
-                   help="scenario whose runs are perturbed (default 'margin': the design's, or "
-                        "a step to a tenth of the nominal peak)")
-    p.add_argument("--no-nn", action="store_true",
-                   help="switch the network off; also the linear loop's margins")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--factor", type=factor, default=3.0,
-                   help="a run fails when max |y_ideal - y| exceeds this times the reference "
-                        "run's (default 3; inf: no error limit)")
-    p.add_argument("--hold", type=seconds, default=60.0,
-                   help="seconds the command is held after its last change (default 60)")
-    p.add_argument("--resolution", type=seconds,
-                   help="delay resolution, s (default a tenth of the sample time)")
-    p.add_argument("--out", default="margin-out", help="folder for the figure (default: "
-                                                       "margin-out)")
-    with_generated(p)
-    with_precision(p, "precision of the generated C the runs use")
-    p.add_argument("--set", action="append", type=assignment, metavar="NAME=VALUE",
-                   help=set_help)
-    with_force(p, "a figure in --out that nacgen did not write there")
-    p.set_defaults(func=cmd_margin)
-
-    p = with_design("fmu", "write a co-simulation FMU of the controller (and of the plant)")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                   help="FMI version of the FMU (default 2)")
-    with_precision(p, "precision of the generated C in the FMU")
-    p.add_argument("--out", help="the FMU file (default: NAME.fmu); with --plant the plant's "
-                                 "is written beside it as <stem>_plant.fmu")
-    p.add_argument("--plant", action="store_true",
-                   help="also write the true plant (input delay, actuator limits, physical "
-                        "parameters) as a second FMU, to assemble the closed loop")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=cmd_fmu)
-
-    p = with_design("report", "write one self-contained HTML report of the design's evidence")
-    p.add_argument("--out", default="report.html", help="the HTML file (default: report.html)")
-    p.add_argument("--montecarlo", metavar="DIR",
-                   help="a finished campaign folder of nacgen montecarlo to report")
-    p.add_argument("--runs", type=count,
-                   help="run a small Monte Carlo campaign of N runs for the report instead")
-    p.add_argument("--target", metavar="DIR", help="a folder of nacgen target to report")
-    with_generated(p)
-    with_force(p, "an --out file that is not a report nacgen wrote")
-    p.set_defaults(func=cmd_report)
-
-    p = sub.add_parser("new", help="write a starter design file and plant module",
-                       parents=[common])
-    p.add_argument("name", help="design name (an identifier)")
-    p.add_argument("--dir", default="design", help="folder of the two files (default: design)")
-    p.add_argument("--relative-degree", type=int, default=1, choices=(1, 2, 3),
-                   help="r of the starter plant and design (default: 1)")
-    p.add_argument("--sample-time", type=seconds, default=0.01,
-                   help="controller sample time, s (default: 0.01); the design's poles and "
-                   "gains are derived from it and r")
-    p.set_defaults(func=cmd_new)
-
-    p = with_design("demo", "generate, build, run nominal with and without the NN",
-                    optional=True)
-    p.add_argument("--out", default="demo-out", help="folder for the figure")
-    with_generated(p)
-    with_force(p, "a nominal.png in --out that nacgen did not write there")
-    p.set_defaults(func=cmd_demo)
-    return parser
+    """The ``nacgen`` parser (:func:`nacgen.arguments.build_parser`) bound to the handlers."""
+    return arguments.build_parser(HANDLERS, __doc__)
 
 
 _show_warning = warnings.showwarning
