@@ -320,25 +320,63 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
         raise NacgenError(f"bench: {', '.join(bad) or 'duration'} must be positive")
     started = time.perf_counter()
     load_before = _load_average()
-    step = prepared.step
     compiled = pipeline.backend(prepared, "compiled", generated)
     symbolic = pipeline.backend(prepared, "symbolic")
     reference = (baselines or {}).get("numpy")
     drivers = pipeline.drivers(prepared, generated)
+    inputs = _representative_inputs(prepared, drivers)
+    others = {"casadi": symbolic, **({"numpy": reference} if reference else {})}
+    medians = _interleaved(_step_jobs(prepared.step, compiled, others, drivers, inputs, calls,
+                                      loop_steps, batch), repeats)
+    result: dict = {"design": prepared.spec.name, "numpy_step_us": None,
+                    **({"numpy_absent": baselines["numpy_absent"]}
+                       if "numpy_absent" in (baselines or {}) else {})}
+    result.update({key: 1e6 * t for key, t in medians.items()})
+    result["batch_over_c_loop"] = result["batch_step_us"] / result["c_loop_step_us"]
+    result["n_instructions"] = int(prepared.step.function.n_instructions())
 
-    # One representative input: the state after 300 steps towards a command of 10 in the
-    # output's unit shown, with y = 0.02 and ybar = 0.05 in model units.
+    machine = machine_info()
+    grind = (callgrind_instructions(prepared, *inputs, generated=generated) if callgrind
+             else {"instructions_per_step": None, "reason": "callgrind=False"})
+    result.update(_instruction_fields(result["c_loop_step_us"], grind, machine.get("cpu_mhz")))
+    python_backends = {"python_compiled": compiled, "python_symbolic": symbolic,
+                       **({"python_numpy": reference} if reference else {})}
+    result.update(_closed_loop(prepared, python_backends, drivers, duration,
+                               closed_loop_repeats, batched_runs))
+    result["ratios"] = _ratios(result)
+    result["agreement"] = _agreement(compiled, others, inputs)
+    machine["load_average_1min"] = {"start": load_before, "end": _load_average()}
+    result["machine"] = machine
+    result["settings"] = {**counts, "duration_s": duration,
+                          "statistic": "median, backends interleaved within each repeat",
+                          "timer": "time.perf_counter"}
+    result["bench_wall_s"] = time.perf_counter() - started
+    return result
+
+
+def _representative_inputs(prepared, drivers) -> tuple:
+    """``(state, y, ybar, y_c, params)``: the state after 300 steps towards a command of 10
+    in the output's unit shown, with y = 0.02 and ybar = 0.05 in model units."""
+    step = prepared.step
     params = step.params()
     y, ybar = 0.02, np.full(step.function.numel_in(2), 0.05)
     y_c = float(prepared.output.model(10.0))
     state, _ = drivers.step_loop(300, step.initial_state(), y, ybar, y_c, params)
-    inputs = (state, y, ybar, y_c, params)
-    others = {"casadi": symbolic, **({"numpy": reference} if reference else {})}
-    outputs = {k: b.step(*inputs) for k, b in (("ctypes", compiled), *others.items())}
-    agreement = {f"{k}_vs_ctypes_max_abs_diff": float(max(
-        np.max(np.abs(outputs[k][0] - outputs["ctypes"][0])),
-        abs(outputs[k][1] - outputs["ctypes"][1]),
-        np.max(np.abs(outputs[k][2] - outputs["ctypes"][2])))) for k in others}
+    return state, y, ybar, y_c, params
+
+
+def _agreement(compiled, others: dict, inputs: tuple) -> dict:
+    """The largest difference of each other backend's outputs from the compiled step's."""
+    ref = compiled.step(*inputs)
+    return {f"{k}_vs_ctypes_max_abs_diff": float(max(
+        np.max(np.abs(out[0] - ref[0])), abs(out[1] - ref[1]), np.max(np.abs(out[2] - ref[2]))))
+        for k, out in ((k, b.step(*inputs)) for k, b in others.items())}
+
+
+def _step_jobs(step, compiled, others: dict, drivers, inputs: tuple, calls: int,
+               loop_steps: int, batch: int) -> dict:
+    """The timed jobs of the step, ``key -> (function, steps it runs)``."""
+    state, y, ybar, y_c, params = inputs
 
     def calls_of(backend):
         def run():
@@ -358,65 +396,44 @@ def run_bench(prepared, repeats: int = 5, calls: int = 2000, loop_steps: int = 2
     def batches():
         for _ in range(BATCH_CALLS):
             drivers.step_batch(b_state, b_y, b_ybar, b_yc, b_params, out=b_out)
-    jobs = {
+    return {
         "ctypes_step_us": calls_of(compiled),
         "ctypes_advance_us": (advances, calls),
-        "casadi_step_us": calls_of(symbolic),
-        **({"numpy_step_us": calls_of(reference)} if reference else {}),
+        "casadi_step_us": calls_of(others["casadi"]),
+        **({"numpy_step_us": calls_of(others["numpy"])} if "numpy" in others else {}),
         "c_loop_step_us": (lambda: drivers.step_loop(loop_steps, state, y, ybar, y_c, params),
                            loop_steps),
         "batch_step_us": (batches, batch * BATCH_CALLS),
     }
-    medians = _interleaved(jobs, repeats)
-    result: dict = {"design": prepared.spec.name, "numpy_step_us": None,
-                    **({"numpy_absent": baselines["numpy_absent"]}
-                       if "numpy_absent" in (baselines or {}) else {})}
-    result.update({key: 1e6 * t for key, t in medians.items()})
-    result["batch_over_c_loop"] = result["batch_step_us"] / result["c_loop_step_us"]
-    result["n_instructions"] = int(step.function.n_instructions())
 
-    machine = machine_info()
-    grind = (callgrind_instructions(prepared, *inputs, generated=generated) if callgrind
-             else {"instructions_per_step": None, "reason": "callgrind=False"})
-    ips, mhz = grind["instructions_per_step"], machine.get("cpu_mhz")
-    result["instructions_per_step"] = ips
-    result["floor_step_us"] = ips / mhz if ips is not None and mhz else None
-    result["c_loop_over_floor"] = (result["c_loop_step_us"] / result["floor_step_us"]
-                                   if result["floor_step_us"] else None)
+
+def _instruction_fields(c_loop_step_us: float, grind: dict, mhz: float | None) -> dict:
+    """Instructions per step (callgrind), the floor they imply at one per cycle, the loop
+    over that floor and the instructions per cycle it implies."""
+    ips = grind["instructions_per_step"]
+    floor = ips / mhz if ips is not None and mhz else None
+    over = c_loop_step_us / floor if floor else None
     # instructions retired per cycle in the C loop, if the clock read is the one it ran at
-    result["implied_ipc"] = (1.0 / result["c_loop_over_floor"] if result["c_loop_over_floor"]
-                             else None)
-    result["callgrind"] = grind
+    return {"instructions_per_step": ips, "floor_step_us": floor, "c_loop_over_floor": over,
+            "implied_ipc": 1.0 / over if over else None, "callgrind": grind}
 
-    python_backends = {"python_compiled": compiled, "python_symbolic": symbolic,
-                       **({"python_numpy": reference} if reference else {})}
-    result.update(_closed_loop(prepared, python_backends, drivers, duration,
-                               closed_loop_repeats, batched_runs))
-    runs = result["closed_loop_runs_per_s"]
-    result["ratios"] = {
-        "casadi_over_ctypes": _ratio(result["casadi_step_us"], result["ctypes_step_us"]),
-        "numpy_over_ctypes": _ratio(result["numpy_step_us"], result["ctypes_step_us"]),
-        "casadi_over_ctypes_advance": _ratio(result["casadi_step_us"],
-                                             result["ctypes_advance_us"]),
-        "numpy_over_ctypes_advance": _ratio(result["numpy_step_us"], result["ctypes_advance_us"]),
-        "ctypes_over_c_loop": _ratio(result["ctypes_step_us"], result["c_loop_step_us"]),
-        "c_loop_over_floor": result["c_loop_over_floor"],
-        "batch_over_c_loop": result["batch_over_c_loop"],
+
+def _ratios(r: dict) -> dict:
+    """The ratios of the report (``ratios`` in the JSON)."""
+    runs = r["closed_loop_runs_per_s"]
+    return {
+        "casadi_over_ctypes": _ratio(r["casadi_step_us"], r["ctypes_step_us"]),
+        "numpy_over_ctypes": _ratio(r["numpy_step_us"], r["ctypes_step_us"]),
+        "casadi_over_ctypes_advance": _ratio(r["casadi_step_us"], r["ctypes_advance_us"]),
+        "numpy_over_ctypes_advance": _ratio(r["numpy_step_us"], r["ctypes_advance_us"]),
+        "ctypes_over_c_loop": _ratio(r["ctypes_step_us"], r["c_loop_step_us"]),
+        "ctypes_advance_over_c_loop": _ratio(r["ctypes_advance_us"], r["c_loop_step_us"]),
+        "c_loop_over_floor": r["c_loop_over_floor"],
+        "batch_over_c_loop": r["batch_over_c_loop"],
         "c_closed_loop_over_python_numpy": _ratio(runs["c"], runs["python_numpy"]),
         "c_closed_loop_over_python_compiled": _ratio(runs["c"], runs["python_compiled"]),
         "c_batched_over_c": _ratio(runs["c_batched"], runs["c"]),
     }
-    result["agreement"] = agreement
-    machine["load_average_1min"] = {"start": load_before, "end": _load_average()}
-    result["machine"] = machine
-    result["settings"] = {"repeats": repeats, "calls": calls, "loop_steps": loop_steps,
-                          "batch": batch, "duration_s": duration,
-                          "closed_loop_repeats": closed_loop_repeats,
-                          "batched_runs": batched_runs,
-                          "statistic": "median, backends interleaved within each repeat",
-                          "timer": "time.perf_counter"}
-    result["bench_wall_s"] = time.perf_counter() - started
-    return result
 
 
 def _fmt(value, digits: int = 4) -> str:
@@ -457,6 +474,7 @@ def format_report(result: dict) -> str:
         row("casadi / ctypes advance()", _fmt(ratios["casadi_over_ctypes_advance"], 3)),
         row("numpy / ctypes advance()", _fmt(ratios["numpy_over_ctypes_advance"], 3)),
         row("ctypes / C loop", _fmt(ratios["ctypes_over_c_loop"], 3)),
+        row("ctypes advance() / C loop", _fmt(ratios["ctypes_advance_over_c_loop"], 3)),
         row("C loop / instruction floor", _fmt(ratios["c_loop_over_floor"], 3)),
         row("  (implied instructions per cycle)", _fmt(r["implied_ipc"], 3)),
         row("batch / C loop", _fmt(ratios["batch_over_c_loop"], 3)),
