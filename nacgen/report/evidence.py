@@ -93,6 +93,9 @@ class Evidence:
 #: ``design/``): ``nacgen validate --out``, the MISRA deviation records.
 VALIDATION_DIR = Path("docs/validation")
 MISRA_DIR = Path("docs/misra")
+#: Where a project keeps its designs' margins (``nacgen margin --json --out``):
+#: ``NAME_nn.json``/``.png`` and ``NAME_no-nn.json``/``.png``.
+MARGINS_DIR = Path("docs/margins")
 #: The seed of a campaign run for the report.
 REPORT_SEED = 0
 
@@ -136,6 +139,23 @@ def run_validation(design, generated: Path) -> ValidationEvidence:
         rows = validate(design, out, progress=False, generated=generated)
         names = sorted(p.name for p in out.glob("*.png"))
         return ValidationEvidence(rows, _pngs(out, names), None)
+
+
+def committed_margins(design, project: Path) -> list[MarginEvidence] | None:
+    """``docs/margins/NAME_nn`` and ``NAME_no-nn`` (JSON and figure) of the project, when
+    both are this design's margins on its ``margin`` scenario; else None (run them)."""
+    found = []
+    for nn, tag in ((True, "nn"), (False, "no-nn")):
+        path = project / MARGINS_DIR / f"{design.spec.name}_{tag}.json"
+        figure = path.with_suffix(".png")
+        if not (path.is_file() and figure.is_file()):
+            return None
+        summary = _json(path)
+        if not isinstance(summary, dict) or summary.get("design") != design.spec.name \
+                or summary.get("nn") is not nn or summary.get("scenario") != "margin":
+            return None
+        found.append(MarginEvidence(nn, summary, figure.read_bytes()))
+    return found
 
 
 def run_margins(design, generated: Path) -> list[MarginEvidence]:
@@ -234,7 +254,8 @@ def gather(design_file: str | Path, montecarlo: str | Path | None = None,
     misra_file = project / MISRA_DIR / f"{design.spec.name}.json"
     misra = _json(misra_file) if misra_file.is_file() else None
     return Evidence(design, Path(design_file), folder, record, project, validation,
-                    run_margins(design, folder), campaign, target_report,
+                    committed_margins(design, project) or run_margins(design, folder),
+                    campaign, target_report,
                     None if target is None else Path(target), misra,
                     misra_file if misra is not None else None,
                     {"montecarlo": montecarlo, "target": target, "runs": runs,
