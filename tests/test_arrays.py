@@ -47,7 +47,13 @@ def test_step_refuses_a_bad_state(r50, compiled, what, value):
 @pytest.mark.parametrize("what,value", bad_vectors(NP))
 def test_step_and_set_params_refuse_bad_params(r50, compiled, what, value):
     state = r50.step.initial_state()
-    if what == "strided":
+    if what == "strided":  # copied in: a strided view of the defaults is the defaults
+        view = np.zeros(2 * NP)
+        view[::2] = r50.step.params()
+        expected = compiled.step(state, 0.0, [0.0], 0.1, r50.step.params())
+        got = compiled.step(state, 0.0, [0.0], 0.1, view[::2])
+        assert all(np.array_equal(a, b) for a, b in zip(got, expected, strict=True))
+        compiled.set_params(view[::2])
         return
     _call_bad(lambda v: compiled.step(state, 0.0, [0.0], 0.0, v), "params", value)
     _call_bad(compiled.set_params, "params", value)
