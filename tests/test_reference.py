@@ -98,3 +98,16 @@ def test_wrong_numpy_model_is_refused(r50):
 
     with pytest.raises(DesignCheckError, match="differs from the design's model"):
         ReferenceStep(r50, derivatives=wrong)
+
+
+def test_the_old_module_path_still_works_with_a_warning():
+    import importlib
+    import sys
+
+    from nacgen.errors import NacgenDeprecationWarning
+    from nacgen.verify import numpy_step
+
+    sys.modules.pop("benchmarks.numpy_step", None)
+    with pytest.warns(NacgenDeprecationWarning, match="nacgen.verify.numpy_step"):
+        old = importlib.import_module("benchmarks.numpy_step")
+    assert old.ReferenceStep is numpy_step.ReferenceStep
