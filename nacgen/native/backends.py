@@ -28,6 +28,24 @@ from nacgen.native.arrays import as_input, as_scalar
 from nacgen.native.library import build, check_identity, record_fingerprint
 from nacgen.native.loader import CompiledFunction
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _scalar(name: str, value) -> float:
+    """``value`` if it is a Python float (the common case, no further check), else
+    :func:`~nacgen.native.arrays.as_scalar`."""
+    return value if type(value) is float else as_scalar(name, value)
+
+
+def _load(buffer: np.ndarray, name: str, value) -> None:
+    """Copy ``value`` into ``buffer``: a float64 array of the buffer's shape at once (the
+    cheap guard of the hot path), anything else through
+    :func:`~nacgen.native.arrays.as_input` (its one-line refusals)."""
+    if not (type(value) is np.ndarray and value.dtype is _FLOAT64
+            and value.shape == buffer.shape):
+        value = as_input(name, value, buffer.shape, contiguous=False)
+    buffer[...] = value
+
 
 def _sizes(fn: ca.Function) -> tuple[list[int], list[int]]:
     return ([fn.numel_in(i) for i in range(fn.n_in())],
@@ -86,55 +104,62 @@ class CompiledStep:
         nx, _, n_ybar, _, n_params = compiled.sizes_in
         self._n_ybar = n_ybar
         try:
-            self._fn = getattr(compiled.lib, f"{design_name}_controller_step")
+            # the step without argtypes: called with arguments bound once (below)
+            self._fn = compiled.lib[f"{design_name}_controller_step"]
             self._init = getattr(compiled.lib, f"{design_name}_controller_init")
         except AttributeError as exc:
             raise BuildError(f"{compiled.library.name} lacks the controller API ({exc})") from None
-        self._fn.argtypes = [real_p, real, real_p, real, real_p, real_p, real_p, real_p]
+        self._fn.restype = self._init.restype = ctypes.c_int
         self._init.argtypes = [real, real_p]
-        for fn in (self._fn, self._init):
-            fn.restype = ctypes.c_int
         self._states = (np.zeros(nx, dtype), np.zeros(nx, dtype))
         self._ybar, self._params = np.zeros(max(n_ybar, 1), dtype), np.zeros(n_params, dtype)
         self._delta = np.zeros(1, dtype)
         self._diag = np.zeros(compiled.outputs[2].size, dtype)
-        ptr = [a.ctypes.data_as(real_p) for a in (*self._states, self._ybar, self._params,
-                                                  self._delta, self._diag)]
-        self._ptrs = ((ptr[0], ptr[1]), (ptr[1], ptr[0]))
-        self._io = ptr[2:]
+        self._ybar_in = self._ybar[:n_ybar]
+        self._state_p = self._states[0].ctypes.data_as(real_p)
+        # The hot path: the arguments bound once (the buffers' addresses, two scalars set
+        # in place, of the library's real type), the two parities prebuilt.
+        self._y, self._y_c = real(0.0), real(0.0)
+        addr = [ctypes.c_void_p(a.ctypes.data) for a in (*self._states, self._ybar,
+                                                         self._params, self._delta, self._diag)]
+        self._argv = tuple((addr[s], self._y, addr[2], self._y_c, addr[3], addr[t], addr[4],
+                            addr[5]) for s, t in ((0, 1), (1, 0)))
         self._parity = 0
 
-    def _call(self, y: float, y_c: float) -> None:
-        source, target = self._ptrs[self._parity]
-        ybar, params, delta, diag = self._io
-        if self._fn(source, y, ybar, y_c, params, target, delta, diag) != 0:
+    def _call(self, y, y_c) -> None:
+        self._y.value = _scalar("y", y)
+        self._y_c.value = _scalar("y_c", y_c)
+        if self._fn(*self._argv[self._parity]) != 0:
             raise BuildError(f"{self.compiled.name} returned an error code")
 
     def step(self, state, y, ybar, y_c, params):
         """One sample: ``(state_next, delta_c, diag)``; every argument checked first."""
+        _load(self._states[0], "state", state)
+        if self._n_ybar:
+            _load(self._ybar_in, "ybar", ybar)
+        else:
+            as_input("ybar", ybar, (0,), contiguous=False)
+        _load(self._params, "params", params)
         self._parity = 0
-        self._states[0][:] = as_input("state", state, self._states[0].shape, contiguous=False)
-        self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
-        self._params[:] = as_input("params", params, self._params.shape, contiguous=False)
-        self._call(as_scalar("y", y), as_scalar("y_c", y_c))
+        self._call(y, y_c)
         return (self._states[1].astype(np.float64), float(self._delta[0]),
                 self._diag.astype(np.float64))
 
     def reset(self, state) -> None:
         """Load the controller state for :meth:`advance`."""
-        self._states[0][:] = as_input("state", state, self._states[0].shape, contiguous=False)
+        _load(self._states[0], "state", state)
         self._parity = 0
 
     def initialise(self, y: float) -> np.ndarray:
         """``NAME_controller_init``: the state at rest at output y, loaded for :meth:`advance`."""
         self._parity = 0
-        if self._init(as_scalar("y", y), self._ptrs[0][0]) != 0:
+        if self._init(as_scalar("y", y), self._state_p) != 0:
             raise BuildError(f"{self.compiled.name}: the initialisation returned an error code")
         return self._states[0].astype(np.float64)
 
     def set_params(self, params) -> None:
         """Runtime parameters for :meth:`advance`."""
-        self._params[:] = as_input("params", params, self._params.shape, contiguous=False)
+        _load(self._params, "params", params)
 
     @property
     def state(self) -> np.ndarray:
@@ -144,8 +169,8 @@ class CompiledStep:
     def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
         """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
         if self._n_ybar:
-            self._ybar[:self._n_ybar] = as_input("ybar", ybar, (self._n_ybar,), contiguous=False)
-        self._call(as_scalar("y", y), as_scalar("y_c", y_c))
+            _load(self._ybar_in, "ybar", ybar)
+        self._call(y, y_c)
         self._parity ^= 1
         return float(self._delta[0]), self._diag
 
