@@ -18,16 +18,20 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from nacgen import pipeline
+from nacgen.bench import sample_inputs
 from nacgen.controller.guard import (
     COMMAND_BOUND,
     INPUT_BOUND,
     INTEGRITY_SLACK,
     PARAM_BOUND,
     STATE_BOUND,
+    norm_ok,
     update_ok,
 )
 from nacgen.controller.status import Status
 from nacgen.controller.step import DIAGNOSTICS
+from tests.helpers import DESIGNS, prepared
 
 BAD = [math.nan, math.inf, -math.inf, 1e308, -1e308]
 SPECIAL = st.sampled_from([math.nan, math.inf, -math.inf, 1e308, -1e308, 5e-324, -5e-324,
@@ -229,7 +233,7 @@ def test_the_update_bounds_hold_at_their_edge():
     """update_ok: a next state of 1-norm exactly STATE_BOUND and a command of exactly
     COMMAND_BOUND pass; one ulp beyond, NaN or inf does not (``<=``, not ``<``)."""
     x, u = ca.SX.sym("x", 3), ca.SX.sym("u")
-    ok = ca.Function("update_ok", [x, u], [update_ok(x, u)])
+    ok = ca.Function("update_ok", [x, u], [update_ok(norm_ok(x), u)])
     beyond_state, beyond_command = (np.nextafter(b, np.inf) for b in (STATE_BOUND, COMMAND_BOUND))
     half = STATE_BOUND / 2
     assert float(ok([half, -half, 0.0], COMMAND_BOUND)) == 1.0
@@ -239,3 +243,35 @@ def test_the_update_bounds_hold_at_their_edge():
     for bad in (math.nan, math.inf):
         assert float(ok([bad, 0.0, 0.0], 0.0)) == 0.0
         assert float(ok([0.0, 0.0, 0.0], bad)) == 0.0
+
+
+def _spoiled_cases(step, n: int, seed: int):
+    """n (state, y, ybar, y_c, params) around realistic ones, with entries of the state (and
+    now and then an input or a parameter) replaced by special values, -0.0 among them."""
+    rng = np.random.default_rng(seed)
+    states, ys, ybars, y_cs, params = sample_inputs(step, step.initial_state(0.01), n, seed)
+    specials = np.array([math.nan, math.inf, -math.inf, -0.0, 0.0, 1e308, 5e-324, 1e7, 1e13])
+    for i in range(n):
+        for k in rng.choice(states.shape[1], rng.integers(0, 4), replace=False):
+            states[i, k] = rng.choice(specials[:5] if rng.random() < 0.6 else specials)
+        if rng.random() < 0.15:
+            params[i, rng.integers(params.shape[1])] = rng.choice(specials)
+        if rng.random() < 0.1:
+            ys[i] = rng.choice([-0.0, math.nan, 2e6])
+        yield states[i], float(ys[i]), ybars[i], float(y_cs[i]), params[i]
+
+
+@pytest.mark.parametrize("name", sorted(DESIGNS))
+def test_the_guard_in_c_is_the_symbolic_guard_bit_for_bit(fresh, name):
+    """NAME_controller_step (the step split around the guard in C) returns what the whole
+    symbolic step does, bit for bit (-0.0, NaN and all) on accepted, held and reset steps."""
+    design = prepared(name)
+    compiled, symbolic = fresh.compiled(design), pipeline.backend(design, "symbolic")
+    seen = set()
+    for case in _spoiled_cases(design.step, 400, seed=len(name)):
+        out_c, out_s = compiled.step(*case), symbolic.step(*case)
+        for a, b in zip(out_c, out_s, strict=True):
+            assert _bits(a) == _bits(b), case
+        seen.add(int(out_c[2][-1]) & (Status.STATE_RESET | Status.INPUT_REJECTED
+                                      | Status.UPDATE_REJECTED))
+    assert {0, int(Status.STATE_RESET), int(Status.INPUT_REJECTED)} <= seen  # every path ran

@@ -36,6 +36,42 @@ int pendulum_step_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int 
 #define pendulum_step_SZ_RES 3
 #define pendulum_step_SZ_IW 0
 #define pendulum_step_SZ_W 0
+int pendulum_step_update(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pendulum_step_update_checkout(void);
+void pendulum_step_update_release(int mem);
+void pendulum_step_update_incref(void);
+void pendulum_step_update_decref(void);
+casadi_int pendulum_step_update_n_in(void);
+casadi_int pendulum_step_update_n_out(void);
+casadi_real pendulum_step_update_default_in(casadi_int i);
+const char* pendulum_step_update_name_in(casadi_int i);
+const char* pendulum_step_update_name_out(casadi_int i);
+const casadi_int* pendulum_step_update_sparsity_in(casadi_int i);
+const casadi_int* pendulum_step_update_sparsity_out(casadi_int i);
+int pendulum_step_update_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pendulum_step_update_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pendulum_step_update_SZ_ARG 5
+#define pendulum_step_update_SZ_RES 2
+#define pendulum_step_update_SZ_IW 0
+#define pendulum_step_update_SZ_W 0
+int pendulum_step_finish(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int pendulum_step_finish_checkout(void);
+void pendulum_step_finish_release(int mem);
+void pendulum_step_finish_incref(void);
+void pendulum_step_finish_decref(void);
+casadi_int pendulum_step_finish_n_in(void);
+casadi_int pendulum_step_finish_n_out(void);
+casadi_real pendulum_step_finish_default_in(casadi_int i);
+const char* pendulum_step_finish_name_in(casadi_int i);
+const char* pendulum_step_finish_name_out(casadi_int i);
+const casadi_int* pendulum_step_finish_sparsity_in(casadi_int i);
+const casadi_int* pendulum_step_finish_sparsity_out(casadi_int i);
+int pendulum_step_finish_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int pendulum_step_finish_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define pendulum_step_finish_SZ_ARG 3
+#define pendulum_step_finish_SZ_RES 2
+#define pendulum_step_finish_SZ_IW 0
+#define pendulum_step_finish_SZ_W 0
 int pendulum_initial_state(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int pendulum_initial_state_checkout(void);
 void pendulum_initial_state_release(int mem);

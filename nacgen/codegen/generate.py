@@ -5,12 +5,15 @@ Files of a design ``NAME``:
 
 * ``NAME_step.c``, ``NAME_step.h`` - C99 source and header (``casadi_int`` is
   ``long long int``, outputs dense, ``casadi_real`` of the precision: double, or float
-  with single-precision constants and maths, :mod:`nacgen.codegen.precision`);
+  with single-precision constants and maths, :mod:`nacgen.codegen.precision`): the whole
+  step ``NAME_step``, the split that ``NAME_controller_step`` runs (``NAME_step_update``,
+  ``NAME_step_finish``, :mod:`nacgen.codegen.guard_c`) and ``NAME_initial_state``;
 * ``NAME_step.casadi`` - the step serialised with ``Function.save``;
 * ``NAME_plant.c``, ``NAME_plant.h`` - the simulated plant over one sample (RK4),
   for closed-loop simulation in C;
 * ``NAME_controller.c``, ``NAME_controller.h`` - the embedded API: the guarded
-  step ``NAME_controller_step`` (the held state bit for bit) and
+  step ``NAME_controller_step`` (the guard's checks and selection of the state in C,
+  the held state bit for bit) and
   ``NAME_controller_init``, with the named interface (sizes, state offsets,
   parameter and diagnostic indices, status bits), from ``templates/controller.in.*``;
 * ``NAME_plant_loop.c``, ``NAME_plant_loop.h`` - the true plant's side of a closed
@@ -48,6 +51,7 @@ import casadi as ca
 from nacgen import __version__
 from nacgen.codegen import interface
 from nacgen.codegen import precision as real_type
+from nacgen.codegen.guard_c import guard_values
 from nacgen.codegen.record import design_record, dumps
 from nacgen.controller.step import DIAGNOSTICS, ControllerStep
 from nacgen.design.linear import LinearDesign
@@ -186,6 +190,8 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "ybar_null": " || (ybar == NULL)" if sizes.nybar else "",
         "ybar_row": f"&ybar[i * {interface.prefix(name)}_NYBAR]" if sizes.nybar else "ybar",
     }
+    values.update(guard_values(step.state_layout, step.param_layout, precision, values["f"],
+                               values["P"]))
     p = values["P"]
     values["settings_init"] = interface.settings_init("settings", {
         "magnitude_limit": f"{p}_DEFAULT_MAGNITUDE_LIMIT", "rate_limit": f"{p}_DEFAULT_RATE_LIMIT",
@@ -225,7 +231,8 @@ def render(inputs: GenerationInputs) -> dict[str, bytes]:
                  discrete.rk4_actuated_step(plant, f"{name}_plant_actuated_step")]
     with scratch("gen") as folder:
         tmp = str(folder)
-        _casadi_c([fn, inputs.step.initial], fn.name(), tmp, precision)
+        _casadi_c([fn, inputs.step.update, inputs.step.finish, inputs.step.initial], fn.name(),
+                  tmp, precision)
         _casadi_c(plant_fns, f"{name}_plant", tmp, precision)
         fn.save(os.path.join(tmp, f"{fn.name()}.casadi"))
         files = {n: Path(tmp, n).read_bytes() for n in file_names(name)

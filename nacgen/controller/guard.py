@@ -130,10 +130,15 @@ def inputs_ok(y, ybar, y_c, params_ok: ca.SX) -> ca.SX:
     return ca.logic_and(all_within(ca.vertcat(y, ybar, y_c), INPUT_BOUND), params_ok)
 
 
-def update_ok(state_next, delta_c) -> ca.SX:
-    """1 when the updated state (its 1-norm within :data:`STATE_BOUND`) and the command
-    (within :data:`COMMAND_BOUND`) are finite and in range."""
-    return ca.logic_and(one_norm(state_next) <= STATE_BOUND, all_within(delta_c, COMMAND_BOUND))
+def norm_ok(state_next) -> ca.SX:
+    """1 when the updated state is finite, its 1-norm within :data:`STATE_BOUND`."""
+    return one_norm(state_next) <= STATE_BOUND
+
+
+def update_ok(state_norm_ok, delta_c) -> ca.SX:
+    """1 when the updated state is (``state_norm_ok``, :func:`norm_ok`) and the command
+    (within :data:`COMMAND_BOUND`) is finite and in range."""
+    return ca.logic_and(state_norm_ok, all_within(delta_c, COMMAND_BOUND))
 
 
 #: State segments that hold past measurements or commands (checked as inputs are).

@@ -50,6 +50,11 @@ state equals the incoming one only up to the sign of zeros and the payload of
 NaNs (CasADi selects by arithmetic); the generated wrapper
 ``NAME_controller_step`` and the Python backends return the incoming state bit
 for bit when it is held.
+
+The generated C runs the step split (``ControllerStep.update`` and ``finish``) with the
+guard's checks and selection of the state in C between them
+(:mod:`nacgen.codegen.guard_c`): the same results bit for bit, at a pass of comparisons
+and one branch where the Function selects each entry by arithmetic.
 """
 
 from __future__ import annotations
@@ -92,6 +97,16 @@ DIAGNOSTIC_MEANINGS = {
 }
 #: Where the status word sits in the diagnostics vector.
 STATUS_INDEX = DIAGNOSTICS.index("status")
+#: Outputs ``aux`` of the split step's update (``ControllerStep.update``), in order: the
+#: diagnostics before the guard, the inversion's success, the guard's checks of the
+#: parameters and inputs, the magnitude limit.
+AUX = (*DIAGNOSTICS[:-1], "inverted", "params_ok", "inputs_ok", "magnitude_limit")
+#: Inputs ``checks`` of the split step's finish: the state intact, the updated state's
+#: 1-norm within STATE_BOUND (the checks the generated C makes).
+CHECKS = ("intact", "norm_ok")
+#: Inputs ``returned`` of the finish: the first entries of these segments of the state
+#: returned (after the C's selection).
+RETURNED = ("E_hat", "x_rm", "delta_c_hat")
 
 
 @dataclass(frozen=True)
@@ -112,6 +127,12 @@ class ControllerStep:
     delay_samples : int
     safe_command : float
         The command output after a state reset (the initial delta_c_hat).
+    update, finish : casadi.Function
+        The step split for the generated C, whose guard checks and selects the state
+        (one pass of comparisons, a branch): ``<name>_step_update(state, y, ybar, y_c,
+        params) -> (state_next, aux)`` the update before the guard's selection (:data:`AUX`),
+        and ``<name>_step_finish(aux, checks, returned) -> (delta_c, diag)`` (:data:`CHECKS`,
+        :data:`RETURNED`), with ``function``'s arithmetic.
     """
 
     function: ca.Function
@@ -123,6 +144,8 @@ class ControllerStep:
     default_params: np.ndarray
     delay_samples: int
     safe_command: float
+    update: ca.Function
+    finish: ca.Function
 
     @property
     def name(self) -> str:
@@ -316,37 +339,72 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     params_ok = guard.parameters_in_range(p)
     intact = guard.state_intact(x, p, params_ok)
     inputs_ok = guard.inputs_ok(y, ybar, y_c, params_ok)
-    update_ok = guard.update_ok(state_next, delta_c)
-    ok = ca.logic_and(ca.logic_and(intact, inputs_ok), update_ok)
-    status = guard.status_word(intact, inputs_ok, update_ok, ok, delta_c_hat != delta_c,
-                               inverted)
+    norm_ok = guard.norm_ok(state_next)
     safe = spec.actuator.safe_command
     y_rest = ca.if_else(guard.all_within(y, guard.INPUT_BOUND), y, 0.0)
     reset = rest_state(s_layout, y_rest, v0, w0, safe)
+    ok = ca.logic_and(ca.logic_and(intact, inputs_ok), guard.update_ok(norm_ok, delta_c))
     held = ca.if_else(ok, state_next, state)
     state_out = ca.if_else(intact, held, reset)
     returned = s_layout.split(state_out)
-    # The command sent: the actuator estimate of the state returned (the new one, the held
-    # one or the safe command), clipped to the magnitude limit whatever the state.
-    command = returned["delta_c_hat"][0]
-    limit = guard.command_limit(p["magnitude_limit"], spec.actuator.magnitude_limit)
-    delta_out = guard.clamp(command, -limit, limit)
-    diag = ca.vertcat(v, v_rm, v_dc, v_ad, v_h, e, e_hat[0], x_rm[0], delta_c_hat, delta_c,
-                      status)
-    diag = ca.if_else(ok, diag, ca.vertcat(ca.DM.zeros(DIAGNOSTICS.index("e_hat")),
-                                           returned["E_hat"][0],
-                                           returned["x_rm"][0], command, command, status))
-
+    update = {"v": v, "v_rm": v_rm, "v_dc": v_dc, "v_ad": v_ad, "v_h": v_h, "e": e,
+              "e_hat": e_hat[0], "y_rm": x_rm[0], "delta_c_hat": delta_c_hat,
+              "delta_c_unclipped": delta_c, "inverted": inverted, "params_ok": params_ok,
+              "inputs_ok": inputs_ok, "magnitude_limit": p["magnitude_limit"]}
+    design_limit = spec.actuator.magnitude_limit
+    delta_out, diag = guarded_outputs(update, intact, norm_ok, [returned[n][0] for n in RETURNED],
+                                      design_limit)
+    names = ["state", "y", "ybar", "y_c", "params"]
     fn = ca.Function(f"{spec.name}_step", [state, y, ybar, y_c, params],
                      [ca.densify(state_out), ca.densify(delta_out), ca.densify(diag)],
-                     ["state", "y", "ybar", "y_c", "params"], ["state_next", "delta_c", "diag"],
-                     FUNCTION_OPTIONS)
+                     names, ["state_next", "delta_c", "diag"], FUNCTION_OPTIONS)
+    # The split of fn for the generated C (its guard selects the state in C): the update
+    # without the selection of the state, and the outputs once the C has checked the state.
+    aux = ca.vertcat(*(update[n] for n in AUX))
+    update_fn = ca.Function(f"{spec.name}_step_update", [state, y, ybar, y_c, params],
+                            [ca.densify(state_next), ca.densify(aux)], names,
+                            ["state_next", "aux"], FUNCTION_OPTIONS)
+    aux_in, checks, back = (ca.SX.sym(n, k) for n, k in (("aux", len(AUX)),
+                                                          ("checks", len(CHECKS)),
+                                                          ("returned", len(RETURNED))))
+    finish_out = guarded_outputs(dict(zip(AUX, ca.vertsplit(aux_in), strict=True)), checks[0],
+                                 checks[1], ca.vertsplit(back), design_limit)
+    finish_fn = ca.Function(f"{spec.name}_step_finish", [aux_in, checks, back],
+                            [ca.densify(out) for out in finish_out],
+                            ["aux", "checks", "returned"], ["delta_c", "diag"],
+                            FUNCTION_OPTIONS)
     y0 = ca.SX.sym("y")
     initial = ca.Function(f"{spec.name}_initial_state", [y0],
                           [ca.densify(rest_state(s_layout, y0, v0, w0, safe))], ["y"],
                           ["state"])
     return ControllerStep(fn, initial, s_layout, p_layout, v0, w0,
-                          default_params(spec, model, p_layout), spec.delay_samples, safe)
+                          default_params(spec, model, p_layout), spec.delay_samples, safe,
+                          update_fn, finish_fn)
+
+
+def guarded_outputs(update: dict, intact, norm_ok, returned: list, design_limit: float
+                    ) -> tuple[ca.SX, ca.SX]:
+    """``(delta_c, diag)`` of the step from its update (:data:`AUX`), the checks of the state
+    (``intact``, ``norm_ok``) and the entries :data:`RETURNED` of the state returned.
+
+    One expression for the whole step and for its split (``finish``), so that the two
+    compute the same thing."""
+    u = update
+    delta_c = u["delta_c_unclipped"]
+    inputs_ok = u["inputs_ok"]
+    update_ok = guard.update_ok(norm_ok, delta_c)
+    ok = ca.logic_and(ca.logic_and(intact, inputs_ok), update_ok)
+    status = guard.status_word(intact, inputs_ok, update_ok, ok, u["delta_c_hat"] != delta_c,
+                               u["inverted"])
+    e_hat, y_rm, command = returned
+    # The command sent: the actuator estimate of the state returned (the new one, the held
+    # one or the safe command), clipped to the magnitude limit whatever the state.
+    limit = guard.command_limit(u["magnitude_limit"], design_limit)
+    delta_out = guard.clamp(command, -limit, limit)
+    diag = ca.vertcat(*(u[n] for n in DIAGNOSTICS[:-1]), status)
+    diag = ca.if_else(ok, diag, ca.vertcat(ca.DM.zeros(DIAGNOSTICS.index("e_hat")), e_hat,
+                                           y_rm, command, command, status))
+    return delta_out, diag
 
 
 def weights_next(spec: DesignSpec, lin: LinearDesign, x: dict, p: dict, mu, y_c, e, v_ad,

@@ -12,7 +12,12 @@ Flags (:data:`STRICT_FLAGS`): C99, ``-O2 -fPIC -shared -Wall -Wextra -pedantic
 -Werror``. The one accepted deviation is ``-Wno-unused-parameter``: CasADi's
 generated functions take ``iw``, ``w`` and ``mem`` whether or not they use
 them (CasADi's own tests build with the same flag). ``-ffast-math`` is never
-used: it would delete the step's finiteness checks.
+used: it would delete the step's finiteness checks. ``-fno-semantic-interposition`` lets
+the compiler inline CasADi's helpers (``casadi_sq``, ``casadi_fabs``: external functions
+that ``-fPIC`` alone must call, in case another library interposes them), which changes no
+result (measured: 5818 instead of 6398 executed instructions a step of R-50, bit for bit
+the same outputs). ``-O3`` and ``-fno-math-errno`` were measured too and are not used
+(-O3: 2 % fewer instructions, larger code; -fno-math-errno: 0.2 %).
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ from pathlib import Path
 from nacgen.errors import BuildError, CompileError
 
 #: Flags of the shared library that Python loads.
-STRICT_FLAGS = ("-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-pedantic",
+STRICT_FLAGS = ("-std=c99", "-O2", "-fPIC", "-fno-semantic-interposition", "-shared", "-Wall",
+                "-Wextra", "-pedantic",
                 "-Werror", "-Wno-unused-parameter")
 #: Warnings of the hardened builds, all errors (:mod:`nacgen.verify.hardening`).
 HARDENED_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", "-Wshadow",
