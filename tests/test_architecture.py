@@ -49,3 +49,24 @@ def test_the_tests_readme_names_every_test_file():
     unnamed = [p.name for p in sorted((ROOT / "tests").glob("*.py"))
                if p.name != "__init__.py" and f"`{p.name}`" not in readme]
     assert not unnamed, f"tests/README.md does not name {', '.join(unnamed)}"
+
+
+def _long_functions(tree: ast.AST, limit: int) -> list[tuple[str, int, int]]:
+    return [(node.name, node.lineno, node.end_lineno - node.lineno + 1)
+            for node in ast.walk(tree)
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno - node.lineno + 1 > limit]
+
+
+def test_no_function_of_the_library_is_longer_than_the_limit():
+    long = [f"{path.relative_to(ROOT)}:{line} {name}: {length} lines"
+            for path in _library_files(".py")
+            for name, line, length in _long_functions(
+                ast.parse(path.read_text(encoding="utf-8")), MAX_FUNCTION_LINES)]
+    assert not long, "\n".join(long)
+
+
+def test_the_length_check_sees_a_long_function():
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    assert _long_functions(ast.parse(f"def f():\n{body}\n"), MAX_FUNCTION_LINES) == [
+        ("f", 1, MAX_FUNCTION_LINES + 1)]

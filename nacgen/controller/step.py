@@ -274,6 +274,28 @@ def rest_state(layout: Layout, y, v0: np.ndarray, w0: np.ndarray, safe_command: 
     return layout.join_sx(parts)
 
 
+@dataclass(frozen=True)
+class _Inputs:
+    """The step's symbolic inputs, and the state and parameters split by their layouts."""
+
+    state: ca.SX
+    y: ca.SX
+    ybar: ca.SX
+    y_c: ca.SX
+    params: ca.SX
+    x: dict
+    p: dict
+
+    @property
+    def all(self) -> list[ca.SX]:
+        """``[state, y, ybar, y_c, params]``: the step Function's inputs, in order."""
+        return [self.state, self.y, self.ybar, self.y_c, self.params]
+
+
+#: The names of the step Function's inputs (:attr:`_Inputs.all`).
+INPUT_NAMES = ["state", "y", "ybar", "y_c", "params"]
+
+
 def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> ControllerStep:
     """The controller step of ``spec`` as an SX Function named ``<name>_step``.
 
@@ -281,7 +303,9 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     pseudo-control (30)/(13), tracking error and compensator (17), network input
     (25) and output (21)/(28), pseudo-control (11), approximate inversion (34),
     actuator estimate and hedge (35), linear updates with the observer (19)-(20),
-    weight laws (27), then the guard.
+    weight laws (27) (:func:`_sample`), then the guard (:func:`_guarded`). For the
+    generated C the step is also split around the guard's selection of the state
+    (:func:`_split`), which the C does itself.
     """
     if model.r != spec.relative_degree:
         raise DesignCheckError(f"the approximate model has relative degree {model.r}, "
@@ -295,15 +319,35 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
     if v0.size + w0.size > LIMITS["weights"]:
         raise DesignCheckError(f"network: {v0.size + w0.size} weights (with the ybar samples) "
                                f"exceed the limit {LIMITS['weights']}")
-    n_mu, n2, ts = v0.shape[0], spec.network.n2, spec.sample_time
-
     state = ca.SX.sym("state", s_layout.size)
-    y = ca.SX.sym("y")
-    ybar = ca.SX.sym("ybar", n_ybar)
-    y_c = ca.SX.sym("y_c")
     params = ca.SX.sym("params", p_layout.size)
-    x = s_layout.split(state)
-    p = p_layout.split(params)
+    inputs = _Inputs(state, ca.SX.sym("y"), ca.SX.sym("ybar", n_ybar), ca.SX.sym("y_c"),
+                     params, s_layout.split(state), p_layout.split(params))
+    state_next, update = _sample(spec, lin, model, inputs, v0, w0, s_layout)
+    state_out, delta_out, diag = _guarded(spec, inputs, s_layout, state_next, update, v0, w0)
+    fn = ca.Function(f"{spec.name}_step", inputs.all,
+                     [ca.densify(state_out), ca.densify(delta_out), ca.densify(diag)],
+                     INPUT_NAMES, ["state_next", "delta_c", "diag"], FUNCTION_OPTIONS)
+    update_fn, finish_fn = _split(spec, inputs, state_next, update)
+    y0 = ca.SX.sym("y")
+    safe = spec.actuator.safe_command
+    initial = ca.Function(f"{spec.name}_initial_state", [y0],
+                          [ca.densify(rest_state(s_layout, y0, v0, w0, safe))], ["y"],
+                          ["state"])
+    return ControllerStep(fn, initial, s_layout, p_layout, v0, w0,
+                          default_params(spec, model, p_layout), spec.delay_samples, safe,
+                          update_fn, finish_fn)
+
+
+def _sample(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel, inputs: _Inputs,
+            v0: np.ndarray, w0: np.ndarray, s_layout: Layout) -> tuple[ca.SX, dict]:
+    """``(state_next, update)``: one sample of the loop before the guard, (11)-(35).
+
+    ``update`` holds the pseudo-controls, errors and command of the sample (the
+    diagnostics but the status, and ``inverted``)."""
+    x, p, y, ybar, y_c = inputs.x, inputs.p, inputs.y, inputs.ybar, inputs.y_c
+    n_ybar = int(ybar.numel())
+    n_mu, n2, ts = v0.shape[0], spec.network.n2, spec.sample_time
     p_hat = ca.vertcat(*[p[n] for n in model.parameter_names])
     v_w = ca.reshape(x["V"], n_mu, n2)
     w_w = x["W"]
@@ -355,51 +399,57 @@ def build_step(spec: DesignSpec, lin: LinearDesign, model: ApproximateModel) -> 
         **options_next,
         "delta_c_hat": delta_c_hat,
     })
-
-    params_ok = guard.parameters_in_range(p)
-    intact = guard.state_intact(x, p, params_ok)
-    inputs_ok = guard.inputs_ok(y, ybar, y_c, params_ok)
-    norm_ok = guard.norm_ok(state_next)
-    safe = spec.actuator.safe_command
-    y_rest = ca.if_else(guard.all_within(y, guard.INPUT_BOUND), y, 0.0)
-    reset = rest_state(s_layout, y_rest, v0, w0, safe)
-    ok = ca.logic_and(ca.logic_and(intact, inputs_ok), guard.update_ok(norm_ok, delta_c))
-    held = ca.if_else(ok, state_next, state)
-    state_out = ca.if_else(intact, held, reset)
-    returned = s_layout.split(state_out)
     update = {"v": v, "v_rm": v_rm, "v_dc": v_dc, "v_ad": v_ad, "v_h": v_h, "e": e,
               "e_hat": e_hat[0], "y_rm": x_rm[0], "delta_c_hat": delta_c_hat,
-              "delta_c_unclipped": delta_c, "inverted": inverted, "params_ok": params_ok,
-              "inputs_ok": inputs_ok, "magnitude_limit": p["magnitude_limit"]}
-    design_limit = spec.actuator.magnitude_limit
+              "delta_c_unclipped": delta_c, "inverted": inverted}
+    return state_next, update
+
+
+def _guarded(spec: DesignSpec, inputs: _Inputs, s_layout: Layout, state_next: ca.SX,
+             update: dict, v0: np.ndarray, w0: np.ndarray) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(state_out, delta_c, diag)``: the guard's selection of the state (the update,
+    the held state or the rest state) and the outputs (:func:`guarded_outputs`).
+
+    Completes ``update`` with the parameter and input checks (:data:`AUX`)."""
+    x, p = inputs.x, inputs.p
+    params_ok = guard.parameters_in_range(p)
+    intact = guard.state_intact(x, p, params_ok)
+    inputs_ok = guard.inputs_ok(inputs.y, inputs.ybar, inputs.y_c, params_ok)
+    norm_ok = guard.norm_ok(state_next)
+    safe = spec.actuator.safe_command
+    y_rest = ca.if_else(guard.all_within(inputs.y, guard.INPUT_BOUND), inputs.y, 0.0)
+    reset = rest_state(s_layout, y_rest, v0, w0, safe)
+    ok = ca.logic_and(ca.logic_and(intact, inputs_ok),
+                      guard.update_ok(norm_ok, update["delta_c_unclipped"]))
+    held = ca.if_else(ok, state_next, inputs.state)
+    state_out = ca.if_else(intact, held, reset)
+    returned = s_layout.split(state_out)
+    update.update({"params_ok": params_ok, "inputs_ok": inputs_ok,
+                   "magnitude_limit": p["magnitude_limit"]})
     delta_out, diag = guarded_outputs(update, intact, norm_ok, [returned[n][0] for n in RETURNED],
-                                      design_limit)
-    names = ["state", "y", "ybar", "y_c", "params"]
-    fn = ca.Function(f"{spec.name}_step", [state, y, ybar, y_c, params],
-                     [ca.densify(state_out), ca.densify(delta_out), ca.densify(diag)],
-                     names, ["state_next", "delta_c", "diag"], FUNCTION_OPTIONS)
-    # The split of fn for the generated C (its guard selects the state in C): the update
-    # without the selection of the state, and the outputs once the C has checked the state.
+                                      spec.actuator.magnitude_limit)
+    return state_out, delta_out, diag
+
+
+def _split(spec: DesignSpec, inputs: _Inputs, state_next: ca.SX, update: dict
+           ) -> tuple[ca.Function, ca.Function]:
+    """The split of the step for the generated C (its guard selects the state in C):
+    ``NAME_step_update`` (the update without the selection of the state) and
+    ``NAME_step_finish`` (the outputs once the C has checked the state)."""
     aux = ca.vertcat(*(update[n] for n in AUX))
-    update_fn = ca.Function(f"{spec.name}_step_update", [state, y, ybar, y_c, params],
-                            [ca.densify(state_next), ca.densify(aux)], names,
+    update_fn = ca.Function(f"{spec.name}_step_update", inputs.all,
+                            [ca.densify(state_next), ca.densify(aux)], INPUT_NAMES,
                             ["state_next", "aux"], FUNCTION_OPTIONS)
     aux_in, checks, back = (ca.SX.sym(n, k) for n, k in (("aux", len(AUX)),
                                                           ("checks", len(CHECKS)),
                                                           ("returned", len(RETURNED))))
     finish_out = guarded_outputs(dict(zip(AUX, ca.vertsplit(aux_in), strict=True)), checks[0],
-                                 checks[1], ca.vertsplit(back), design_limit)
+                                 checks[1], ca.vertsplit(back), spec.actuator.magnitude_limit)
     finish_fn = ca.Function(f"{spec.name}_step_finish", [aux_in, checks, back],
                             [ca.densify(out) for out in finish_out],
                             ["aux", "checks", "returned"], ["delta_c", "diag"],
                             FUNCTION_OPTIONS)
-    y0 = ca.SX.sym("y")
-    initial = ca.Function(f"{spec.name}_initial_state", [y0],
-                          [ca.densify(rest_state(s_layout, y0, v0, w0, safe))], ["y"],
-                          ["state"])
-    return ControllerStep(fn, initial, s_layout, p_layout, v0, w0,
-                          default_params(spec, model, p_layout), spec.delay_samples, safe,
-                          update_fn, finish_fn)
+    return update_fn, finish_fn
 
 
 def guarded_outputs(update: dict, intact, norm_ok, returned: list, design_limit: float
