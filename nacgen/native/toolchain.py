@@ -16,8 +16,8 @@ used: it would delete the step's finiteness checks. ``-fno-semantic-interpositio
 the compiler inline CasADi's helpers (``casadi_sq``, ``casadi_fabs``: external functions
 that ``-fPIC`` alone must call, in case another library interposes them), which changes no
 result (measured on the committed r = 3 design's step loop: 11.6 instead of 12.8 million
-executed instructions for 2000 steps, the same outputs bit for bit). ``-O3`` and ``-fno-math-errno`` were
-measured too and are not used (-O3: 2 % fewer instructions, larger code;
+executed instructions for 2000 steps, the same outputs bit for bit). ``-O3`` and
+``-fno-math-errno`` were measured too and are not used (-O3: 2 % fewer instructions, larger code;
 -fno-math-errno: 0.2 %).
 """
 
