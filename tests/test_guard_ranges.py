@@ -21,8 +21,8 @@ import pytest
 from nacgen import pipeline
 from nacgen.pipeline import PreparedDesign
 from nacgen.verify import oracle
+from nacgen.verify.oracle import OracleError, OracleStep, Range
 from tests.helpers import DESIGNS, GUARD_VARIANTS, fresh_compiled, variant
-from tests.oracle import OracleError, OracleStep, Range
 
 #: The designs pinned: the committed ones and the variants with every option.
 PINNED = (*sorted(DESIGNS), *GUARD_VARIANTS)

@@ -20,8 +20,8 @@ import pytest
 
 from nacgen.pipeline import PreparedDesign
 from nacgen.verify import oracle
+from nacgen.verify.oracle import OracleStep
 from tests.helpers import DESIGNS, VARIANTS, fresh_compiled, random_inputs, variant
-from tests.oracle import OracleStep
 
 #: Every design the oracle is compared on: the committed ones and the variants.
 ALL = (*sorted(DESIGNS), *VARIANTS)
