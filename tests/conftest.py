@@ -20,6 +20,23 @@ os.environ.setdefault("NACGEN_BUILD_DIR", tempfile.mkdtemp(prefix="nacgen-test-b
 from nacgen import pipeline  # noqa: E402
 from tests.helpers import DESIGNS, FreshProject, prepared  # noqa: E402
 
+#: The slowest test files, slowest first (CI's ``--durations``, 2026-12-20: a file's
+#: set-up plus its tests, 100-300 s each). Under ``--dist loadfile`` a file runs whole on
+#: one worker: started last, a long one is the run's tail while the other worker idles, so
+#: they are collected first and the short files fill in behind them.
+SLOWEST_FIRST = ("test_target.py", "test_tune.py", "test_fmu.py", "test_precision.py",
+                 "test_hardening.py", "test_cache.py", "test_crash_safety.py",
+                 "test_montecarlo.py", "test_designs.py", "test_validation.py",
+                 "test_report.py", "test_new_plants.py", "test_misra.py", "test_docs.py",
+                 "test_preparation.py", "test_margins.py", "test_oracle.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The files of :data:`SLOWEST_FIRST` first, in that order; each file's tests keep
+    their order, and the other files theirs."""
+    rank = {name: i for i, name in enumerate(SLOWEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
 
 @pytest.fixture(scope="session")
 def r50():

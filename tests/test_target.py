@@ -84,7 +84,9 @@ def test_size_report(m4f_float):
         assert report[f"{key}_bytes"] == sum(o[key] for o in objects.values())
     assert 10_000 < report["text_bytes"] < 64_000
     assert report["data_bytes"] == report["bss_bytes"] == 0  # no mutable static state
-    assert report["text_bytes"] < report["image"]["text"] < report["text_bytes"] + 8_000
+    # the objects hold the whole step beside its split; the image links only what
+    # NAME_controller_step calls (--gc-sections), with the start-up code and libm
+    assert 10_000 < report["image"]["text"] < report["text_bytes"] + 8_000
     assert report["pil_image"]["rodata"] > 3 * SAMPLES * 4  # the recorded inputs
 
 
@@ -134,13 +136,18 @@ def test_pil_double_equals_the_host_double_build_within_the_tolerance(m4f_double
 
 
 def _perturbed_literal(source: str, value: float, factor: float) -> str:
-    """``source`` with the C literal ``aN=<value>;`` (double or float) times ``factor``."""
-    for match in re.finditer(r"(a\d+=)(-?[0-9.]+(?:e[-+]?\d+)?)(f?);", source):
-        if np.float32(float(match.group(2))) == np.float32(value):
-            new = float(np.float32(value * factor)) if match.group(3) else value * factor
-            return (source[:match.start()] + f"{match.group(1)}{new!r}{match.group(3)};"
-                    + source[match.end():])
-    raise AssertionError(f"no literal {value} in the step's C")
+    """``source`` with every C literal ``aN=<value>;`` (double or float) times ``factor``
+    (in each function that has it: the step's C holds the whole step and its split)."""
+    def perturb(match: re.Match) -> str:
+        if np.float32(float(match.group(2))) != np.float32(value):
+            return match.group(0)
+        new = float(np.float32(value * factor)) if match.group(3) else value * factor
+        return f"{match.group(1)}{new!r}{match.group(3)};"
+
+    changed = re.sub(r"(a\d+=)(-?[0-9.]+(?:e[-+]?\d+)?)(f?);", perturb, source)
+    if changed == source:
+        raise AssertionError(f"no literal {value} in the step's C")
+    return changed
 
 
 @pytest.mark.slow
