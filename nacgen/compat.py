@@ -92,7 +92,8 @@ def moved_reference(reference: str) -> tuple[Path, str] | None:
     if not path.is_file():
         raise NacgenError(f"reference {reference!r} moved to design/{target} in nacgen 0.2; "
                           f"copy that file beside your design file and write '{target}'")
-    _warn(f"the design-file reference {reference!r}", f"'{target}' (design/{file})")
+    _warn(f"the design-file reference {reference!r}", f"'{target}' ({path}: copy it "
+          "beside your design file)")
     return path, attr
 
 
