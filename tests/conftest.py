@@ -28,7 +28,8 @@ SLOWEST_FIRST = ("test_target.py", "test_tune.py", "test_fmu.py", "test_precisio
                  "test_hardening.py", "test_cache.py", "test_crash_safety.py",
                  "test_montecarlo.py", "test_designs.py", "test_validation.py",
                  "test_report.py", "test_new_plants.py", "test_misra.py", "test_docs.py",
-                 "test_preparation.py", "test_margins.py", "test_oracle.py")
+                 "test_installed.py", "test_preparation.py", "test_margins.py",
+                 "test_lag.py", "test_starter.py", "test_oracle.py")
 
 
 def pytest_collection_modifyitems(session, config, items):
