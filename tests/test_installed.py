@@ -81,7 +81,9 @@ def test_designs_references_and_baselines_come_from_the_installation(installed):
     assert Path(probe["moved"]).is_relative_to(prefix)
     assert probe["baselines"] == ["numpy"]
     assert not (ROOT / "build").exists()
-    assert importlib.metadata.distribution("nacgen").locate_file("")  # still installed here
+    # this environment's own nacgen is still installed, and not the copy in the prefix
+    here = Path(importlib.metadata.distribution("nacgen").locate_file(""))
+    assert not here.resolve().is_relative_to(prefix.resolve())
 
 
 def test_demo_runs_from_an_empty_folder(installed):
