@@ -15,6 +15,7 @@ import pytest
 from nacgen import fileio, pipeline
 from nacgen.native import library
 from nacgen.starter import write_starter
+from tests.helpers import prepared
 
 
 def _contents(folder) -> dict[str, bytes] | None:
@@ -144,10 +145,13 @@ def test_nacgen_new_survives_a_kill_at_every_operation(tmp_path):
             path.unlink()
 
 
-def test_the_cache_survives_a_kill_at_every_operation(r50, tmp_path, monkeypatch):
+def test_the_cache_survives_a_kill_at_every_operation(tmp_path, monkeypatch):
+    """The library cache's writer (the same for every design: the smallest one's C, r = 1,
+    compiles fastest, and the sweep compiles it twice an operation)."""
     monkeypatch.setenv("NACGEN_BUILD_DIR", str(tmp_path / "cache"))
-    gen = pipeline.generated_dir(r50)
-    write = lambda: library.build(r50.spec.name, gen)  # noqa: E731
+    design = prepared("roll_rate")
+    gen = pipeline.generated_dir(design)
+    write = lambda: library.build(design.spec.name, gen)  # noqa: E731
     count = _operations(write)
     lib = write()
     for k in range(1, count + 1):
@@ -157,7 +161,7 @@ def test_the_cache_survives_a_kill_at_every_operation(r50, tmp_path, monkeypatch
         assert write() == lib  # rebuilt when the kill left it unverified
         assert library.verified(lib, library.source_digest(
             (library.find_compiler(), *library.STRICT_FLAGS),
-            [gen / f for f in library.c_sources(r50.spec.name)]))
+            [gen / f for f in library.c_sources(design.spec.name)]))
         assert _litter(lib.parent) == []
 
 
