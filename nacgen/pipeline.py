@@ -74,6 +74,7 @@ class PreparedDesign:
     scenarios: dict[str, Scenario]
     output: Signal
     input_map: InputMap | None = None  # the model's pseudo-control over u (non-affine models)
+    sizing: Sizing | None = None  # what the classes of operation were sized from
 
     def scenario(self, name: str, nn: bool = True, duration: float | None = None) -> Scenario:
         """The design's scenario ``name`` (network off if ``nn`` is False)."""
@@ -220,6 +221,19 @@ def operation_sizing(design: PreparedDesign) -> Sizing:
                   critical_crossover(design, run), actuator)
 
 
+#: The design-file sections :func:`operation_sizing` does not read: the weight laws (27)
+#: act only through the network, which its linear loop leaves off, and ``[tune]`` is no
+#: part of the design.
+SIZING_FREE = ("adaptation", "tune")
+
+
+def same_sizing(spec: DesignSpec, other: DesignSpec) -> bool:
+    """Whether ``spec`` and ``other`` differ at most in :data:`SIZING_FREE` sections (and
+    their names): the classes of operation of one are sized as the other's."""
+    free = {name: getattr(other, name) for name in SIZING_FREE}
+    return replace(spec, name=other.name, **free) == other
+
+
 def with_operation(spec: DesignSpec, plant: Plant, lin, scenarios: dict[str, Scenario],
                    size: Sizing | None = None) -> dict[str, Scenario]:
     """The library with the scenario classes of operation (:mod:`nacgen.simulation.operation`).
@@ -247,13 +261,16 @@ def _input_map(spec: DesignSpec, model: ApproximateModel, lin: LinearDesign) -> 
                                   spec.actuator.magnitude_limit)
 
 
-def prepare_spec(spec: DesignSpec, source: Path, cache: bool = False) -> PreparedDesign:
+def prepare_spec(spec: DesignSpec, source: Path, cache: bool = False,
+                 sizing: Sizing | None = None) -> PreparedDesign:
     """Run the design stages on an already loaded spec.
 
     With ``cache``, the linear design, the input map, the sizing of the scenario classes
     and the reach come from the preparation cache when an entry of exactly these inputs is
     there (:mod:`nacgen.preparation`; the plant module's functions are called either way),
-    and are stored there when not.
+    and are stored there when not. ``sizing`` is the classes' sizing of a design of the
+    same plant module that :func:`same_sizing` finds equal (``nacgen tune``'s start for its
+    candidates of other gains): used as it is, not computed again.
     """
     base = source.parent
     plant = call_user(spec.plant, base, Plant)
@@ -277,8 +294,8 @@ def prepare_spec(spec: DesignSpec, source: Path, cache: bool = False) -> Prepare
                    f"plant {plant.name!r}: input_delay")
     output = plant.output_signal
     design = PreparedDesign(spec, plant, model, lin, step, source, own, output, mapping)
-    size = derived.sizing if derived else operation_sizing(design)
-    design = replace(design, scenarios=with_operation(spec, plant, lin, own, size))
+    size = derived.sizing if derived else sizing or operation_sizing(design)
+    design = replace(design, scenarios=with_operation(spec, plant, lin, own, size), sizing=size)
     if derived:
         vars(design)["reach"] = derived.reach  # what the cached property would compute
     elif key:

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from nacgen import pipeline
 from nacgen.design.spec import TuneSpec, load_design
 from nacgen.errors import NacgenError
 from nacgen.native.library import build_dir
@@ -110,25 +111,41 @@ def test_a_repeated_candidate_is_not_evaluated_again():
     assert len(seen) <= 2 and result.repeats >= 10 - len(seen)
 
 
-def test_a_repeated_structure_is_not_rebuilt(tmp_path):
+def test_a_repeated_structure_is_not_rebuilt(prepared_designs):
     """Two candidates that differ in runtime gains only share one compiled library."""
     spec = load_design(ROLL)
     source = str(ROLL.resolve())
-    evaluate(Candidate(spec, source))
+    size = prepared_designs["roll_rate"].sizing  # what the tune gives them (test below)
+    evaluate(Candidate(spec, source, sizing=size))
     libraries = {p: p.stat().st_mtime_ns for p in build_dir().glob("libroll_rate_*.so")}
-    import dataclasses
     other = dataclasses.replace(spec, adaptation=dataclasses.replace(spec.adaptation,
                                                                      gamma_w=1.5))
-    ev = evaluate(Candidate(other, source))
+    ev = evaluate(Candidate(other, source, sizing=size))
     assert ev.error is None
     assert {p: p.stat().st_mtime_ns for p in build_dir().glob("libroll_rate_*.so")} == libraries
+
+
+def test_a_candidate_of_other_weight_laws_is_sized_as_the_start(prepared_designs):
+    """The tune's candidates reuse the start's sizing of the classes when they differ only in
+    the sections the sizing does not read (pipeline.SIZING_FREE): computed afresh, it is
+    the same; a candidate of other limits or poles is sized again."""
+    start = prepared_designs["roll_rate"]
+    spec = start.spec
+    other = dataclasses.replace(spec, name="other", adaptation=dataclasses.replace(
+        spec.adaptation, gamma_w=3 * spec.adaptation.gamma_w, k=0.5, hold_time=2.0))
+    assert pipeline.same_sizing(other, spec)
+    assert pipeline.prepare_spec(other, ROLL).sizing == start.sizing
+    limits = dataclasses.replace(spec, actuator=dataclasses.replace(
+        spec.actuator, magnitude_limit=0.5 * spec.actuator.magnitude_limit))
+    poles = dataclasses.replace(spec, compensator=dataclasses.replace(
+        spec.compensator, feedback_poles=tuple(2 * p for p in spec.compensator.feedback_poles)))
+    assert not pipeline.same_sizing(limits, spec) and not pipeline.same_sizing(poles, spec)
 
 
 def test_a_candidate_that_cannot_be_built_scores_failed():
     spec = load_design(ROLL)
     space = Space(spec, (Parameter("compensator.feedback_poles", "scale", 0.5, 2.0),))
     bad = space.decode(np.array([1.0]))
-    import dataclasses
     bad = dataclasses.replace(bad, compensator=dataclasses.replace(bad.compensator,
                                                                    feedback_poles=(0.5 + 0j,)))
     ev = evaluate(Candidate(bad, str(ROLL.resolve())))

@@ -145,8 +145,12 @@ def _tune(design: Path, budget: int, workers: int, scheduler: str | None, out: P
     new_name = tuned_name(prepared.spec.name, out, name)
     norms: dict = {}  # after the start: each scenario's scale (its target, or the start's)
 
+    def candidate(spec, file: str = source) -> Candidate:  # the start's sizing where it holds
+        size = prepared.sizing if pipeline.same_sizing(spec, prepared.spec) else None
+        return Candidate(spec, file, norms or None, size)
+
     def evaluate_many(run, zs):
-        evaluations = run([Candidate(space.decode(z), source, norms or None) for z in zs])
+        evaluations = run([candidate(space.decode(z)) for z in zs])
         if not norms and evaluations[0].objective < FAILED:
             norms.update(normalisers(prepared.scenarios, evaluations[0].errors,
                                      prepared.spec.tune.targets))
@@ -169,7 +173,7 @@ def _tune(design: Path, budget: int, workers: int, scheduler: str | None, out: P
     tuned_text(original, text_values)  # a value TOML cannot hold fails before writing
     written = write_tuned(out, original, text_values)
     as_written = dataclasses.replace(load_design(written), name=prepared.spec.name)
-    after = evaluate(Candidate(as_written, str(written.resolve()), norms or None))
+    after = evaluate(candidate(as_written, str(written.resolve())))
     return TuneReport(written, result.start, after, len(result.history), result.repeats, seed,
                       budget, values_before, values_after,
                       table(result.start, after, values_before, values_after,

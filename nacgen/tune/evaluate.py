@@ -15,6 +15,7 @@ from pathlib import Path
 from nacgen import pipeline
 from nacgen.design.spec import DesignSpec
 from nacgen.errors import NacgenError
+from nacgen.simulation.operation import Sizing
 from nacgen.tune.objective import FAILED, Evaluation, plan, score
 
 
@@ -25,13 +26,15 @@ class Candidate:
     spec: DesignSpec
     source: str
     norms: dict | None = None  # the scale of each scenario's error (None: the start's own)
+    sizing: Sizing | None = None  # the classes' sizing, when the start's holds (same_sizing)
 
 
 def evaluate(candidate: Candidate) -> Evaluation:
     """The objective of ``candidate`` (:mod:`nacgen.tune.objective`); FAILED with the reason
     when the design cannot be built."""
     try:
-        prepared = pipeline.prepare_spec(candidate.spec, Path(candidate.source))
+        prepared = pipeline.prepare_spec(candidate.spec, Path(candidate.source),
+                                         sizing=candidate.sizing)
         drivers = pipeline.fresh_drivers(prepared)
         tune = prepared.spec.tune
         runs = plan(prepared.scenarios, tune.delay_floor)
