@@ -112,3 +112,34 @@ def test_window_and_drift_metrics(r50, r50_drivers):
         np.sqrt(np.mean(e[-span:] ** 2)) / np.sqrt(np.mean(e[:span] ** 2)), rel=1e-12)
     (_, short), = pipeline.simulate_many(r50, [r50.scenarios["nominal"]], r50_drivers)
     assert short["late_early_ratio"] is None and short["rms_ideal_error_window"] is None
+
+
+def _escape_by_steps(plant, limit: float, duration: float, h: float) -> int | None:
+    """The sample of the first escape with the input held at either limit (one RK4 step at
+    a time, as saturated_escape's definition reads), None when there is none."""
+    from nacgen.plant.discrete import rk4_step
+    step = rk4_step(plant)
+    for u in (limit, -limit):
+        x = np.zeros(plant.n)
+        for k in range(int(np.ceil(duration / h))):
+            x = np.array(step(x, u, h, plant.nominal_parameters)).ravel()
+            if not (np.all(np.isfinite(x)) and np.max(np.abs(x)) <= feasibility.ESCAPE_BOUND):
+                return k
+    return None
+
+
+def test_saturated_escape_is_the_step_by_step_definition(r50):
+    """One call over every sample (mapaccum) decides as the step-by-step loop: the softening
+    spring of tests/designs/cubic_plant.py escapes within the hold (and not within a
+    shorter one), the committed designs do not."""
+    from tests.designs.cubic_plant import plant
+    cubic = plant()
+    k = _escape_by_steps(cubic, 8.0, 120.0, 0.01)
+    assert k is not None and k > 10
+    assert feasibility.saturated_escape(cubic, 8.0, 120.0, 0.01)
+    before = (k - 0.5) * 0.01  # k samples: the last before the escape
+    assert not feasibility.saturated_escape(cubic, 8.0, before, 0.01)
+    assert _escape_by_steps(cubic, 8.0, before, 0.01) is None
+    spec = r50.spec
+    assert not feasibility.saturated_escape(r50.plant, spec.actuator.magnitude_limit, 120.0,
+                                            spec.sample_time)

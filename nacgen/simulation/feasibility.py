@@ -210,12 +210,12 @@ def saturated_escape(plant: Plant, magnitude_limit: float, duration: float,
 
     step, p = rk4_step(plant), plant.nominal_parameters
     n = int(np.ceil(duration / sample_time))
+    x = ca.SX.sym("x", plant.n)
     for u in (magnitude_limit, -magnitude_limit):
-        x = np.zeros(plant.n)
-        for _ in range(n):
-            x = np.array(step(x, u, sample_time, p)).ravel()
-            if not (np.all(np.isfinite(x)) and np.max(np.abs(x)) <= ESCAPE_BOUND):
-                return True
+        held = ca.Function("held", [x], [step(x, u, sample_time, p)])
+        states = np.array(held.mapaccum(n)(np.zeros(plant.n)))  # one call: every sample
+        if not (np.all(np.isfinite(states)) and np.max(np.abs(states)) <= ESCAPE_BOUND):
+            return True
     return False
 
 
