@@ -132,3 +132,18 @@ pendulum_driver_status pendulum_step_batch(long long n, const double* state,
   }
   return status;
 }
+
+pendulum_driver_status pendulum_bound_step(pendulum_binding* b) {
+  pendulum_driver_status status = PENDULUM_OK;
+  const double* ybar = (b != NULL) ? b->ybar : NULL;
+  if ((b == NULL) || (b->state == NULL) || (b->params == NULL) || (b->state_next == NULL)
+      || (b->delta_c == NULL) || (b->diag == NULL) || (ybar == NULL)) {
+    status = PENDULUM_ERR_ARGUMENT;
+  } else if (pendulum_controller_step(b->state, b->y, ybar, b->y_c, b->params, b->state_next,
+      b->delta_c, b->diag) != 0) {
+    status = PENDULUM_ERR_STEP;
+  } else {
+    (void) memcpy(b->state, b->state_next, sizeof(double) * (size_t) PENDULUM_NX);
+  }
+  return status;
+}

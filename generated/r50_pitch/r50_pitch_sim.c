@@ -132,3 +132,18 @@ r50_pitch_driver_status r50_pitch_step_batch(long long n, const double* state,
   }
   return status;
 }
+
+r50_pitch_driver_status r50_pitch_bound_step(r50_pitch_binding* b) {
+  r50_pitch_driver_status status = R50_PITCH_OK;
+  const double* ybar = (b != NULL) ? b->ybar : NULL;
+  if ((b == NULL) || (b->state == NULL) || (b->params == NULL) || (b->state_next == NULL)
+      || (b->delta_c == NULL) || (b->diag == NULL) || (ybar == NULL)) {
+    status = R50_PITCH_ERR_ARGUMENT;
+  } else if (r50_pitch_controller_step(b->state, b->y, ybar, b->y_c, b->params, b->state_next,
+      b->delta_c, b->diag) != 0) {
+    status = R50_PITCH_ERR_STEP;
+  } else {
+    (void) memcpy(b->state, b->state_next, sizeof(double) * (size_t) R50_PITCH_NX);
+  }
+  return status;
+}

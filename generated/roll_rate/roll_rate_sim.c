@@ -132,3 +132,18 @@ roll_rate_driver_status roll_rate_step_batch(long long n, const double* state,
   }
   return status;
 }
+
+roll_rate_driver_status roll_rate_bound_step(roll_rate_binding* b) {
+  roll_rate_driver_status status = ROLL_RATE_OK;
+  const double* ybar = (b != NULL) ? b->ybar : NULL;
+  if ((b == NULL) || (b->state == NULL) || (b->params == NULL) || (b->state_next == NULL)
+      || (b->delta_c == NULL) || (b->diag == NULL)) {
+    status = ROLL_RATE_ERR_ARGUMENT;
+  } else if (roll_rate_controller_step(b->state, b->y, ybar, b->y_c, b->params, b->state_next,
+      b->delta_c, b->diag) != 0) {
+    status = ROLL_RATE_ERR_STEP;
+  } else {
+    (void) memcpy(b->state, b->state_next, sizeof(double) * (size_t) ROLL_RATE_NX);
+  }
+  return status;
+}

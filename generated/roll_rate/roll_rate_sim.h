@@ -4,7 +4,8 @@
  * roll_rate_sim         n independent closed-loop runs (controller, RK4 plant,
  *                     zero-order hold, input delay, actuator limits) in one call;
  * roll_rate_step_loop   n steps of the controller alone, state fed back;
- * roll_rate_step_batch  one step of n independent controllers.
+ * roll_rate_step_batch  one step of n independent controllers;
+ * roll_rate_bound_step  one step of one controller on buffers bound once (roll_rate_binding).
  *
  * Arrays are row-major: run (or controller) index first. Per run and step:
  * plant_p holds the true plant's parameters of each run (ROLL_RATE_NP_PLANT, names in
@@ -34,6 +35,19 @@
 #define ROLL_RATE_V_NORM 2                   /* ||V||_F after the step */
 #define ROLL_RATE_V_MAX_ABS 3                /* max |V_ij| after the step */
 
+/* The buffers of one controller for roll_rate_bound_step: the caller sets the
+ * pointers once, then each sample y, y_c and the contents of ybar (params when they change). */
+typedef struct {
+  double* state;               /* NX: the state in; after a step, the new state */
+  const double* ybar;          /* NYBAR further measured outputs (NULL when NYBAR is 0) */
+  const double* params;        /* NP runtime parameters */
+  double* state_next;          /* NX: the step's new state (must not alias state) */
+  double* delta_c;             /* 1: the command */
+  double* diag;                /* NDIAG: the diagnostics */
+  double y;                    /* the measured output */
+  double y_c;                  /* the command to follow */
+} roll_rate_binding;
+
 roll_rate_driver_status roll_rate_sim(long long n_runs, long long n_steps,
     const double* plant_x0, const double* plant_p, const double* state0, const double* params,
     const double* y_c, const double* noise, const roll_rate_run_settings* settings,
@@ -46,5 +60,12 @@ roll_rate_driver_status roll_rate_step_loop(long long n_steps, double* state, do
 roll_rate_driver_status roll_rate_step_batch(long long n, const double* state,
     const double* y, const double* ybar, const double* y_c, const double* params,
     double* state_next, double* delta_c, double* diag);
+
+/* One roll_rate_controller_step on b's buffers (its contract: state_next
+ * must not alias state), then the new state copied into b->state, ready for the next sample.
+ * Returns ROLL_RATE_OK; ROLL_RATE_ERR_ARGUMENT, with nothing written, for a NULL b or a
+ * NULL pointer in it (ybar may be NULL when ROLL_RATE_NYBAR is 0); ROLL_RATE_ERR_STEP, with
+ * b->state unchanged, when the step returns an error. */
+roll_rate_driver_status roll_rate_bound_step(roll_rate_binding* b);
 
 #endif

@@ -175,6 +175,7 @@ def driver_sources(inputs: GenerationInputs, record_digest: str) -> dict[str, st
         "plant_macros": interface.plant_macros(name, sizes),
         "sim_macros": interface.sim_macros(name),
         "settings_struct": interface.settings_struct(name, precision),
+        "binding_struct": interface.binding_struct(name, precision),
         "settings_not_finite": interface.settings_not_finite("s"),
         "error_enum": interface.error_enum(name),
         "n_steps": min(int(round(MAIN_DURATION / ts)), MAIN_MAX_STEPS),

@@ -4,9 +4,10 @@ One description serves both sides: :func:`controller_macros` renders the
 embedded API's header ``NAME_controller.h`` (sizes, state layout, parameter and
 diagnostic indices, status bits), :func:`plant_macros`, :func:`settings_struct`
 and :func:`error_enum` the plant loop's header ``NAME_plant_loop.h``, :func:`sim_macros`
-the drivers' header ``NAME_sim.h``; :mod:`nacgen.native.drivers`
+and :func:`binding_struct` the drivers' header ``NAME_sim.h``; :mod:`nacgen.native.drivers`
 builds its ``ctypes.Structure`` from :data:`RUN_SETTINGS_FIELDS` and its error
-messages from :data:`DRIVER_ERRORS`, so C and Python cannot drift apart. Macro
+messages from :data:`DRIVER_ERRORS`, :mod:`nacgen.native.backends` its binding from
+:data:`BINDING_FIELDS`, so C and Python cannot drift apart. Macro
 names are upper case and prefixed by the design name (``MY_PLANT_NX``), as in
 acados's ``NAME_NX`` and cvxpygen's workspace header.
 """
@@ -28,6 +29,21 @@ RUN_SETTINGS_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
 #: The fields' neutral values (what leaves a run unchanged): the others must be set.
 SETTINGS_NEUTRAL: dict[str, float] = {f.name: f.neutral for f in run_quantities.c_fields()
                                       if f.neutral is not None}
+
+#: Fields of ``NAME_binding``, the buffers of one controller that ``NAME_bound_step`` steps:
+#: (name, C type, meaning), ``real`` as above. A caller (nacgen's Python backend) sets the
+#: pointers once, then per sample only the two numbers and the contents of the buffers: a
+#: call through ctypes passes one pointer instead of eight arguments.
+BINDING_FIELDS: tuple[tuple[str, str, str], ...] = (
+    ("state", "real*", "NX: the state in; after a step, the new state"),
+    ("ybar", "const real*", "NYBAR further measured outputs (NULL when NYBAR is 0)"),
+    ("params", "const real*", "NP runtime parameters"),
+    ("state_next", "real*", "NX: the step's new state (must not alias state)"),
+    ("delta_c", "real*", "1: the command"),
+    ("diag", "real*", "NDIAG: the diagnostics"),
+    ("y", "real", "the measured output"),
+    ("y_c", "real", "the command to follow"),
+)
 
 #: Columns of the drivers' per-step norms output (``out_norms``): (name, meaning).
 NORMS: tuple[tuple[str, str], ...] = (
@@ -157,6 +173,16 @@ def settings_struct(design_name: str, precision: str = "double") -> str:
         ctype = precision if field_type == "real" else field_type
         lines.append(f"  {f'{ctype} {name};':<28} /* {meaning} */")
     lines.append(f"}} {design_name}_run_settings;")
+    return "\n".join(lines)
+
+
+def binding_struct(design_name: str, precision: str = "double") -> str:
+    """``typedef struct {...} NAME_binding;`` from :data:`BINDING_FIELDS`."""
+    lines = ["typedef struct {"]
+    for name, field_type, meaning in BINDING_FIELDS:
+        ctype = field_type.replace("real", precision)
+        lines.append(f"  {f'{ctype} {name};':<28} /* {meaning} */")
+    lines.append(f"}} {design_name}_binding;")
     return "\n".join(lines)
 
 

@@ -132,3 +132,18 @@ ${name}_driver_status ${name}_step_batch(long long n, const ${real}* state,
   }
   return status;
 }
+
+${name}_driver_status ${name}_bound_step(${name}_binding* b) {
+  ${name}_driver_status status = ${P}_OK;
+  const ${real}* ybar = (b != NULL) ? b->ybar : NULL;
+  if ((b == NULL) || (b->state == NULL) || (b->params == NULL) || (b->state_next == NULL)
+      || (b->delta_c == NULL) || (b->diag == NULL)${ybar_null}) {
+    status = ${P}_ERR_ARGUMENT;
+  } else if (${name}_controller_step(b->state, b->y, ybar, b->y_c, b->params, b->state_next,
+      b->delta_c, b->diag) != 0) {
+    status = ${P}_ERR_STEP;
+  } else {
+    (void) memcpy(b->state, b->state_next, sizeof(${real}) * (size_t) ${P}_NX);
+  }
+  return status;
+}

@@ -4,7 +4,8 @@ ${banner}
  * ${name}_sim         n independent closed-loop runs (controller, RK4 plant,
  *                     zero-order hold, input delay, actuator limits) in one call;
  * ${name}_step_loop   n steps of the controller alone, state fed back;
- * ${name}_step_batch  one step of n independent controllers.
+ * ${name}_step_batch  one step of n independent controllers;
+ * ${name}_bound_step  one step of one controller on buffers bound once (${name}_binding).
  *
  * Arrays are row-major: run (or controller) index first. Per run and step:
  * plant_p holds the true plant's parameters of each run (${P}_NP_PLANT, names in
@@ -28,6 +29,10 @@ ${banner}
 
 ${sim_macros}
 
+/* The buffers of one controller for ${name}_bound_step: the caller sets the
+ * pointers once, then each sample y, y_c and the contents of ybar (params when they change). */
+${binding_struct}
+
 ${name}_driver_status ${name}_sim(long long n_runs, long long n_steps,
     const ${real}* plant_x0, const ${real}* plant_p, const ${real}* state0, const ${real}* params,
     const ${real}* y_c, const ${real}* noise, const ${name}_run_settings* settings,
@@ -40,5 +45,12 @@ ${name}_driver_status ${name}_step_loop(long long n_steps, ${real}* state, ${rea
 ${name}_driver_status ${name}_step_batch(long long n, const ${real}* state,
     const ${real}* y, const ${real}* ybar, const ${real}* y_c, const ${real}* params,
     ${real}* state_next, ${real}* delta_c, ${real}* diag);
+
+/* One ${name}_controller_step on b's buffers (its contract: state_next
+ * must not alias state), then the new state copied into b->state, ready for the next sample.
+ * Returns ${P}_OK; ${P}_ERR_ARGUMENT, with nothing written, for a NULL b or a
+ * NULL pointer in it (ybar may be NULL when ${P}_NYBAR is 0); ${P}_ERR_STEP, with
+ * b->state unchanged, when the step returns an error. */
+${name}_driver_status ${name}_bound_step(${name}_binding* b);
 
 #endif
