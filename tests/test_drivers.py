@@ -1,12 +1,15 @@
 """The generated C drivers: whole closed-loop runs, step loops and batches against Python."""
 
+import ctypes
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from nacgen import pipeline
+from nacgen.codegen.interface import DRIVER_ERRORS
 from nacgen.errors import BuildError
+from nacgen.native.backends import binding_type
 from nacgen.native.drivers import RunSettings
 from nacgen.simulation.scenarios import Scale
 from tests.helpers import random_inputs
@@ -92,6 +95,45 @@ def test_advance_equals_pure_steps(r50, fresh):
         np.testing.assert_array_equal(diag_fast, diag_pure)
     np.testing.assert_array_equal(fast.state, state)
     assert not np.array_equal(state, r50.step.initial_state())
+
+
+def test_step_leaves_the_state_and_params_of_advance_alone(r50, fresh):
+    """step() has buffers of its own: the held state and parameters are not touched."""
+    compiled, other = fresh.compiled(r50), fresh.compiled(r50)
+    state, params = r50.step.initial_state(), r50.step.params(gamma_w=0.5)
+    for c in (compiled, other):
+        c.reset(state)
+        c.set_params(params)
+    moved, _, _ = compiled.step(state, 0.05, [0.01], 0.2, r50.step.params())
+    assert not np.array_equal(moved, state)
+    np.testing.assert_array_equal(compiled.state, state)
+    assert compiled.advance(0.01, [0.01], 0.1)[0] == other.advance(0.01, [0.01], 0.1)[0]
+    np.testing.assert_array_equal(compiled.state, other.state)
+
+
+def test_bound_step_refuses_a_null_binding_or_pointer(r50, fresh):
+    """NAME_bound_step: ERR_ARGUMENT and nothing written for NULL b or a NULL buffer in it."""
+    compiled = fresh.compiled(r50).compiled
+    fn = compiled.lib.r50_pitch_bound_step
+    fn.argtypes, fn.restype = [ctypes.c_void_p], ctypes.c_int
+    code = {e.name: e.code for e in DRIVER_ERRORS}
+    nx, n_diag = r50.step.initial_state().size, compiled.outputs[2].size
+    buffers = {"state": r50.step.initial_state(), "ybar": np.zeros(1),
+               "params": r50.step.params(), "state_next": np.full(nx, 7.0),
+               "delta_c": np.full(1, 7.0), "diag": np.full(n_diag, 7.0)}
+    before = {k: v.copy() for k, v in buffers.items()}
+    assert fn(None) == code["ERR_ARGUMENT"]
+    for missing in buffers:
+        binding = binding_type(ctypes.c_double)(
+            **{k: (0 if k == missing else v.ctypes.data) for k, v in buffers.items()},
+            y=0.01, y_c=0.1)
+        assert fn(ctypes.addressof(binding)) == code["ERR_ARGUMENT"], missing
+        assert all(np.array_equal(buffers[k], before[k]) for k in buffers), missing
+    binding = binding_type(ctypes.c_double)(**{k: v.ctypes.data for k, v in buffers.items()},
+                                            y=0.01, y_c=0.1)
+    assert fn(ctypes.addressof(binding)) == code["OK"]
+    np.testing.assert_array_equal(buffers["state"], buffers["state_next"])
+    assert not np.array_equal(buffers["state"], before["state"])
 
 
 @pytest.mark.parametrize("variant", [

@@ -21,6 +21,7 @@ import numpy as np
 
 from nacgen.choices import BACKENDS as BACKENDS  # noqa: F401  (re-exported)
 from nacgen.choices import check_kind
+from nacgen.codegen.interface import BINDING_FIELDS
 from nacgen.controller.status import holds
 from nacgen.controller.step import STATUS_INDEX
 from nacgen.errors import BuildError
@@ -31,20 +32,29 @@ from nacgen.native.loader import CompiledFunction
 _FLOAT64 = np.dtype(np.float64)
 
 
-def _scalar(name: str, value) -> float:
-    """``value`` if it is a Python float (the common case, no further check), else
-    :func:`~nacgen.native.arrays.as_scalar`."""
-    return value if type(value) is float else as_scalar(name, value)
+def _load(buffer: np.ndarray, view: memoryview | None, name: str, value) -> None:
+    """Copy ``value`` into ``buffer`` (``view``: a memoryview of it when it is float64).
+
+    The hot path: through ``view``, whose assignment takes only a buffer of doubles of
+    exactly its shape (a float64 array, strided or not) and refuses anything else before
+    it writes; for a float buffer, a float64 array of its shape. Anything else goes
+    through :func:`~nacgen.native.arrays.as_input` (its one-line refusals).
+    """
+    if view is not None:
+        try:
+            view[:] = value
+            return
+        except (TypeError, ValueError):
+            pass
+    elif type(value) is np.ndarray and value.dtype is _FLOAT64 \
+            and value.shape == buffer.shape:
+        buffer[...] = value
+        return
+    buffer[...] = as_input(name, value, buffer.shape, contiguous=False)
 
 
-def _load(buffer: np.ndarray, name: str, value) -> None:
-    """Copy ``value`` into ``buffer``: a float64 array of the buffer's shape at once (the
-    cheap guard of the hot path), anything else through
-    :func:`~nacgen.native.arrays.as_input` (its one-line refusals)."""
-    if not (type(value) is np.ndarray and value.dtype is _FLOAT64
-            and value.shape == buffer.shape):
-        value = as_input(name, value, buffer.shape, contiguous=False)
-    buffer[...] = value
+def _as_float64(a: np.ndarray) -> np.ndarray:
+    return a.astype(np.float64)
 
 
 def _sizes(fn: ca.Function) -> tuple[list[int], list[int]]:
@@ -60,6 +70,15 @@ class SymbolicStep:
 
     def __init__(self, function: ca.Function):
         self.function = function
+
+    def _run(self, bound: _Bound, y, y_c) -> None:
+        """``NAME_bound_step`` on ``bound`` at ``y``, ``y_c`` (a Python float is taken as it is,
+        anything else through :func:`~nacgen.native.arrays.as_scalar`)."""
+        b = bound.binding
+        b.y = y if type(y) is float else as_scalar("y", y)
+        b.y_c = y_c if type(y_c) is float else as_scalar("y_c", y_c)
+        if self._bound_step(bound.pointer) != 0:
+            raise BuildError(f"{self.compiled.name} returned an error code")
 
     def step(self, state, y, ybar, y_c, params):
         """One sample: ``(state_next, delta_c, diag)``.
@@ -80,17 +99,51 @@ class SymbolicStep:
         return state_next, float(out[1]), diag
 
 
+def binding_type(real) -> type[ctypes.Structure]:
+    """The ``ctypes.Structure`` of ``NAME_binding`` for the library's ``real``
+    (:data:`~nacgen.codegen.interface.BINDING_FIELDS`; the pointers as ``c_void_p``)."""
+    return type("Binding", (ctypes.Structure,), {"_fields_": [
+        (name, ctypes.c_void_p if kind.endswith("*") else real)
+        for name, kind, _ in BINDING_FIELDS]})
+
+
+class _Bound:
+    """One controller's buffers (numpy arrays of the library's reals), the ``NAME_binding``
+    that points at them and the pointer to it that ``NAME_bound_step`` is called with."""
+
+    def __init__(self, binding: type[ctypes.Structure], dtype, nx: int, n_ybar: int,
+                 n_params: int, n_diag: int):
+        self.state, self.state_next = np.zeros(nx, dtype), np.zeros(nx, dtype)
+        ybar, self.params = np.zeros(max(n_ybar, 1), dtype), np.zeros(n_params, dtype)
+        self.ybar = ybar[:n_ybar]
+        self.delta_c, self.diag = np.zeros(1, dtype), np.zeros(n_diag, dtype)
+        buffers = {"state": self.state, "ybar": ybar, "params": self.params,
+                   "state_next": self.state_next, "delta_c": self.delta_c, "diag": self.diag}
+        self.binding = binding(**{k: a.ctypes.data for k, a in buffers.items()})
+        self.pointer = ctypes.c_void_p(ctypes.addressof(self.binding))
+        #: ``delta_c`` read as a Python float: a ctypes array over the same memory.
+        self.delta_value = np.ctypeslib.as_ctypes(self.delta_c)
+        # the inputs' memoryviews for :func:`_load` (float64 buffers only)
+        double = dtype == _FLOAT64
+        self.state_view, self.ybar_view, self.params_view = (
+            memoryview(a) if double else None for a in (self.state, self.ybar, self.params))
+
+
 class CompiledStep:
     """The generated ``NAME_controller_step`` called through ctypes, with preallocated buffers.
 
     Two ways to call it:
 
     * :meth:`step` is pure, like :class:`SymbolicStep`: copies in, copies out;
-    * :meth:`advance` keeps the controller state in the C-side buffers (two of
-      them, alternating as input and output, so nothing is copied): set it with
-      :meth:`reset` (or :meth:`initialise`), set the parameters with
-      :meth:`set_params`, then call ``advance(y, ybar, y_c)`` once per sample, as
-      an embedded caller would.
+    * :meth:`advance` keeps the controller state in the C-side buffers (only ybar
+      is copied in): set it with :meth:`reset` (or
+      :meth:`initialise`), set the parameters with :meth:`set_params`, then call
+      ``advance(y, ybar, y_c)`` once per sample, as an embedded caller would.
+
+    Each way has its own buffers, bound once to a ``NAME_binding`` of the drivers
+    (``NAME_sim.h``): a call passes one pointer to ``NAME_bound_step`` (a ctypes call of
+    eight arguments costs several times one of one). A :meth:`step` leaves the state and
+    parameters of :meth:`advance` alone.
 
     A float library (``compiled.precision``) is called with float32 buffers; the
     backend's name is then ``compiled-float``.
@@ -104,75 +157,68 @@ class CompiledStep:
         nx, _, n_ybar, _, n_params = compiled.sizes_in
         self._n_ybar = n_ybar
         try:
-            # the step without argtypes: called with arguments bound once (below)
-            self._fn = compiled.lib[f"{design_name}_controller_step"]
+            self._bound_step = getattr(compiled.lib, f"{design_name}_bound_step")
             self._init = getattr(compiled.lib, f"{design_name}_controller_init")
         except AttributeError as exc:
             raise BuildError(f"{compiled.library.name} lacks the controller API ({exc})") from None
-        self._fn.restype = self._init.restype = ctypes.c_int
+        self._bound_step.argtypes = [ctypes.c_void_p]
+        self._bound_step.restype = self._init.restype = ctypes.c_int
         self._init.argtypes = [real, real_p]
-        self._states = (np.zeros(nx, dtype), np.zeros(nx, dtype))
-        self._ybar, self._params = np.zeros(max(n_ybar, 1), dtype), np.zeros(n_params, dtype)
-        self._delta = np.zeros(1, dtype)
-        self._diag = np.zeros(compiled.outputs[2].size, dtype)
-        self._ybar_in = self._ybar[:n_ybar]
-        self._state_p = self._states[0].ctypes.data_as(real_p)
-        # The hot path: the arguments bound once (the buffers' addresses, two scalars set
-        # in place, of the library's real type), the two parities prebuilt.
-        self._y, self._y_c = real(0.0), real(0.0)
-        addr = [ctypes.c_void_p(a.ctypes.data) for a in (*self._states, self._ybar,
-                                                         self._params, self._delta, self._diag)]
-        self._argv = tuple((addr[s], self._y, addr[2], self._y_c, addr[3], addr[t], addr[4],
-                            addr[5]) for s, t in ((0, 1), (1, 0)))
-        self._parity = 0
+        binding = binding_type(real)
+        self._pure, self._held = (_Bound(binding, dtype, nx, n_ybar, n_params,
+                                         compiled.outputs[2].size) for _ in range(2))
+        # float64 copies of the outputs (a float library's floats converted)
+        self._out = np.ndarray.copy if dtype == _FLOAT64 else _as_float64
 
-    def _call(self, y, y_c) -> None:
-        self._y.value = _scalar("y", y)
-        self._y_c.value = _scalar("y_c", y_c)
-        if self._fn(*self._argv[self._parity]) != 0:
+    def _run(self, bound: _Bound, y, y_c) -> None:
+        """``NAME_bound_step`` on ``bound`` at ``y``, ``y_c`` (a Python float is taken as it is,
+        anything else through :func:`~nacgen.native.arrays.as_scalar`)."""
+        b = bound.binding
+        b.y = y if type(y) is float else as_scalar("y", y)
+        b.y_c = y_c if type(y_c) is float else as_scalar("y_c", y_c)
+        if self._bound_step(bound.pointer) != 0:
             raise BuildError(f"{self.compiled.name} returned an error code")
 
     def step(self, state, y, ybar, y_c, params):
         """One sample: ``(state_next, delta_c, diag)``; every argument checked first."""
-        _load(self._states[0], "state", state)
+        pure = self._pure
+        _load(pure.state, pure.state_view, "state", state)
         if self._n_ybar:
-            _load(self._ybar_in, "ybar", ybar)
+            _load(pure.ybar, pure.ybar_view, "ybar", ybar)
         else:
             as_input("ybar", ybar, (0,), contiguous=False)
-        _load(self._params, "params", params)
-        self._parity = 0
-        self._call(y, y_c)
-        return (self._states[1].astype(np.float64), float(self._delta[0]),
-                self._diag.astype(np.float64))
+        _load(pure.params, pure.params_view, "params", params)
+        self._run(pure, y, y_c)
+        out = self._out
+        return out(pure.state), pure.delta_value[0], out(pure.diag)
 
     def reset(self, state) -> None:
         """Load the controller state for :meth:`advance`."""
-        _load(self._states[0], "state", state)
-        self._parity = 0
+        _load(self._held.state, self._held.state_view, "state", state)
 
     def initialise(self, y: float) -> np.ndarray:
         """``NAME_controller_init``: the state at rest at output y, loaded for :meth:`advance`."""
-        self._parity = 0
-        if self._init(as_scalar("y", y), self._state_p) != 0:
+        state = self._held.state
+        if self._init(as_scalar("y", y), state.ctypes.data_as(self.compiled.real_p)) != 0:
             raise BuildError(f"{self.compiled.name}: the initialisation returned an error code")
-        return self._states[0].astype(np.float64)
+        return state.astype(np.float64)
 
     def set_params(self, params) -> None:
         """Runtime parameters for :meth:`advance`."""
-        _load(self._params, "params", params)
+        _load(self._held.params, self._held.params_view, "params", params)
 
     @property
     def state(self) -> np.ndarray:
         """A copy of the controller state after the last :meth:`advance` (float64)."""
-        return self._states[self._parity].astype(np.float64)
+        return self._held.state.astype(np.float64)
 
     def advance(self, y: float, ybar, y_c: float) -> tuple[float, np.ndarray]:
         """One sample on the state held in C; ``(delta_c, diag)`` (diag valid until next call)."""
+        held = self._held
         if self._n_ybar:
-            _load(self._ybar_in, "ybar", ybar)
-        self._call(y, y_c)
-        self._parity ^= 1
-        return float(self._delta[0]), self._diag
+            _load(held.ybar, held.ybar_view, "ybar", ybar)
+        self._run(held, y, y_c)
+        return held.delta_value[0], held.diag
 
 
 def load_step(function: ca.Function, library: str | Path, precision: str = "double",
