@@ -10,7 +10,10 @@ names no value, fails the build (an error, whatever the flags).
 - ``{montecarlo-table} FOLDER``: the error percentiles of ``FOLDER/summary.json`` of
   ``nacgen montecarlo``;
 - ``{margins-table} NAME``: ``docs/margins/NAME_nn.json`` and ``NAME_no-nn.json``, the
-  output of ``nacgen margin --json`` with the network on and off.
+  output of ``nacgen margin --json`` with the network on and off;
+- ``{target-table} FOLDER``: one column per ``FOLDER/MCU-PRECISION.json`` of
+  ``nacgen target --mcu MCU --precision PRECISION --json`` (and the ``--exact`` run's
+  ``MCU-PRECISION-exact.json`` where there is one): sizes, stack, PIL, instructions.
 
 The file names are relative to the repository root (the source folder of the build).
 """
@@ -18,6 +21,7 @@ The file names are relative to the repository root (the source folder of the bui
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -47,8 +51,9 @@ def load(srcdir: Path, name: str) -> Any:
 
 def lookup(data: Any, key: str, where: str) -> Any:
     """``a.b.c`` into nested objects; a list element is picked by ``field=value,...``
-    (the one element whose fields match, compared as text, e.g. ``scenario=nominal,nn=true``)."""
-    for part in key.split("."):
+    (the one element whose fields match, compared as text, e.g. ``scenario=nominal,nn=true``).
+    A dot between two digits is part of a name (``scenario=delay-0.06``), not a step."""
+    for part in re.split(r"(?<!\d)\.|\.(?!\d)", key):
         if isinstance(data, list) and "=" in part:
             wanted = dict(item.split("=", 1) for item in part.split(","))
             found = [d for d in data
@@ -164,6 +169,70 @@ def margins_rows(on: dict, off: dict) -> list[list[str]]:
     return rows
 
 
+# --- target ----------------------------------------------------------------------------
+
+#: The columns of a target table, in this order, where their file exists.
+TARGET_RUNS = (("cortex-m4f", "float"), ("cortex-m4f", "double"), ("cortex-m7", "float"),
+               ("cortex-m7", "double"))
+
+
+def _sizes(sizes: dict) -> str:
+    return " / ".join(str(sizes[k]) for k in ("text", "rodata", "data", "bss"))
+
+
+def _per_output(values: dict, fmt: str) -> str:
+    return " / ".join(format(values[k], fmt) for k in ("delta_c", "diag", "state"))
+
+
+def _bit_for_bit(report: dict) -> str:
+    if report["pil_bit_identical"]:
+        return "yes"
+    return (f"no: {report['pil_differing_samples']} of {report['pil_samples']} samples "
+            f"differ, from sample {report['pil_first_differing_sample']}")
+
+
+def _instructions(report: dict) -> str:
+    detail = report.get("instructions_per_step_detail")
+    if report["instructions_per_step"] is None or not detail:
+        return f"not measured ({report.get('instructions_note', '')})"
+    if detail["min"] == detail["max"]:
+        return str(detail["mean"])
+    return f"{detail['mean']} ({detail['min']}-{detail['max']})"
+
+
+def target_rows(reports: dict[tuple[str, str], dict],
+                exact: dict[tuple[str, str], dict]) -> tuple[list[str], list[list[str]]]:
+    """The rows of ``nacgen target --json`` reports, one column per (mcu, precision);
+    ``exact`` holds the ``--exact`` runs' reports where there are some."""
+    keys = [k for k in TARGET_RUNS if k in reports] + sorted(set(reports) - set(TARGET_RUNS))
+    header = [""] + [f"{mcu} {precision}" for mcu, precision in keys]
+    rows: list[tuple[str, Callable[[dict], str]]] = [
+        ("controller objects, text / rodata / data / bss (B)",
+         lambda r: " / ".join(str(r[f"{k}_bytes"]) for k in ("text", "rodata", "data", "bss"))),
+        ("firmware image, text / rodata / data / bss (B)", lambda r: _sizes(r["image"])),
+        ("double routines linked", lambda r: ", ".join(r["double_symbols"]) or "none"),
+        ("maths routines linked", lambda r: ", ".join(r["maths_symbols"]) or "none"),
+        ("stack, static bound / measured (B)",
+         lambda r: f"{r['stack_bytes']} / {r['stack']['measured_bytes']}"),
+        ("PIL samples", lambda r: str(r["pil_samples"])),
+        ("PIL max abs diff, delta_c / diag / state",
+         lambda r: _per_output(r["pil_max_abs_diff_per_output"], ".2g")),
+        ("the same in eps of each entry's scale (the verdict)",
+         lambda r: _per_output(r["pil_max_eps_of_scale"], ".2g")),
+        ("the tolerance, eps of each entry's scale", lambda r: number(r["pil_bound_eps"])),
+        ("in eps of each output's own range (nacgen 0.2's measure)",
+         lambda r: _per_output(r["pil_max_eps_of_range"], ".2g")),
+        ("bit for bit", _bit_for_bit),
+        ("instructions per step, mean (min-max)", _instructions),
+    ]
+    out = [[label] + [cell(reports[k]) for k in keys] for label, cell in rows]
+    if exact:
+        out.insert(-1, ["bit for bit with --exact"]
+                   + [("yes" if exact[k]["pil_bit_identical"] else "no") if k in exact else ""
+                      for k in keys])
+    return header, out
+
+
 # --- Sphinx ----------------------------------------------------------------------------
 
 class _ResultDirective(SphinxDirective):
@@ -195,10 +264,26 @@ class MarginsTable(_ResultDirective):
         return [table(MARGINS_HEADER, margins_rows(on, off))]
 
 
+class TargetTable(_ResultDirective):
+    def run(self) -> list[nodes.Node]:
+        folder = Path(self.env.srcdir) / self.arguments[0]
+        reports, exact = {}, {}
+        for path in sorted(folder.glob("*.json")):
+            stem = path.stem.removesuffix("-exact")
+            mcu, _, precision = stem.rpartition("-")
+            data = self.data(path.relative_to(self.env.srcdir).as_posix())
+            (exact if stem != path.stem else reports)[(mcu, precision)] = data
+        if not reports:
+            raise ExtensionError(f"{self.get_location()}: no target report in {folder.name}")
+        header, rows = target_rows(reports, exact)
+        return [table(header, rows)]
+
+
 class ResultRole(SphinxRole):
     """``{result}`FILE:KEY``` or ``{result}`FILE:KEY|FORMAT```: the value at KEY of the
     JSON result FILE (see :func:`lookup`), formatted with FORMAT (default ``.3g``; ``%``
-    formats a fraction as a percentage with two decimals, ``d`` an integer)."""
+    formats a fraction as a percentage with two decimals, ``d`` an integer); a list is
+    shown comma-separated (``none`` when empty), a boolean as ``yes`` or ``no``."""
 
     def run(self) -> tuple[list[nodes.Node], list[nodes.system_message]]:
         text, _, fmt = self.text.partition("|")
@@ -207,6 +292,10 @@ class ResultRole(SphinxRole):
         value = lookup(load(Path(self.env.srcdir), name), key, f"{self.get_location()}")
         if fmt == "%":
             shown = format(100 * value, ".2f")
+        elif isinstance(value, bool):
+            shown = "yes" if value else "no"
+        elif isinstance(value, list):
+            shown = ", ".join(map(str, value)) or "none"
         elif isinstance(value, (int, float)) and not isinstance(value, bool):
             shown = format(value, fmt or DIGITS)
         else:
@@ -218,5 +307,6 @@ def setup(app):
     app.add_directive("validation-table", ValidationTable)
     app.add_directive("montecarlo-table", MonteCarloTable)
     app.add_directive("margins-table", MarginsTable)
+    app.add_directive("target-table", TargetTable)
     app.add_role("result", ResultRole())
     return {"parallel_read_safe": True, "parallel_write_safe": True}
