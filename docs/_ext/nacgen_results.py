@@ -52,8 +52,18 @@ def load(srcdir: Path, name: str) -> Any:
 def lookup(data: Any, key: str, where: str) -> Any:
     """``a.b.c`` into nested objects; a list element is picked by ``field=value,...``
     (the one element whose fields match, compared as text, e.g. ``scenario=nominal,nn=true``).
-    A dot between two digits is part of a name (``scenario=delay-0.06``), not a step."""
-    for part in re.split(r"(?<!\d)\.|\.(?!\d)", key):
+    A dot between two digits is part of a name (``scenario=delay-0.06``), not a step, and
+    so is a dot of a key that has one (``worst_runs.0.plant.M_q``: the longest key that
+    matches is taken)."""
+    parts = re.split(r"(?<!\d)\.|\.(?!\d)", key)
+    while parts:
+        part = parts.pop(0)
+        if isinstance(data, dict):
+            longer = [n for n in range(len(parts), 0, -1)
+                      if ".".join([part, *parts[:n]]) in data]
+            if longer:
+                part = ".".join([part, *parts[:longer[0]]])
+                del parts[:longer[0]]
         if isinstance(data, list) and "=" in part:
             wanted = dict(item.split("=", 1) for item in part.split(","))
             found = [d for d in data
@@ -184,6 +194,11 @@ def _per_output(values: dict, fmt: str) -> str:
     return " / ".join(format(values[k], fmt) for k in ("delta_c", "diag", "state"))
 
 
+def _symbols(names: list[str]) -> str:
+    """The routines a report lists: their names, or how many when they are more than four."""
+    return ", ".join(names) if len(names) <= 4 else f"{len(names)} routines"
+
+
 def _bit_for_bit(report: dict) -> str:
     if report["pil_bit_identical"]:
         return "yes"
@@ -210,7 +225,7 @@ def target_rows(reports: dict[tuple[str, str], dict],
         ("controller objects, text / rodata / data / bss (B)",
          lambda r: " / ".join(str(r[f"{k}_bytes"]) for k in ("text", "rodata", "data", "bss"))),
         ("firmware image, text / rodata / data / bss (B)", lambda r: _sizes(r["image"])),
-        ("double routines linked", lambda r: ", ".join(r["double_symbols"]) or "none"),
+        ("double routines linked", lambda r: _symbols(r["double_symbols"])),
         ("maths routines linked", lambda r: ", ".join(r["maths_symbols"]) or "none"),
         ("stack, static bound / measured (B)",
          lambda r: f"{r['stack_bytes']} / {r['stack']['measured_bytes']}"),
