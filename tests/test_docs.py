@@ -137,6 +137,57 @@ def test_the_montecarlo_and_margins_tables_are_the_results():
     assert format(off["linear_delay_margin_s"], ".6g") in table[2][1]
 
 
+def test_the_target_table_is_the_reports():
+    ext = _results_extension()
+    folder = ROOT / "docs" / "target" / "r50_pitch"
+    reports = {tuple(p.stem.rsplit("-", 1)): json.loads(p.read_text())
+               for p in folder.glob("*.json") if not p.stem.endswith("-exact")}
+    assert ("cortex-m4f", "float") in reports
+    header, rows = ext.target_rows(reports, {})
+    column = header.index("cortex-m4f float")
+    report = reports[("cortex-m4f", "float")]
+    cells = {row[0]: row[column] for row in rows}
+    assert cells["stack, static bound / measured (B)"] == (
+        f"{report['stack_bytes']} / {report['stack']['measured_bytes']}")
+    assert cells["controller objects, text / rodata / data / bss (B)"].startswith(
+        f"{report['text_bytes']} / ")
+    changed = copy.deepcopy(report)
+    changed["stack_bytes"] = 4321
+    header, rows = ext.target_rows({("cortex-m4f", "float"): changed},
+                                   {("cortex-m4f", "float"): {"pil_bit_identical": True}})
+    cells = {row[0]: row[1] for row in rows}
+    assert cells["stack, static bound / measured (B)"].startswith("4321 / ")
+    assert cells["bit for bit with --exact"] == "yes"
+
+
+def test_a_changed_result_file_changes_the_built_page(tmp_path):
+    """A number is the file's when the page is built: the same build, after the file
+    changed, shows the new value (Sphinx reads the page again: the role notes the file)."""
+    src = tmp_path / "src"
+    (src / "docs").mkdir(parents=True)
+    (src / "docs" / "conf.py").write_text(
+        f"import sys\nsys.path.insert(0, {str(ROOT / 'docs' / '_ext')!r})\n"
+        "extensions = ['myst_parser', 'nacgen_results']\nroot_doc = 'docs/index'\n"
+        "exclude_patterns = ['out', 'doctrees']\n")
+    (src / "docs" / "index.md").write_text(
+        "# T\n\nThe step takes {result}`r.json:runs.kind=c.us|.3g` us; "
+        "{result}`r.json:flags` and {result}`r.json:ok`.\n")
+
+    def build(us: float) -> str:
+        (src / "r.json").write_text(json.dumps(
+            {"runs": [{"kind": "c", "us": us}, {"kind": "py", "us": 9.0}],
+             "flags": ["a", "b"], "ok": True}))
+        run = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html",
+                              "-d", "doctrees", "-c", "docs", ".", "out"],
+                             cwd=src, capture_output=True, text=True)
+        assert run.returncode == 0, run.stderr[-2000:]
+        return (src / "out" / "docs" / "index.html").read_text()
+
+    first = build(1.2345)
+    assert ">1.23<" in first and ">a, b<" in first and ">yes<" in first
+    assert ">7.25<" in build(7.25)
+
+
 def test_a_result_key_that_names_nothing_is_an_error():
     ext = _results_extension()
     data = [{"scenario": "a", "nn": True, "x": 1.0}, {"scenario": "a", "nn": False, "x": 2.0}]
@@ -145,6 +196,10 @@ def test_a_result_key_that_names_nothing_is_an_error():
         ext.lookup(data, "scenario=a.x", "here")
     with pytest.raises(ext.ExtensionError, match="no 'y'"):
         ext.lookup(data, "scenario=a,nn=true.y", "here")
+    runs = {"worst": [{"plant.M_q": 0.7, "scenario": "delay-0.06"}], "a": {"b": [3, 4]}}
+    assert ext.lookup(runs, "worst.0.plant.M_q", "here") == 0.7
+    assert ext.lookup(runs, "worst.scenario=delay-0.06.plant.M_q", "here") == 0.7
+    assert ext.lookup(runs, "a.b.1", "here") == 4
 
 
 def test_no_page_holds_a_hand_copied_measured_table():
@@ -155,6 +210,102 @@ def test_no_page_holds_a_hand_copied_measured_table():
     for page in (ROOT / "docs").glob("*.md"):
         text = page.read_text()
         assert not [h for h in headers if h in text], page.name
+
+
+# --- no retyped number -----------------------------------------------------------------
+
+#: The pages of measured results: every number on them is rendered from a result file (a
+#: ``{result}`` role or a table directive), but those :data:`NOT_MEASURED` and
+#: :data:`INPUTS` name.
+MEASURED_PAGES = ("docs/design-quality.md", "docs/performance.md", "docs/target.md",
+                  "docs/reliability.md", "docs/validation.md", "docs/margins.md",
+                  "docs/montecarlo.md", "README.md")
+#: Where no number is a measurement: fenced blocks (commands, code, directives), code spans
+#: (commands, keys, file names, values of a design file), ``{result}`` roles, link targets.
+NOT_TEXT = re.compile(r"^[ \t]*(`{3,}|:{3,}).*?^[ \t]*\1[ \t]*$|\{result\}`[^`]*`|`[^`]+`"
+                      r"|\]\([^)]*\)",
+                      re.S | re.M)
+#: A numeral: digits, with thousands commas, a fraction and an exponent.
+NUMERAL = re.compile(r"(?<![\w.])\d(?:,?\d)*(?:\.\d+)?(?:e[-+]?\d+)?(?![\w]|-[a-z])", re.I)
+#: Numbers that are not measurements on any page: an equation number ``(27)``, an issue's
+#: number, a name with digits (``R-50``, ``SHA-256``, ``MISRA C:2012``), a rule's,
+#: a status bit's, a release of nacgen or Python, a stated bound (a goal or a limit: ``<= 0.3``,
+#: ``+-50 %``).
+NOT_MEASURED = re.compile(r"\(\d{1,2}\)|\bissues? \d+|\b[A-Za-z]+[-:]\d+\b"
+                          r"|(?:<=|>=|<|>|\+-) ?\d[\d.,]*"
+                          r"|\b[Rr]ules? \d+(?:\.\d+)?(?:(?:/|, | and | or )\d+(?:\.\d+)?)*"
+                          r"|\bstatus \d+"
+                          r"|\b(?:nacgen|Python) \d+(?:\.\d+)+")
+#: Per page, the numbers stated as inputs, verbatim: design parameters, the parameters of a
+#: test, documented constants (``nacgen.limits``' bounds are stated by ``limits.STATED``).
+INPUTS: dict[str, tuple[str, ...]] = {
+    "docs/design-quality.md": (   # the tuner's settings and the targets' own numbers
+        "(6 significant digits)", "(each set scaled by one factor, 0.5-2x)",
+        "beyond 5 % of the samples", "(late/early above 1.2)", "last 60 s",
+        "within 10 s", "600 s run: last 100 s within 1.2x of the first", "the 600 s run"),
+    "docs/margins.md": (   # the searches' settings, and the unit circle
+        "Extra delays of 0, T_s, 2 T_s", "(1024 RK4 substeps", "(default T_s / 10",
+        "scanned geometrically from 1 over 0.01..100 and bisected to 0.2 %",
+        "at 0.5 s", "(default 60)", "a chunk of 32 scan points", "(`--factor`, default 3)",
+        "the 3x rule", "= 1/|L|", "z = 1", "crosses 1 twice"),
+    "docs/montecarlo.md": (   # the campaigns' settings
+        "250 runs by default", "OpenBLAS threads 1", "95 % Clopper-Pearson", "(default 3;",
+        "10,000 runs of 20 s, seed 1", "chunks of 250", "| 2 workers | 1 worker |"),
+    "docs/validation.md": ("over a hold's last 60 s", "for at most 5 % of the run",
+                           "(T_s = 0.01 s)"),
+    "README.md": ("0.03 s input delay", "| 3 |", "| 2 |", "| 1 |", "(removed in 0.3)",
+                  "0.1's convention", "exits 1", "exit code 2"),
+    "docs/target.md": (   # the float epsilons, the exception frame, the board's clock
+        "(8 float epsilons)", "26 words with the FP context", "the 25 MHz clock",
+        "below 3 KB"),
+    "docs/reliability.md": (   # the tests' parameters and the documented tolerances
+        "100,000 random states", "NaN, +-inf, +-1e308", "hypothesis (300 examples)",
+        "NaN, +-inf, +-1e308, subnormals, 0 and +-1e12", "the 20 s nominal closed loop",
+        "(to 1e-12)", "600 s of repeated steps and 60 s", "the last 100 s tracking within 3x",
+        "calls of 100,000 steps"),
+}
+
+
+def stated_inputs(page: str) -> tuple[str, ...]:
+    """The phrases of ``page`` that state an input, not a measurement."""
+    from nacgen import limits
+
+    bounds = tuple(limits.STATED.values()) if page == "docs/reliability.md" else ()
+    return INPUTS.get(page, ()) + bounds
+
+
+def retyped_numbers(text: str, inputs: tuple[str, ...] = ()) -> list[str]:
+    """``line: number`` for every numeral of a measured page's ``text`` that no result file
+    renders: outside code, roles and directives, not an input or an equation number."""
+    def blank(match: re.Match) -> str:
+        return "\n" * match.group(0).count("\n") or " "
+
+    for phrase in sorted(inputs, key=len, reverse=True):
+        text = re.sub(r"\s+".join(map(re.escape, phrase.split())), blank, text)
+    text = NOT_MEASURED.sub(blank, NOT_TEXT.sub(blank, text))
+    return [f"{text.count(chr(10), 0, m.start()) + 1}: {m.group(0)}"
+            for m in NUMERAL.finditer(text)]
+
+
+@pytest.mark.parametrize("page", MEASURED_PAGES)
+def test_no_measured_number_is_retyped(page):
+    assert retyped_numbers((ROOT / page).read_text(encoding="utf-8"),
+                           stated_inputs(page)) == [], page
+
+
+def test_the_scanner_finds_a_retyped_number():
+    page = "docs/performance.md"
+    text = (ROOT / page).read_text(encoding="utf-8")
+    role = "{result}`benchmarks/results.json:ctypes_step_us`"
+    assert role in text
+    shown = format(json.loads((ROOT / "benchmarks/results.json").read_text())
+                   ["ctypes_step_us"], ".3g")
+    retyped = text.replace(role, shown, 1)
+    line = text[:text.index(role)].count("\n") + 1
+    assert retyped_numbers(retyped, stated_inputs(page)) == [f"{line}: {shown}"]
+    assert retyped_numbers("as (27) says, issue 21 on R-50: `--runs 10000`, {result}`f:k`,"
+                           " [a](b/2.md)\n```\n3.5\n```\nn1 <= 100 and 0.25 s",
+                           ("n1 <= 100",)) == ["5: 0.25"]
 
 
 def test_the_api_reference_has_a_page_per_subpackage():
@@ -187,5 +338,10 @@ def test_the_documentation_builds_without_a_warning(tmp_path):
     summary = json.loads((ROOT / "docs/montecarlo/r50_pitch/summary.json").read_text())
     montecarlo = (out / "docs" / "montecarlo.html").read_text()
     assert f">{summary['healthy']}<" in montecarlo
+    bench = json.loads((ROOT / "benchmarks/results.json").read_text())
+    performance = (out / "docs" / "performance.html").read_text()
+    assert f">{format(bench['ctypes_step_us'], '.3g')}<" in performance
+    report = json.loads((ROOT / "docs/target/r50_pitch/cortex-m4f-float.json").read_text())
+    assert f"<p>{report['stack_bytes']} / " in (out / "docs" / "target.html").read_text()
     assert (out / "docs" / "cli.html").read_text().count("usage: nacgen") > 10
     assert "nacgen.controller.step" in (out / "docs" / "api" / "controller.html").read_text()
