@@ -83,6 +83,7 @@ def campaign(design: Path, runs: int, workers: int, seed: int) -> dict:
         others = (busy_seconds() - busy0 - (children_cpu() - own0)) / wall
         table = hashlib.sha256(Path(f"{tmp}/out/runs.csv").read_bytes()).hexdigest()
     record = json.loads(done.stdout)
+    record.pop("out")   # the temporary folder, gone: no machine path in a committed result
     return {"workers": workers, "process_wall_s": wall, "others_cores": others,
             "runs_csv_sha256": table, "load_after": os.getloadavg(), **record}
 

@@ -171,12 +171,12 @@ def test_a_changed_result_file_changes_the_built_page(tmp_path):
         "exclude_patterns = ['out', 'doctrees']\n")
     (src / "docs" / "index.md").write_text(
         "# T\n\nThe step takes {result}`r.json:runs.kind=c.us|.3g` us; "
-        "{result}`r.json:flags` and {result}`r.json:ok`.\n")
+        "{result}`r.json:flags` and {result}`r.json:ok`; {result}`r.json:s|.3g*1000` ms.\n")
 
     def build(us: float) -> str:
         (src / "r.json").write_text(json.dumps(
             {"runs": [{"kind": "c", "us": us}, {"kind": "py", "us": 9.0}],
-             "flags": ["a", "b"], "ok": True}))
+             "flags": ["a", "b"], "ok": True, "s": 0.00525}))
         run = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html",
                               "-d", "doctrees", "-c", "docs", ".", "out"],
                              cwd=src, capture_output=True, text=True)
@@ -184,7 +184,7 @@ def test_a_changed_result_file_changes_the_built_page(tmp_path):
         return (src / "out" / "docs" / "index.html").read_text()
 
     first = build(1.2345)
-    assert ">1.23<" in first and ">a, b<" in first and ">yes<" in first
+    assert ">1.23<" in first and ">a, b<" in first and ">yes<" in first and ">5.25<" in first
     assert ">7.25<" in build(7.25)
 
 

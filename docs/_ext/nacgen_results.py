@@ -297,14 +297,18 @@ class TargetTable(_ResultDirective):
 class ResultRole(SphinxRole):
     """``{result}`FILE:KEY``` or ``{result}`FILE:KEY|FORMAT```: the value at KEY of the
     JSON result FILE (see :func:`lookup`), formatted with FORMAT (default ``.3g``; ``%``
-    formats a fraction as a percentage with two decimals, ``d`` an integer); a list is
+    formats a fraction as a percentage with two decimals, ``d`` an integer; ``.3g*1000``
+    shows the value times 1000, e.g. seconds as milliseconds); a list is
     shown comma-separated (``none`` when empty), a boolean as ``yes`` or ``no``."""
 
     def run(self) -> tuple[list[nodes.Node], list[nodes.system_message]]:
         text, _, fmt = self.text.partition("|")
+        fmt, _, scale = fmt.partition("*")
         name, _, key = text.partition(":")
         self.env.note_dependency(str(Path(self.env.srcdir) / name))
         value = lookup(load(Path(self.env.srcdir), name), key, f"{self.get_location()}")
+        if scale:
+            value = value * float(scale)
         if fmt == "%":
             shown = format(100 * value, ".2f")
         elif isinstance(value, bool):
