@@ -137,6 +137,20 @@ def test_the_montecarlo_and_margins_tables_are_the_results():
     assert format(off["linear_delay_margin_s"], ".6g") in table[2][1]
 
 
+def test_the_options_table_is_the_benchmark_file():
+    """docs/extensions.md's cost table: each row of benchmarks/options.json, the change
+    against the committed design computed from its instructions."""
+    ext = _results_extension()
+    record = json.loads((ROOT / "benchmarks" / "options.json").read_text())
+    rows = ext.options_rows(record)
+    assert [r[0] for r in rows] == [o["option"] for o in record["options"]]
+    first, q = record["options"][0], record["options"][5]
+    assert rows[0][1] == format(first["instructions_per_step"], ".0f")  # no change shown
+    change = 100 * (q["instructions_per_step"] / first["instructions_per_step"] - 1)
+    assert rows[5][1] == f"{q['instructions_per_step']:.0f} ({change:+.1f} %)"
+    assert rows[5][2:] == [str(q["n_instructions"]), str(q["state"])]
+
+
 def test_the_target_table_is_the_reports():
     ext = _results_extension()
     folder = ROOT / "docs" / "target" / "r50_pitch"

@@ -13,7 +13,9 @@ names no value, fails the build (an error, whatever the flags).
   output of ``nacgen margin --json`` with the network on and off;
 - ``{target-table} FOLDER``: one column per ``FOLDER/MCU-PRECISION.json`` of
   ``nacgen target --mcu MCU --precision PRECISION --json`` (and the ``--exact`` run's
-  ``MCU-PRECISION-exact.json`` where there is one): sizes, stack, PIL, instructions.
+  ``MCU-PRECISION-exact.json`` where there is one): sizes, stack, PIL, instructions;
+- ``{options-table} FILE``: ``benchmarks/options.json`` of ``benchmarks/bench_options.py``,
+  the instructions per step of each extension of docs/extensions.md.
 
 The file names are relative to the repository root (the source folder of the build).
 """
@@ -248,6 +250,22 @@ def target_rows(reports: dict[tuple[str, str], dict],
     return header, out
 
 
+OPTIONS_HEADER = ("option", "instructions a step", "SX instructions", "state")
+
+
+def options_rows(record: dict) -> list[list[str]]:
+    """The rows of ``benchmarks/options.json`` (``benchmarks/bench_options.py``): each
+    option's instructions per step (its change against the committed design), CasADi's
+    instruction count and the state size."""
+    rows = []
+    for row in record["options"]:
+        over = row.get("over_committed")
+        change = f" ({100 * over:+.1f} %)" if over is not None and row["keys"] else ""
+        rows.append([row["option"], number(row["instructions_per_step"], ".0f") + change,
+                     str(row["n_instructions"]), str(row["state"])])
+    return rows
+
+
 # --- Sphinx ----------------------------------------------------------------------------
 
 class _ResultDirective(SphinxDirective):
@@ -322,10 +340,16 @@ class ResultRole(SphinxRole):
         return [nodes.inline(text=shown, classes=["measured"])], []
 
 
+class OptionsTable(_ResultDirective):
+    def run(self) -> list[nodes.Node]:
+        return [table(OPTIONS_HEADER, options_rows(self.data(self.arguments[0])))]
+
+
 def setup(app):
     app.add_directive("validation-table", ValidationTable)
     app.add_directive("montecarlo-table", MonteCarloTable)
     app.add_directive("margins-table", MarginsTable)
     app.add_directive("target-table", TargetTable)
+    app.add_directive("options-table", OptionsTable)
     app.add_role("result", ResultRole())
     return {"parallel_read_safe": True, "parallel_write_safe": True}
