@@ -71,15 +71,6 @@ class SymbolicStep:
     def __init__(self, function: ca.Function):
         self.function = function
 
-    def _run(self, bound: _Bound, y, y_c) -> None:
-        """``NAME_bound_step`` on ``bound`` at ``y``, ``y_c`` (a Python float is taken as it is,
-        anything else through :func:`~nacgen.native.arrays.as_scalar`)."""
-        b = bound.binding
-        b.y = y if type(y) is float else as_scalar("y", y)
-        b.y_c = y_c if type(y_c) is float else as_scalar("y_c", y_c)
-        if self._bound_step(bound.pointer) != 0:
-            raise BuildError(f"{self.compiled.name} returned an error code")
-
     def step(self, state, y, ybar, y_c, params):
         """One sample: ``(state_next, delta_c, diag)``.
 
