@@ -14,6 +14,20 @@ BACKENDS = ("compiled", "symbolic")
 PRECISIONS = ("double", "float")
 
 
+def one_of(name: str, table, what: str, error: type[NacgenError] = NacgenError,
+           joiner: str = ", ") -> str:
+    """``name`` when it is one of ``table`` (names, or a mapping by name).
+
+    Raises
+    ------
+    NacgenError
+        (``error``) An unknown name, with the known ones.
+    """
+    if name not in table:
+        raise error(f"unknown {what} {name!r} ({joiner.join(table)})")
+    return name
+
+
 def check_kind(kind: str) -> str:
     """``kind`` when it is one of :data:`BACKENDS`.
 
@@ -22,6 +36,4 @@ def check_kind(kind: str) -> str:
     NacgenError
         An unknown kind.
     """
-    if kind not in BACKENDS:
-        raise NacgenError(f"unknown backend {kind!r} ({' or '.join(BACKENDS)})")
-    return kind
+    return one_of(kind, BACKENDS, "backend", joiner=" or ")

@@ -34,6 +34,20 @@ def test_an_unknown_backend_is_a_clear_error(r50):
         pipeline.backend(r50, "fast")
 
 
+def test_an_unknown_name_of_a_table_is_one_error_listing_the_known_ones():
+    """Backends and MCUs are checked by one helper (nacgen.choices.one_of)."""
+    from nacgen.choices import BACKENDS, check_kind, one_of
+    from nacgen.errors import BuildError
+    from nacgen.target.mcu import MCUS, mcu
+
+    assert one_of("symbolic", BACKENDS, "backend") == "symbolic"
+    assert mcu("cortex-m4f") is MCUS["cortex-m4f"]
+    with pytest.raises(BuildError, match=f"unknown MCU 'z80' \\({', '.join(MCUS)}\\)$"):
+        mcu("z80")
+    with pytest.raises(NacgenError, match=r"unknown backend 'fast' \(compiled or symbolic\)$"):
+        check_kind("fast")
+
+
 def test_check_fails_naming_altered_file(r50, fresh, tmp_path):
     out = tmp_path / "gen"
     shutil.copytree(fresh.generated(r50.spec.name), out)

@@ -14,6 +14,7 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+from nacgen.choices import one_of
 from nacgen.errors import BuildError
 
 #: Prefix of the cross tools.
@@ -83,6 +84,4 @@ def mcu(name: str) -> Mcu:
     BuildError
         An unknown name.
     """
-    if name not in MCUS:
-        raise BuildError(f"unknown MCU {name!r} ({', '.join(MCUS)})")
-    return MCUS[name]
+    return MCUS[one_of(name, MCUS, "MCU", BuildError)]
