@@ -471,8 +471,18 @@ fmu_status fmu_free_state(fmu_instance* inst, const char* function, void** state
   return FMU_OK;
 }
 
-size_t fmu_serialized_size(void) {
+static size_t serialized_bytes(void) {
   return sizeof(fmu_serial_header) + sizeof(fmu_state);
+}
+
+fmu_status fmu_serialized_size(fmu_instance* inst, const char* function, size_t* size) {
+  fmu_status status = FMU_OK;
+  if (size == NULL) {
+    status = fmu_unsupported(inst, function, "size is NULL");
+  } else {
+    *size = serialized_bytes();
+  }
+  return status;
 }
 
 static void header_of(fmu_serial_header* header) {
@@ -485,9 +495,9 @@ static void header_of(fmu_serial_header* header) {
 fmu_status fmu_serialize(fmu_instance* inst, const char* function, const void* state,
     unsigned char* bytes, size_t size) {
   fmu_status status = FMU_OK;
-  if ((state == NULL) || (bytes == NULL) || (size != fmu_serialized_size())) {
+  if ((state == NULL) || (bytes == NULL) || (size != serialized_bytes())) {
     status = fail(inst, "%s: needs a state and %u bytes, got %u", function,
-        (unsigned int) fmu_serialized_size(), (unsigned int) size);
+        (unsigned int) serialized_bytes(), (unsigned int) size);
   } else {
     fmu_serial_header header;
     header_of(&header);
@@ -502,9 +512,9 @@ fmu_status fmu_deserialize(fmu_instance* inst, const char* function,
   fmu_status status = FMU_OK;
   fmu_serial_header expected;
   header_of(&expected);
-  if ((bytes == NULL) || (state == NULL) || (size != fmu_serialized_size())) {
+  if ((bytes == NULL) || (state == NULL) || (size != serialized_bytes())) {
     status = fail(inst, "%s: a serialized state of this FMU has %u bytes, got %u", function,
-        (unsigned int) fmu_serialized_size(), (unsigned int) size);
+        (unsigned int) serialized_bytes(), (unsigned int) size);
   } else if (memcmp(bytes, &expected, sizeof expected) != 0) {
     status = fail(inst, "%s: the bytes are not a serialized state of this FMU (%s, token %s)",
         function, FMU_MODEL_IDENTIFIER, FMU_TOKEN);

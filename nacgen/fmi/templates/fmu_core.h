@@ -128,7 +128,8 @@ double fmu_time(const fmu_instance* inst);
 fmu_status fmu_get_state(fmu_instance* inst, const char* function, void** state);
 fmu_status fmu_set_state(fmu_instance* inst, const char* function, const void* state);
 fmu_status fmu_free_state(fmu_instance* inst, const char* function, void** state);
-size_t fmu_serialized_size(void);
+/* The size of a serialized state into *size (size NULL: a logged error). */
+fmu_status fmu_serialized_size(fmu_instance* inst, const char* function, size_t* size);
 fmu_status fmu_serialize(fmu_instance* inst, const char* function, const void* state,
     unsigned char* bytes, size_t size);
 fmu_status fmu_deserialize(fmu_instance* inst, const char* function,
@@ -136,5 +137,13 @@ fmu_status fmu_deserialize(fmu_instance* inst, const char* function,
 
 /* A null instance pointer: logged nowhere, FMU_ERROR. */
 #define FMU_CHECK_INSTANCE(inst) do { if ((inst) == NULL) { return (int) FMU_ERROR; } } while (0)
+
+/* Defines a function of the FMI standard this FMU does not do (the standard fixes its
+ * parameters; the first is the instance): a logged error naming the function and why. */
+#define FMU_UNSUPPORTED(status_type, function, parameters, instance, why) \
+  status_type function parameters { \
+    FMU_CHECK_INSTANCE(instance); \
+    return (status_type) fmu_unsupported((fmu_instance*) (instance), #function, why); \
+  }
 
 #endif

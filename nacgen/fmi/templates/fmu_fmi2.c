@@ -179,14 +179,8 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t* size) {
-  fmu_status status = FMU_OK;
   CHECK(c);
-  if (size == NULL) {
-    status = fmu_unsupported(INSTANCE(c), "fmi2SerializedFMUstateSize", "size is NULL");
-  } else {
-    *size = fmu_serialized_size();
-  }
-  return (fmi2Status) status;
+  return (fmi2Status) fmu_serialized_size(INSTANCE(c), "fmi2SerializedFMUstateSize", size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
@@ -203,28 +197,19 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
       (const unsigned char*) serializedState, size, FMUstate);
 }
 
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c,
+/* What this FMU does not do: one logged error each. */
+#define UNSUPPORTED(function, parameters, why) \
+  FMU_UNSUPPORTED(fmi2Status, function, parameters, c, why)
+
+UNSUPPORTED(fmi2GetDirectionalDerivative, (fmi2Component c,
     const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
     const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
-    fmi2Real dvUnknown[]) {
-  CHECK(c);
-  return (fmi2Status) fmu_unsupported(INSTANCE(c), "fmi2GetDirectionalDerivative",
-      "providesDirectionalDerivative = false");
-}
-
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-    size_t nvr, const fmi2Integer order[], const fmi2Real value[]) {
-  CHECK(c);
-  return (fmi2Status) fmu_unsupported(INSTANCE(c), "fmi2SetRealInputDerivatives",
-      "canInterpolateInputs = false");
-}
-
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
-    size_t nvr, const fmi2Integer order[], fmi2Real value[]) {
-  CHECK(c);
-  return (fmi2Status) fmu_unsupported(INSTANCE(c), "fmi2GetRealOutputDerivatives",
-      "maxOutputDerivativeOrder = 0");
-}
+    fmi2Real dvUnknown[]), "providesDirectionalDerivative = false")
+UNSUPPORTED(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference vr[],
+    size_t nvr, const fmi2Integer order[], const fmi2Real value[]),
+    "canInterpolateInputs = false")
+UNSUPPORTED(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference vr[],
+    size_t nvr, const fmi2Integer order[], fmi2Real value[]), "maxOutputDerivativeOrder = 0")
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
     fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
@@ -233,43 +218,31 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
       communicationStepSize);
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) {
-  CHECK(c);
-  return (fmi2Status) fmu_unsupported(INSTANCE(c), "fmi2CancelStep",
-      "canRunAsynchronuously = false: no step is ever pending");
-}
+UNSUPPORTED(fmi2CancelStep, (fmi2Component c),
+    "canRunAsynchronuously = false: no step is ever pending")
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status* value) {
-  CHECK(c);
-  return fmi2Discard;  /* fmi2DoStepStatus: a step is never pending */
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* value) {
-  fmi2Status status = fmi2Discard;
-  CHECK(c);
-  if ((s == fmi2LastSuccessfulTime) && (value != NULL)) {
-    *value = fmu_time(INSTANCE(c));
-    status = fmi2OK;
+/* The status getters: a step is never pending (fmi2DoStepStatus, fmi2PendingStatus:
+ * fmi2Discard); the one status of a kind this FMU has, answered. */
+#define STATUS(function, value_type, kind, answer) \
+  fmi2Status function(fmi2Component c, const fmi2StatusKind s, value_type* value) { \
+    fmi2Status status = fmi2Discard; \
+    CHECK(c); \
+    if ((s == (kind)) && (value != NULL)) { \
+      *value = (answer); \
+      status = fmi2OK; \
+    } \
+    return status; \
   }
-  return status;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer* value) {
-  CHECK(c);
-  return fmi2Discard;
-}
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean* value) {
-  fmi2Status status = fmi2Discard;
-  CHECK(c);
-  if ((s == fmi2Terminated) && (value != NULL)) {
-    *value = fmi2False;  /* the FMU never asks to end the simulation */
-    status = fmi2OK;
+/* A getter of a type no status of this FMU has: fmi2Discard. */
+#define NO_STATUS(function, value_type) \
+  fmi2Status function(fmi2Component c, const fmi2StatusKind s, value_type* value) { \
+    CHECK(c); \
+    return fmi2Discard; \
   }
-  return status;
-}
 
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String* value) {
-  CHECK(c);
-  return fmi2Discard;
-}
+NO_STATUS(fmi2GetStatus, fmi2Status)
+STATUS(fmi2GetRealStatus, fmi2Real, fmi2LastSuccessfulTime, fmu_time(INSTANCE(c)))
+NO_STATUS(fmi2GetIntegerStatus, fmi2Integer)
+/* the FMU never asks to end the simulation */
+STATUS(fmi2GetBooleanStatus, fmi2Boolean, fmi2Terminated, fmi2False)
+NO_STATUS(fmi2GetStringStatus, fmi2String)

@@ -155,13 +155,16 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
 }
 
 /* The getters and setters of the types this FMU has no variables of. */
-#define NO_VARIABLES(function, type_name, value_type) \
-  fmi3Status function(fmi3Instance instance, const fmi3ValueReference valueReferences[], \
-      size_t nValueReferences, value_type values[], size_t nValues) { \
+#define NO_VARIABLES_OF(function, parameters, type_name) \
+  fmi3Status function parameters { \
     CHECK(instance); \
     return (fmi3Status) fmu_no_variables(INSTANCE(instance), #function, nValueReferences, \
         type_name); \
   }
+#define NO_VARIABLES(function, type_name, value_type) \
+  NO_VARIABLES_OF(function, (fmi3Instance instance, \
+      const fmi3ValueReference valueReferences[], size_t nValueReferences, \
+      value_type values[], size_t nValues), type_name)
 
 NO_VARIABLES(fmi3GetFloat32, "Float32", fmi3Float32)
 NO_VARIABLES(fmi3GetInt8, "Int8", fmi3Int8)
@@ -184,34 +187,18 @@ NO_VARIABLES(fmi3SetUInt64, "UInt64", const fmi3UInt64)
 NO_VARIABLES(fmi3SetBoolean, "Boolean", const fmi3Boolean)
 NO_VARIABLES(fmi3SetString, "String", const fmi3String)
 
-fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-    size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues) {
-  CHECK(instance);
-  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3GetBinary", nValueReferences,
-      "Binary");
-}
-
-fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-    size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[],
-    size_t nValues) {
-  CHECK(instance);
-  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3SetBinary", nValueReferences,
-      "Binary");
-}
-
-fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-    size_t nValueReferences, fmi3Clock values[]) {
-  CHECK(instance);
-  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3GetClock", nValueReferences,
-      "Clock");
-}
-
-fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-    size_t nValueReferences, const fmi3Clock values[]) {
-  CHECK(instance);
-  return (fmi3Status) fmu_no_variables(INSTANCE(instance), "fmi3SetClock", nValueReferences,
-      "Clock");
-}
+NO_VARIABLES_OF(fmi3GetBinary, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, size_t valueSizes[],
+    fmi3Binary values[], size_t nValues), "Binary")
+NO_VARIABLES_OF(fmi3SetBinary, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const size_t valueSizes[], const fmi3Binary values[], size_t nValues), "Binary")
+NO_VARIABLES_OF(fmi3GetClock, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Clock values[]),
+    "Clock")
+NO_VARIABLES_OF(fmi3SetClock, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences,
+    const fmi3Clock values[]), "Clock")
 
 /* No output depends on an input at the same communication point: no dependency at all. */
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance,
@@ -253,14 +240,9 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
     size_t* size) {
-  fmu_status status = FMU_OK;
   CHECK(instance);
-  if (size == NULL) {
-    status = fmu_unsupported(INSTANCE(instance), "fmi3SerializedFMUStateSize", "size is NULL");
-  } else {
-    *size = fmu_serialized_size();
-  }
-  return (fmi3Status) status;
+  return (fmi3Status) fmu_serialized_size(INSTANCE(instance), "fmi3SerializedFMUStateSize",
+      size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
@@ -301,179 +283,97 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 }
 
 /* What this FMU does not do: one logged error each. */
-#define UNSUPPORTED(function, why) \
-  (fmi3Status) fmu_unsupported(INSTANCE(instance), #function, why)
+#define UNSUPPORTED(function, parameters, why) \
+  FMU_UNSUPPORTED(fmi3Status, function, parameters, instance, why)
 
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3EnterEventMode, "hasEventMode = false");
-}
+UNSUPPORTED(fmi3EnterEventMode, (fmi3Instance instance), "hasEventMode = false")
 
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3EnterStepMode, "no Event Mode: exitInitializationMode enters Step Mode");
-}
+UNSUPPORTED(fmi3EnterStepMode, (fmi3Instance instance),
+    "no Event Mode: exitInitializationMode enters Step Mode")
 
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance,
-    const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetOutputDerivatives, "maxOutputDerivativeOrder = 0");
-}
+UNSUPPORTED(fmi3GetOutputDerivatives, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int32 orders[],
+    fmi3Float64 values[], size_t nValues), "maxOutputDerivativeOrder = 0")
 
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance,
+UNSUPPORTED(fmi3GetDirectionalDerivative, (fmi3Instance instance,
     const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[],
     size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
-    size_t nSensitivity) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetDirectionalDerivative, "providesDirectionalDerivatives = false");
-}
+    size_t nSensitivity), "providesDirectionalDerivatives = false")
 
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance,
-    const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[],
-    size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[],
-    size_t nSensitivity) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetAdjointDerivative, "providesAdjointDerivatives = false");
-}
+UNSUPPORTED(fmi3GetAdjointDerivative, (fmi3Instance instance, const fmi3ValueReference unknowns[],
+    size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+    size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity),
+    "providesAdjointDerivatives = false")
 
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3EnterConfigurationMode, "no structural parameters");
-}
+UNSUPPORTED(fmi3EnterConfigurationMode, (fmi3Instance instance), "no structural parameters")
 
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3ExitConfigurationMode, "no structural parameters");
-}
+UNSUPPORTED(fmi3ExitConfigurationMode, (fmi3Instance instance), "no structural parameters")
 
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance,
+UNSUPPORTED(fmi3GetIntervalDecimal, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 intervals[],
+    fmi3IntervalQualifier qualifiers[]), "no clocks")
+
+UNSUPPORTED(fmi3GetIntervalFraction, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[],
+    fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]), "no clocks")
+
+UNSUPPORTED(fmi3GetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, fmi3Float64 shifts[]), "no clocks")
+
+UNSUPPORTED(fmi3GetShiftFraction, (fmi3Instance instance,
+    const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[],
+    fmi3UInt64 resolutions[]), "no clocks")
+
+UNSUPPORTED(fmi3SetIntervalDecimal, (fmi3Instance instance,
     const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetIntervalDecimal, "no clocks");
-}
+    const fmi3Float64 intervals[]), "no clocks")
 
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance,
+UNSUPPORTED(fmi3SetIntervalFraction, (fmi3Instance instance,
     const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetIntervalFraction, "no clocks");
-}
+    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]), "no clocks")
 
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance,
-    const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetShiftDecimal, "no clocks");
-}
+UNSUPPORTED(fmi3SetShiftDecimal, (fmi3Instance instance, const fmi3ValueReference valueReferences[],
+    size_t nValueReferences, const fmi3Float64 shifts[]), "no clocks")
 
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance,
+UNSUPPORTED(fmi3SetShiftFraction, (fmi3Instance instance,
     const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetShiftFraction, "no clocks");
-}
+    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]), "no clocks")
 
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance,
-    const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    const fmi3Float64 intervals[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3SetIntervalDecimal, "no clocks");
-}
+UNSUPPORTED(fmi3EvaluateDiscreteStates, (fmi3Instance instance), "no Event Mode")
 
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance,
-    const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3SetIntervalFraction, "no clocks");
-}
+UNSUPPORTED(fmi3UpdateDiscreteStates, (fmi3Instance instance, fmi3Boolean* discreteStatesNeedUpdate,
+    fmi3Boolean* terminateSimulation, fmi3Boolean* nominalsOfContinuousStatesChanged,
+    fmi3Boolean* valuesOfContinuousStatesChanged, fmi3Boolean* nextEventTimeDefined,
+    fmi3Float64* nextEventTime), "no Event Mode")
 
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance,
-    const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    const fmi3Float64 shifts[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3SetShiftDecimal, "no clocks");
-}
+UNSUPPORTED(fmi3EnterContinuousTimeMode, (fmi3Instance instance), "co-simulation only")
 
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance,
-    const fmi3ValueReference valueReferences[], size_t nValueReferences,
-    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3SetShiftFraction, "no clocks");
-}
-
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3EvaluateDiscreteStates, "no Event Mode");
-}
-
-fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance,
-    fmi3Boolean* discreteStatesNeedUpdate, fmi3Boolean* terminateSimulation,
-    fmi3Boolean* nominalsOfContinuousStatesChanged, fmi3Boolean* valuesOfContinuousStatesChanged,
-    fmi3Boolean* nextEventTimeDefined, fmi3Float64* nextEventTime) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3UpdateDiscreteStates, "no Event Mode");
-}
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3EnterContinuousTimeMode, "co-simulation only");
-}
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance,
+UNSUPPORTED(fmi3CompletedIntegratorStep, (fmi3Instance instance,
     fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean* enterEventMode,
-    fmi3Boolean* terminateSimulation) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3CompletedIntegratorStep, "co-simulation only");
-}
+    fmi3Boolean* terminateSimulation), "co-simulation only")
 
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3SetTime, "co-simulation only");
-}
+UNSUPPORTED(fmi3SetTime, (fmi3Instance instance, fmi3Float64 time), "co-simulation only")
 
-fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
-    size_t nContinuousStates) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3SetContinuousStates, "co-simulation only");
-}
+UNSUPPORTED(fmi3SetContinuousStates, (fmi3Instance instance, const fmi3Float64 continuousStates[],
+    size_t nContinuousStates), "co-simulation only")
 
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
-    size_t nContinuousStates) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetContinuousStateDerivatives, "co-simulation only");
-}
+UNSUPPORTED(fmi3GetContinuousStateDerivatives, (fmi3Instance instance, fmi3Float64 derivatives[],
+    size_t nContinuousStates), "co-simulation only")
 
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
-    size_t nEventIndicators) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetEventIndicators, "co-simulation only");
-}
+UNSUPPORTED(fmi3GetEventIndicators, (fmi3Instance instance, fmi3Float64 eventIndicators[],
+    size_t nEventIndicators), "co-simulation only")
 
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
-    size_t nContinuousStates) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetContinuousStates, "co-simulation only");
-}
+UNSUPPORTED(fmi3GetContinuousStates, (fmi3Instance instance, fmi3Float64 continuousStates[],
+    size_t nContinuousStates), "co-simulation only")
 
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
-    size_t nContinuousStates) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetNominalsOfContinuousStates, "co-simulation only");
-}
+UNSUPPORTED(fmi3GetNominalsOfContinuousStates, (fmi3Instance instance, fmi3Float64 nominals[],
+    size_t nContinuousStates), "co-simulation only")
 
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventIndicators) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetNumberOfEventIndicators, "co-simulation only");
-}
+UNSUPPORTED(fmi3GetNumberOfEventIndicators, (fmi3Instance instance, size_t* nEventIndicators),
+    "co-simulation only")
 
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nContinuousStates) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3GetNumberOfContinuousStates, "co-simulation only");
-}
+UNSUPPORTED(fmi3GetNumberOfContinuousStates, (fmi3Instance instance, size_t* nContinuousStates),
+    "co-simulation only")
 
-fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
-    fmi3Float64 activationTime) {
-  CHECK(instance);
-  return UNSUPPORTED(fmi3ActivateModelPartition, "co-simulation only");
-}
+UNSUPPORTED(fmi3ActivateModelPartition, (fmi3Instance instance, fmi3ValueReference clockReference,
+    fmi3Float64 activationTime), "co-simulation only")
