@@ -21,11 +21,26 @@ typedef char pendulum_assert_plant_tables[((PENDULUM_PLANT_ARG >= 6) && (PENDULU
 typedef int (*pendulum_casadi_function)(const casadi_real** arg, casadi_real** res,
     casadi_int* iw, casadi_real* w, int mem);
 
-static int call_casadi(pendulum_casadi_function fn, const casadi_real** arg, casadi_real** res) {
+/* fn on the n_in inputs and n_out outputs given (n_in <= PLANT_ARG, n_out <= PLANT_RES). */
+static int call_casadi(pendulum_casadi_function fn, const casadi_real* const* inputs, size_t n_in,
+    casadi_real* const* outputs, size_t n_out) {
+  const casadi_real* arg[PENDULUM_PLANT_ARG];
+  casadi_real* res[PENDULUM_PLANT_RES];
   casadi_int iw[PENDULUM_PLANT_IW];
   casadi_real w[PENDULUM_PLANT_W];
+  size_t i;
+  for (i = 0u; i < n_in; ++i) {
+    arg[i] = inputs[i];
+  }
+  for (i = 0u; i < n_out; ++i) {
+    res[i] = outputs[i];
+  }
   return fn(arg, res, iw, w, 0);
 }
+
+/* fn on the arrays in and out (of inputs and outputs, in the function's order). */
+#define PENDULUM_CALL(fn, in, out) \
+  call_casadi((fn), (in), sizeof (in) / sizeof (in)[0], (out), sizeof (out) / sizeof (out)[0])
 
 /* The real actuator: rate limit, then magnitude limit; a non-finite command holds. */
 static double actuator_apply(double command, double position, double magnitude, double rate,
@@ -52,45 +67,28 @@ static double actuator_apply(double command, double position, double magnitude, 
 
 /* (y, ybar) at plant state x */
 static int call_output(const double* x, const double* p, double* y, double* ybar) {
-  const casadi_real* arg[PENDULUM_PLANT_ARG];
-  casadi_real* res[PENDULUM_PLANT_RES];
-  arg[0] = x;
-  arg[1] = p;
-  res[0] = y;
-  res[1] = ybar;
-  return call_casadi(pendulum_plant_output, arg, res);
+  const casadi_real* const in[] = {x, p};
+  casadi_real* const out[] = {y, ybar};
+  return PENDULUM_CALL(pendulum_plant_output, in, out);
 }
 
 /* One plant step of length h with input u; an unmodelled actuator (a: position, rate) in
  * series when its bandwidth is > 0. x (and a) are updated in place. */
 static int plant_piece(double* x, double* a, double u, double h, const double* p,
     const pendulum_run_settings* s) {
-  const casadi_real* arg[PENDULUM_PLANT_ARG];
-  casadi_real* res[PENDULUM_PLANT_RES];
   double x_next[PENDULUM_NX_PLANT];
   double a_next[2];
-  double act[2];
+  const double act[2] = {s->actuator_bandwidth, s->actuator_damping};
   int flag;
-  act[0] = s->actuator_bandwidth;
-  act[1] = s->actuator_damping;
   if (s->actuator_bandwidth > 0.0) {
-    arg[0] = x;
-    arg[1] = a;
-    arg[2] = &u;
-    arg[3] = &h;
-    arg[4] = p;
-    arg[5] = act;
-    res[0] = x_next;
-    res[1] = a_next;
-    flag = call_casadi(pendulum_plant_actuated_step, arg, res);
+    const casadi_real* const in[] = {x, a, &u, &h, p, act};
+    casadi_real* const out[] = {x_next, a_next};
+    flag = PENDULUM_CALL(pendulum_plant_actuated_step, in, out);
     (void) memcpy(a, a_next, sizeof a_next);
   } else {
-    arg[0] = x;
-    arg[1] = &u;
-    arg[2] = &h;
-    arg[3] = p;
-    res[0] = x_next;
-    flag = call_casadi(pendulum_plant_step, arg, res);
+    const casadi_real* const in[] = {x, &u, &h, p};
+    casadi_real* const out[] = {x_next};
+    flag = PENDULUM_CALL(pendulum_plant_step, in, out);
   }
   (void) memcpy(x, x_next, sizeof x_next);
   return flag;
@@ -105,16 +103,10 @@ static int plant_sample(double* x, double* a, const double* line, double before,
     const double* p, const pendulum_run_settings* s, double* y, double* ybar) {
   int flag = 0;
   if ((s->delay_fraction == 0.0) && (s->actuator_bandwidth == 0.0)) {
-    const casadi_real* arg[PENDULUM_PLANT_ARG];
-    casadi_real* res[PENDULUM_PLANT_RES];
     double x_next[PENDULUM_NX_PLANT];
-    arg[0] = x;
-    arg[1] = line;
-    arg[2] = p;
-    res[0] = x_next;
-    res[1] = y;
-    res[2] = ybar;
-    flag = call_casadi(pendulum_plant, arg, res);
+    const casadi_real* const in[] = {x, line, p};
+    casadi_real* const out[] = {x_next, y, ybar};
+    flag = PENDULUM_CALL(pendulum_plant, in, out);
     (void) memcpy(x, x_next, sizeof x_next);
   } else {
     const double h = s->sample_time / (double) PENDULUM_SUBSTEPS;
