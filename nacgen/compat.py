@@ -12,7 +12,9 @@ will be removed in 0.3. This module is the only place that knows the old names.
 * :func:`scale_string`: ``"x0.5"`` runtime-parameter factors (now :class:`Scale`);
 * :func:`command_keyword`: ``values_deg=`` / ``amplitude_deg=`` of the commands;
 * :func:`deprecated_metric_aliases`: the ``*_deg`` keys of the metrics;
-* :data:`SCENARIO_POSITIONAL`: the positional order of a Scenario's fields.
+* :data:`SCENARIO_POSITIONAL`: the positional order of a Scenario's fields;
+* :data:`MOVED_MODULES`, :func:`moved_module`: modules of nacgen that were renamed (the
+  old module stays as a thin alias that warns).
 """
 
 from __future__ import annotations
@@ -27,6 +29,19 @@ import warnings
 from pathlib import Path
 
 from nacgen.errors import NacgenDeprecationWarning, NacgenError
+
+#: Renamed modules of nacgen: old name -> new name. The old module re-exports the new
+#: one's public names and warns when imported (:func:`moved_module`); the API reference
+#: leaves it out.
+MOVED_MODULES = {
+    "nacgen.montecarlo.commands": "nacgen.montecarlo.command_signals",  # beside command.py
+}
+
+
+def moved_module(old: str) -> None:
+    """Warn that module ``old`` (a key of :data:`MOVED_MODULES`) is now the new name."""
+    warnings.warn(f"{old} is deprecated (removed in nacgen 0.3): import "
+                  f"{MOVED_MODULES[old]}", NacgenDeprecationWarning, stacklevel=3)
 
 #: Where the moved modules are in a checkout of nacgen, with the table of moves.
 REPOSITORY_DESIGNS = Path(__file__).resolve().parents[1] / "design"

@@ -20,7 +20,7 @@ from scipy import stats
 from nacgen import pipeline
 from nacgen.design.uncertainty import Distribution, RandomCommandSpec
 from nacgen.montecarlo import ClusterOptions, campaign_spec, clopper_pearson, run_campaign
-from nacgen.montecarlo.commands import random_profile
+from nacgen.montecarlo.command_signals import random_profile
 from nacgen.montecarlo.model import CampaignModel, run_rng, run_seed_sequence
 from nacgen.montecarlo.store import format_value
 from nacgen.montecarlo.task import with_options
@@ -319,3 +319,16 @@ def test_ideal_responses_of_a_batch_equal_one_run_bit_for_bit(r50):
     batch = ideal_responses(rm, y_c, y0)
     for i in range(len(y_c)):
         assert np.array_equal(batch[i], ideal_response(rm, y_c[i], y0[i]))
+
+
+def test_the_old_module_of_the_command_signals_warns_and_is_the_new_one():
+    """nacgen.montecarlo.commands (0.2's name, beside the command's module command.py)."""
+    import importlib
+    import sys
+
+    from nacgen.errors import NacgenDeprecationWarning
+
+    sys.modules.pop("nacgen.montecarlo.commands", None)
+    with pytest.warns(NacgenDeprecationWarning, match="import nacgen.montecarlo.command_signals"):
+        old = importlib.import_module("nacgen.montecarlo.commands")
+    assert old.random_profile is random_profile

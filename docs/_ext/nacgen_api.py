@@ -18,13 +18,18 @@ from sphinx.util.nodes import nested_parse_with_titles
 
 
 def modules_of(package: str, shallow: bool = False) -> list[str]:
-    """The package and its modules, recursively, private ones (``_name``) left out;
+    """The package and its modules, recursively, private ones (``_name``) and the
+    deprecated aliases of renamed modules (``nacgen.compat.MOVED_MODULES``) left out;
     ``shallow``: its own modules only, no subpackage."""
+    from nacgen.compat import MOVED_MODULES
+
     root = importlib.import_module(package)
     names = [package]
     walk = pkgutil.iter_modules if shallow else pkgutil.walk_packages
     for info in walk(root.__path__, prefix=f"{package}."):
         if shallow and info.ispkg:
+            continue
+        if info.name in MOVED_MODULES:
             continue
         if not any(part.startswith("_") for part in info.name.split(".")):
             names.append(info.name)

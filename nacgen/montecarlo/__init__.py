@@ -7,7 +7,7 @@ finishes (``--resume`` completes an interrupted campaign with the same table),
 and merges ``runs.csv``, ``summary.json``, ``summary.md`` and figures.
 ``nacgen simulate DESIGN --case DIR:INDEX`` replays one run exactly.
 
-Modules: :mod:`~nacgen.montecarlo.model` (sampling), :mod:`~nacgen.montecarlo.commands`
+Modules: :mod:`~nacgen.montecarlo.model` (sampling), :mod:`~nacgen.montecarlo.command_signals`
 (random commands), :mod:`~nacgen.montecarlo.task` (the worker side),
 :mod:`~nacgen.montecarlo.cluster` and :mod:`~nacgen.montecarlo.worker` (Dask),
 :mod:`~nacgen.montecarlo.store` (files), :mod:`~nacgen.montecarlo.summary`,

@@ -18,7 +18,7 @@ import numpy as np
 from nacgen.design import run_quantities
 from nacgen.design.uncertainty import Quantity, UncertaintySpec
 from nacgen.errors import DesignFileError, NacgenError, closest
-from nacgen.montecarlo.commands import random_profile
+from nacgen.montecarlo.command_signals import random_profile
 from nacgen.plant.discrete import split_delay
 from nacgen.simulation.scenarios import Noise, Scale, Scenario
 from nacgen.simulation.setup import MAX_RUN_STEPS

@@ -198,7 +198,7 @@ class PiecewiseCommand:
     Between two points of different times the command is a ramp; two points at
     the same time make a step (the later one applies from that time on); after
     the last point its value is held. Values are in the unit shown, as
-    :class:`StepCommand`. :func:`nacgen.montecarlo.commands.random_profile`
+    :class:`StepCommand`. :func:`nacgen.montecarlo.command_signals.random_profile`
     draws such profiles (steps, holds and ramps) for Monte Carlo campaigns.
     """
 
