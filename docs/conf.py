@@ -40,7 +40,7 @@ extensions = [
 
 # The repository root is the source folder; only these files are pages of the site.
 root_doc = "docs/index"
-include_patterns = ["README.md", "docs/**", "design/README.md", "design/sweeps.md",
+include_patterns = ["README.md", "docs/**", "design/README.md", "design/studies/sweeps.md",
                     "tests/README.md"]
 exclude_patterns = [
     # Folders holding no page, left out of the search for pages (.venv alone took 10 s).

@@ -10,7 +10,10 @@ from __future__ import annotations
 
 import ast
 import re
+import subprocess
+import sys
 
+from nacgen.design.spec import load_design
 from tests.helpers import ROOT
 
 LIBRARY = ROOT / "nacgen"
@@ -70,3 +73,36 @@ def test_the_length_check_sees_a_long_function():
     body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
     assert _long_functions(ast.parse(f"def f():\n{body}\n"), MAX_FUNCTION_LINES) == [
         ("f", 1, MAX_FUNCTION_LINES + 1)]
+
+
+#: The study scripts that moved from design/ to design/studies/ (a thin file at the old path).
+MOVED_STUDIES = ("compare_options.py", "sweep_r50.py", "tradeoff.py")
+
+
+def test_design_holds_design_files_and_the_studies_their_own_folder():
+    """design/: design files (TOML, plant modules), the 0.1 table, its README, studies/ and
+    the thin files at the studies' old paths; nothing else."""
+    design = ROOT / "design"
+    others = sorted(p.name for p in design.iterdir()
+                    if not (p.suffix == ".toml" or p.name.endswith("_plant.py")
+                            or p.name in ("README.md", "studies", "__pycache__")))
+    assert others == sorted(MOVED_STUDIES)
+    for name in MOVED_STUDIES:
+        assert (design / "studies" / name).is_file()
+        assert len((design / name).read_text().splitlines()) < 10  # thin: runs the new one
+    for start in sorted((design / "studies" / "tune-start").glob("*.toml")):
+        spec = load_design(start)
+        for ref in (spec.plant, spec.model, spec.scenarios):
+            assert (start.parent / ref.rpartition(":")[0]).resolve().is_file(), (start, ref)
+
+
+def test_a_study_at_its_old_path_warns_and_runs_the_new_one():
+    old = subprocess.run([sys.executable, "design/tradeoff.py", "--help"], cwd=ROOT,
+                         capture_output=True, text=True, check=False)
+    assert old.returncode == 0, old.stderr
+    assert "DeprecationWarning: design/tradeoff.py moved to design/studies/tradeoff.py" \
+        in old.stderr
+    new = subprocess.run([sys.executable, "design/studies/tradeoff.py", "--help"], cwd=ROOT,
+                         capture_output=True, text=True, check=False)
+    assert new.returncode == 0 and "Warning" not in new.stderr, new.stderr
+    assert old.stdout == new.stdout and new.stdout.startswith("usage: tradeoff.py")
