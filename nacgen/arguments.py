@@ -182,6 +182,7 @@ def _montecarlo(p: argparse.ArgumentParser) -> None:
                    help="also render figures/ (histograms, scatter matrix; matplotlib, seconds "
                         "for a large campaign; with --resume of a finished campaign: add them)")
     with_generated(p)
+    with_set(p)
     with_tls(p)
     with_force(p, "an --out holding files that are no campaign's (they are kept)")
 
@@ -203,6 +204,7 @@ def _bench(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=count, default=5, help="timed repetitions (median reported)")
     with_generated(p)
+    with_set(p)
 
 
 def _target(p: argparse.ArgumentParser) -> None:
@@ -236,6 +238,7 @@ def _tune(p: argparse.ArgumentParser) -> None:
                                   "NAME_tuned), so the original's generated code is kept")
     p.add_argument("--seed", type=int, default=1, help="seed of the search (default 1)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    with_set(p)
     with_tls(p)
     with_force(p, "an --out file that exists")
 

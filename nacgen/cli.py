@@ -289,9 +289,12 @@ def cmd_validate(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    from nacgen import pipeline
     from nacgen.bench import format_report, project_baselines, run_bench
 
     design, generated = _design_or_default(args, generate=True)
+    if args.set:
+        design = pipeline.with_overrides(design, dict(args.set))
     result = run_bench(design, repeats=args.repeats, baselines=project_baselines(design),
                        generated=generated)
     print(json_text(result, indent=2) if args.json else format_report(result))
@@ -324,7 +327,7 @@ def cmd_tune(args) -> int:
     report = tune(args.design, args.budget, workers=args.workers, scheduler=args.scheduler,
                   out=args.out, seed=args.seed, progress=None if args.json else progress,
                   name=args.name, tls=tls_files(args.tls_ca_file, args.tls_cert, args.tls_key),
-                  force=args.force)
+                  force=args.force, overrides=dict(args.set or []))
     if args.json:
         print(json_text(report.as_dict(), indent=1))
     else:

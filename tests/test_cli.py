@@ -148,6 +148,24 @@ def test_every_command_reading_generated_code_takes_generated(command):
     assert args.generated == "elsewhere/g"
 
 
+#: Commands that run a design (its step, its closed loop): each takes --set.
+RUNNING_COMMANDS = ("simulate", "validate", "margin", "target", "montecarlo", "tune", "bench")
+
+
+@pytest.mark.parametrize("command", RUNNING_COMMANDS)
+def test_every_command_running_a_design_takes_set(command):
+    extra = ("--budget", "1") if command == "tune" else ()
+    args = cli.build_parser().parse_args([command, "d.toml", *extra, "--set", "gamma_w=0.5",
+                                          "--set", "input_gain=2"])
+    assert args.set == [("gamma_w", 0.5), ("input_gain", 2.0)]
+
+
+def test_bench_set_is_checked_as_on_simulate(fresh):
+    """bench applies --set (pipeline.with_overrides): a bad name is one line, before timing."""
+    result = run_cli("bench", fresh.design_file("r50_pitch"), "--set", "gama_w=0.5")
+    assert_one_line_error(result, "--set gama_w: no runtime parameter of that name")
+
+
 def test_montecarlo_and_demo_use_the_generated_folder_given(tmp_path):
     """A design file whose own generated folder does not exist: montecarlo runs on the one
     --generated names; demo generates into it."""

@@ -321,6 +321,29 @@ def test_ideal_responses_of_a_batch_equal_one_run_bit_for_bit(r50):
         assert np.array_equal(batch[i], ideal_response(rm, y_c[i], y0[i]))
 
 
+def test_set_overrides_every_run_and_its_replay_and_resume(design, tmp_path):
+    """--set as on simulate: every run of the campaign, its --case replay, its --resume."""
+    args = ("montecarlo", design.source, "--runs", 4, "--seed", 3, "--inline", "--quiet")
+    plain, fast = tmp_path / "plain", tmp_path / "fast"
+    assert run_cli(*args, "--out", plain).returncode == 0
+    result = run_cli(*args, "--out", fast, "--set", "gamma_w=1.5")
+    assert result.returncode == 0, result.stderr
+    assert (fast / "runs.csv").read_text() != (plain / "runs.csv").read_text()
+    assert json.loads((fast / "manifest.json").read_text())["overrides"] == {"gamma_w": 1.5}
+    assert "overrides" not in json.loads((plain / "manifest.json").read_text())
+    rows = list(csv.DictReader((fast / "runs.csv").read_text().splitlines()))
+    got = run_cli("simulate", design.source, "--case", f"{fast}:1", "--json",
+                  "--allow-unhealthy")
+    assert got.returncode == 0, got.stderr
+    case = json.loads(got.stdout)["case"]
+    assert {k: format_value(v) for k, v in case.items()} == rows[1]
+    resume = ("montecarlo", design.source, "--out", fast, "--resume", "--inline", "--quiet")
+    assert run_cli(*resume).returncode == 0  # the campaign's own --set
+    assert_one_line_error(run_cli(*resume, "--set", "gamma_w=1"), "cannot resume")
+    assert_one_line_error(run_cli(*args, "--out", tmp_path / "bad", "--set", "gama_w=1"),
+                          "--set gama_w: no runtime parameter")
+
+
 def test_the_old_module_of_the_command_signals_warns_and_is_the_new_one():
     """nacgen.montecarlo.commands (0.2's name, beside the command's module command.py)."""
     import importlib

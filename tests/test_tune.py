@@ -273,3 +273,23 @@ def test_a_tuned_file_carries_what_the_tuned_options_need(tmp_path):
     loaded = load_design(path)
     assert loaded.compensator.integral_freeze and loaded.adaptation.cl_points == 5
     assert len(loaded.compensator.feedback_poles) == 2
+
+
+def test_set_overrides_every_run_of_the_search_not_the_tuned_file(tuned, detuned, tmp_path):
+    """--set as on simulate: the runs see the other default (here half the true control
+    power), the tuned file does not hold it; a tuned key or an unknown name is refused."""
+    out = tmp_path / "weak.toml"
+    result = run_cli("tune", str(detuned), "--budget", "1", "--out", out, "--json",
+                     "--set", "L_d=2.0")
+    assert result.returncode == 0, result.stderr
+    before = json.loads(result.stdout)["before"]
+    assert before["objective"] != tuned[0].before.objective
+    added = set(out.read_text().splitlines()) - set(detuned.read_text().splitlines())
+    assert added and all(line.startswith(("gamma_w", "gamma_v", "name")) for line in added)
+    assert load_design(out).name == "weak"
+    for name, match in (("gamma_w", "--set gamma_w: tuned by"),
+                        ("L_dd", "--set L_dd: no runtime parameter")):
+        target = tmp_path / f"{name}.toml"
+        assert_one_line_error(run_cli("tune", str(detuned), "--budget", "1", "--out", target,
+                                      "--set", f"{name}=1"), match)
+        assert not target.exists()

@@ -37,7 +37,7 @@ def _text(record: dict[str, Any], design: str) -> str:
 def run_command(args) -> tuple[dict[str, Any], str]:
     """Run the campaign the parsed arguments ask for; (the ``--json`` record, the text).
 
-    Without ``--runs``, ``--seed`` or ``--chunk-size``, a ``--resume`` takes the
+    Without ``--runs``, ``--seed``, ``--chunk-size`` or ``--set``, a ``--resume`` takes the
     campaign's own values. Every option, the sizes and ``--out`` are checked (and
     ``--out`` locked) before the design is prepared or its library built.
 
@@ -63,8 +63,12 @@ def run_command(args) -> tuple[dict[str, Any], str]:
         seed = args.seed if args.seed is not None else manifest.get("seed", 0)
         chunk = args.chunk_size or manifest.get("chunk_size", CHUNK_SIZE)
         check_sizes(n_runs, seed, chunk)
+        overrides = dict(getattr(args, "set", None) or []) or manifest.get("overrides", {})
         prepared = pipeline.prepare(args.design, cache=True)
-        spec = campaign_spec(prepared, n_runs, seed, chunk, generated=args.generated)
+        if overrides:
+            prepared = pipeline.with_overrides(prepared, overrides)
+        spec = campaign_spec(prepared, n_runs, seed, chunk, generated=args.generated,
+                             overrides=overrides)
         prepare_s = time.perf_counter() - t0
         result = run_campaign(spec, prepared, out, cluster=cluster, resume=args.resume,
                               progress=not args.quiet, force=args.force, figures=args.figures)

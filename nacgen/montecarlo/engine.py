@@ -61,9 +61,12 @@ def design_files(prepared) -> list[Path]:
     return files
 
 
-def task_spec(prepared, generated: str | Path | None = None) -> TaskSpec:
+def task_spec(prepared, generated: str | Path | None = None,
+              overrides: dict[str, float] | None = None) -> TaskSpec:
     """The task of a design's campaign, from the client: the library of the generated folder
-    ``generated`` (default: the design's) checked current and built.
+    ``generated`` (default: the design's) checked current and built. ``overrides`` (``--set``:
+    :func:`nacgen.pipeline.with_overrides`, already applied to ``prepared``) are applied
+    again by every worker to its own load of the design; they are part of the task's digest.
 
     Raises
     ------
@@ -79,16 +82,20 @@ def task_spec(prepared, generated: str | Path | None = None) -> TaskSpec:
     return TaskSpec(design=str(files[0]), library=str(library),
                     files=tuple((str(p), file_sha256(p)) for p in files),
                     fingerprint=record_fingerprint(folder),
-                    model_sha256=model.digest())
+                    model_sha256=model.digest(),
+                    options=(("overrides", tuple(sorted(overrides.items()))),)
+                    if overrides else ())
 
 
 def campaign_spec(prepared, n_runs: int, seed: int, chunk_size: int = CHUNK_SIZE,
-                  generated: str | Path | None = None) -> CampaignSpec:
+                  generated: str | Path | None = None,
+                  overrides: dict[str, float] | None = None) -> CampaignSpec:
     """The campaign of ``n_runs`` runs of seed ``seed`` of a prepared design (its generated
-    C in ``generated``, default the design's generated folder); its sizes are checked
-    before the library is built (:func:`~nacgen.montecarlo.spec.check_sizes`)."""
+    C in ``generated``, default the design's generated folder; ``overrides``: see
+    :func:`task_spec`); its sizes are checked before the library is built
+    (:func:`~nacgen.montecarlo.spec.check_sizes`)."""
     check_sizes(n_runs, seed, chunk_size, CampaignModel(prepared).steps)
-    return CampaignSpec(task_spec(prepared, generated), n_runs, seed, chunk_size)
+    return CampaignSpec(task_spec(prepared, generated, overrides), n_runs, seed, chunk_size)
 
 
 #: What the workers' timings add up to: seconds sampling and setting up the runs, in the C
@@ -311,6 +318,9 @@ def _run(spec: CampaignSpec, prepared, out: Path, cluster: ClusterOptions, resum
     model = CampaignModel(prepared)
     record = {"design": prepared.spec.name, "design_file": prepared.source.name,
               "model_sha256": model.digest(), "columns": list(model.columns)}
+    overrides = dict(spec.task.options).get("overrides")
+    if overrides:  # --set: what --case applies again
+        record["overrides"] = dict(overrides)
     done = check_folder(out, spec, resume, force)
     new, done = done is None, done or set()
     todo = [i for i in range(spec.n_chunks) if i not in done]

@@ -46,6 +46,8 @@ def replay(prepared, out_dir: str | Path, index: int, c_drivers=None
     if not 0 <= index < n_runs:
         raise CampaignError(f"--case: run {index} is not in the campaign in {out_dir} "
                             f"(runs 0..{n_runs - 1})")
+    if manifest.get("overrides"):  # the campaign's --set
+        prepared = pipeline.with_overrides(prepared, manifest["overrides"])
     model = CampaignModel(prepared)
     if manifest.get("model_sha256") != model.digest():
         raise CampaignError(f"--case: {prepared.source.name} samples other runs than the "

@@ -104,10 +104,15 @@ class DesignTask:
         The design record's fingerprint the library must carry.
     model_sha256 : str
         The client's model digest; a worker whose design differs refuses.
+    overrides : tuple of (str, float)
+        ``--set`` overrides of the campaign (:func:`nacgen.pipeline.with_overrides`).
     """
 
-    def __init__(self, design: str, library: str, fingerprint: str, model_sha256: str):
+    def __init__(self, design: str, library: str, fingerprint: str, model_sha256: str,
+                 overrides: tuple[tuple[str, float], ...] = ()):
         self.prepared = load_design(design)
+        if overrides:
+            self.prepared = pipeline.with_overrides(self.prepared, dict(overrides))
         self.model = CampaignModel(self.prepared)
         if self.model.digest() != model_sha256:
             raise CampaignError(f"the design {Path(design).name} on this worker samples other "

@@ -105,21 +105,24 @@ def _relocated(values: dict, spec, design: Path, out: Path) -> dict:
 def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | None = None,
          out: str | Path | None = None, seed: int = 1,
          progress: Callable[[int, float], None] | None = None,
-         name: str | None = None, tls=None, force: bool = False) -> TuneReport:
+         name: str | None = None, tls=None, force: bool = False,
+         overrides: dict[str, float] | None = None) -> TuneReport:
     """Search the design's ``[tune]`` space with ``budget`` evaluations and write the best.
 
     The tuned file is the design file's text with the tuned values (6 significant digits)
     and its own ``name`` (:func:`tuned_name`), everything else kept; it is evaluated once
     more as written ("after"; under the original's name, which changes no number, so the
     search's build of it is reused). ``out`` is claimed before any work: an existing file
-    is refused unless ``force``.
+    is refused unless ``force``. ``overrides`` (``--set``) apply to every run of every
+    candidate (:func:`nacgen.pipeline.with_overrides`); they are not written into the tuned
+    file, and a tuned key cannot be overridden.
 
     Raises
     ------
     NacgenError
         A bad budget, worker count or scheduler address, an ``out`` that exists, a design
-        that does not prepare, a target matching no scenario, an unreachable scheduler, or
-        a starting design that cannot be evaluated.
+        that does not prepare, a bad or tuned ``overrides`` name, a target matching no
+        scenario, an unreachable scheduler, or a starting design that cannot be evaluated.
     """
     if isinstance(budget, bool) or not isinstance(budget, int) \
             or not 1 <= budget <= limits.MAX_BUDGET:
@@ -129,12 +132,15 @@ def tune(design: str | Path, budget: int, *, workers: int = 1, scheduler: str | 
     design = Path(design)
     out = Path(out) if out is not None else default_out(design)
     with claim_file(out, force):
-        return _tune(design, budget, workers, scheduler, out, seed, progress, tls, name)
+        return _tune(design, budget, workers, scheduler, out, seed, progress, tls, name,
+                     tuple(sorted((overrides or {}).items())))
 
 
 def _tune(design: Path, budget: int, workers: int, scheduler: str | None, out: Path,
-          seed: int, progress, tls, name: str | None) -> TuneReport:
+          seed: int, progress, tls, name: str | None, overrides: tuple) -> TuneReport:
     prepared = pipeline.prepare(design, cache=True)
+    if overrides:
+        pipeline.with_overrides(prepared, dict(overrides))  # bad names: before any work
     source = str(design.resolve())
     unmatched = [p for p in prepared.spec.tune.targets
                  if not any(matches(name, (p,)) for name in prepared.scenarios)]
@@ -142,11 +148,16 @@ def _tune(design: Path, budget: int, workers: int, scheduler: str | None, out: P
         raise NacgenError(f"{design}: tune.targets {', '.join(map(repr, unmatched))} match no "
                           f"scenario (the library: {', '.join(prepared.scenarios)})")
     space = space_of(prepared.spec)
+    keys = {p.key.rpartition(".")[2] for p in space.parameters}
+    tuned = [n for n, _ in overrides if n in keys]
+    if tuned:
+        raise NacgenError(f"--set {tuned[0]}: tuned by [tune] parameters (the search sets it)")
     new_name = tuned_name(prepared.spec.name, out, name)
     norms: dict = {}  # after the start: each scenario's scale (its target, or the start's)
 
     def evaluate_many(run, zs):
-        evaluations = run([Candidate(space.decode(z), source, norms or None) for z in zs])
+        evaluations = run([Candidate(space.decode(z), source, norms or None, overrides)
+                           for z in zs])
         if not norms and evaluations[0].objective < FAILED:
             norms.update(normalisers(prepared.scenarios, evaluations[0].errors,
                                      prepared.spec.tune.targets))
@@ -169,7 +180,7 @@ def _tune(design: Path, budget: int, workers: int, scheduler: str | None, out: P
     tuned_text(original, text_values)  # a value TOML cannot hold fails before writing
     written = write_tuned(out, original, text_values)
     as_written = dataclasses.replace(load_design(written), name=prepared.spec.name)
-    after = evaluate(Candidate(as_written, str(written.resolve()), norms or None))
+    after = evaluate(Candidate(as_written, str(written.resolve()), norms or None, overrides))
     return TuneReport(written, result.start, after, len(result.history), result.repeats, seed,
                       budget, values_before, values_after,
                       table(result.start, after, values_before, values_after,

@@ -25,6 +25,8 @@ class Candidate:
     spec: DesignSpec
     source: str
     norms: dict | None = None  # the scale of each scenario's error (None: the start's own)
+    #: ``--set`` overrides of every run (:func:`nacgen.pipeline.with_overrides`).
+    overrides: tuple[tuple[str, float], ...] = ()
 
 
 def evaluate(candidate: Candidate) -> Evaluation:
@@ -32,6 +34,8 @@ def evaluate(candidate: Candidate) -> Evaluation:
     when the design cannot be built."""
     try:
         prepared = pipeline.prepare_spec(candidate.spec, Path(candidate.source))
+        if candidate.overrides:
+            prepared = pipeline.with_overrides(prepared, dict(candidate.overrides))
         drivers = pipeline.fresh_drivers(prepared)
         tune = prepared.spec.tune
         runs = plan(prepared.scenarios, tune.delay_floor)
