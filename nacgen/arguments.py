@@ -5,6 +5,12 @@ function adding its own options); the options several commands share (``--genera
 ``--force``, ``--precision``, ``--set``, the TLS files) are added by one helper each, so
 a flag means one thing wherever it appears. :mod:`nacgen.cli` binds each command to its
 handler (:func:`build_parser`). Light: no stage of the pipeline is imported here.
+
+``--out`` is where a command writes its results (:func:`with_out`): a results folder,
+except where the result is one file (tune: the tuned design file, fmu: the ``.fmu``,
+report: the ``.html``). generate and check write no results but a generated folder:
+their ``--out`` is nacgen 0.1's spelling of ``--generated``, kept with a deprecation
+warning (:data:`DEPRECATED_FLAGS`, warned by :func:`deprecations`).
 """
 
 from __future__ import annotations
@@ -85,10 +91,42 @@ def natural(text: str) -> int:
     return _integer(text, 0)
 
 
+#: Deprecated spellings: (command, flag) -> what to write instead.
+DEPRECATED_FLAGS = {("generate", "--out"): "--generated", ("check", "--out"): "--generated"}
+
+
+class _DeprecatedFlag(argparse.Action):
+    """Stores like ``store`` and notes the deprecated flag used (:func:`deprecations`)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        used = list(getattr(namespace, "deprecated", None) or [])
+        namespace.deprecated = [*used, option_string]
+
+
+def deprecations(args: argparse.Namespace) -> list[str]:
+    """The messages of the deprecated flags ``args`` used (:data:`DEPRECATED_FLAGS`)."""
+    return [f"{args.command} {flag} is deprecated (removed in nacgen 0.3): use "
+            f"{DEPRECATED_FLAGS[(args.command, flag)]}; --out names a command's results"
+            for flag in getattr(args, "deprecated", None) or []]
+
+
 def with_generated(p: argparse.ArgumentParser, out_alias: bool = False) -> None:
-    """``--generated DIR`` (and, for generate/check, 0.1's ``--out`` spelling of it)."""
-    flags = ("--generated", "--out") if out_alias else ("--generated",)
-    p.add_argument(*flags, dest="generated", help=GENERATED_HELP)
+    """``--generated DIR`` (and, for generate/check, 0.1's ``--out`` spelling of it,
+    deprecated)."""
+    p.add_argument("--generated", help=GENERATED_HELP)
+    if out_alias:
+        p.add_argument("--out", dest="generated", action=_DeprecatedFlag,
+                       help="deprecated: --generated (nacgen 0.1's spelling)")
+
+
+def with_out(p: argparse.ArgumentParser, what: str, default: str | None = None,
+             file: bool = False) -> None:
+    """``--out``: where the command writes its results, a folder (``file``: one file)."""
+    kind = "results file" if file else "results folder"
+    shown = f" (default: {default})" if default and "default" not in what else ""
+    p.add_argument("--out", default=default, metavar="FILE" if file else "DIR",
+                   help=f"{kind}: {what}{shown}")
 
 
 def with_force(p: argparse.ArgumentParser, what: str) -> None:
@@ -140,8 +178,8 @@ def _simulate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=seconds, help="simulated time, s (default: the scenario's)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", help="write a figure to this PNG file")
-    p.add_argument("--out", help="results folder: the run's figure and summary.json (a "
-                                 "generated folder here means --generated, as in nacgen 0.1)")
+    with_out(p, "the run's figure and summary.json (a generated folder here means "
+                "--generated, as in nacgen 0.1; deprecated)")
     with_generated(p)
     with_precision(p, "precision of the generated C the compiled backend runs")
     with_set(p)
@@ -168,8 +206,7 @@ def _montecarlo(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ship", choices=("path", "upload"), default="path",
                    help="how workers get the design and library: their paths (shared file "
                         "system, default) or Dask's upload")
-    p.add_argument("--out", default="montecarlo-out", help="campaign folder (default: "
-                   "montecarlo-out)")
+    with_out(p, "the campaign: runs.csv, summary.json, summary.md, chunks", "montecarlo-out")
     p.add_argument("--resume", action="store_true",
                    help="finish the interrupted campaign in --out (same table)")
     p.add_argument("--chunk-size", type=count,
@@ -189,8 +226,7 @@ def _montecarlo(p: argparse.ArgumentParser) -> None:
 
 def _validate(p: argparse.ArgumentParser) -> None:
     """The options of ``nacgen validate``."""
-    p.add_argument("--out", default="validate-out", help="results folder (default: "
-                                                         "validate-out)")
+    with_out(p, "a figure per scenario, summary.json, summary.md", "validate-out")
     p.add_argument("--duration", type=seconds, help="cap every scenario at this many seconds")
     with_generated(p)
     with_set(p)
@@ -215,7 +251,7 @@ def _target(p: argparse.ArgumentParser) -> None:
                    help="the scenario whose step inputs the PIL replays (default: nominal)")
     p.add_argument("--exact", action="store_true",
                    help="PIL bit for bit: one portable exp linked on host and target")
-    p.add_argument("--out", default="target-out", help="folder of the report and the images")
+    with_out(p, "the report, the images and their maps", "target-out")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     with_set(p)
     with_force(p, "an --out that is not a target folder nacgen wrote")
@@ -230,9 +266,8 @@ def _tune(p: argparse.ArgumentParser) -> None:
                         "usable cores)")
     p.add_argument("--scheduler", help="tcp://host:port or tls://host:port (with --tls-*) of "
                                        "a running Dask scheduler")
-    p.add_argument("--out", help="the tuned design file (default: DESIGN.tuned.toml beside "
-                                 "the design file; the design file itself is never changed "
-                                 "unless named here)")
+    with_out(p, "the tuned design file (default: DESIGN.tuned.toml beside the design file; "
+                "the design file itself is never changed unless named here)", file=True)
     p.add_argument("--name", help="the tuned design's name, its generated/NAME (default: the "
                                   "--out file's stem when it is a C identifier, else "
                                   "NAME_tuned), so the original's generated code is kept")
@@ -258,8 +293,7 @@ def _margin(p: argparse.ArgumentParser) -> None:
                    help="seconds the command is held after its last change (default 60)")
     p.add_argument("--resolution", type=seconds,
                    help="delay resolution, s (default a tenth of the sample time)")
-    p.add_argument("--out", default="margin-out", help="folder for the figure (default: "
-                                                       "margin-out)")
+    with_out(p, "the figure", "margin-out")
     with_generated(p)
     with_precision(p, "precision of the generated C the runs use")
     with_set(p)
@@ -271,8 +305,8 @@ def _fmu(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                    help="FMI version of the FMU (default 2)")
     with_precision(p, "precision of the generated C in the FMU")
-    p.add_argument("--out", help="the FMU file (default: NAME.fmu); with --plant the plant's "
-                                 "is written beside it as <stem>_plant.fmu")
+    with_out(p, "the FMU (default: NAME.fmu); with --plant the plant's is written beside "
+                "it as <stem>_plant.fmu", file=True)
     p.add_argument("--plant", action="store_true",
                    help="also write the true plant (input delay, actuator limits, physical "
                         "parameters) as a second FMU, to assemble the closed loop")
@@ -281,7 +315,7 @@ def _fmu(p: argparse.ArgumentParser) -> None:
 
 def _report(p: argparse.ArgumentParser) -> None:
     """The options of ``nacgen report``."""
-    p.add_argument("--out", default="report.html", help="the HTML file (default: report.html)")
+    with_out(p, "the HTML report", "report.html", file=True)
     p.add_argument("--montecarlo", metavar="DIR",
                    help="a finished campaign folder of nacgen montecarlo to report")
     p.add_argument("--runs", type=count,
@@ -304,7 +338,7 @@ def _new(p: argparse.ArgumentParser) -> None:
 
 def _demo(p: argparse.ArgumentParser) -> None:
     """The options of ``nacgen demo``."""
-    p.add_argument("--out", default="demo-out", help="folder for the figure")
+    with_out(p, "the figure", "demo-out")
     with_generated(p)
     with_force(p, "a nominal.png in --out that nacgen did not write there")
 

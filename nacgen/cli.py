@@ -445,6 +445,8 @@ def main(argv: list[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("default", NacgenDeprecationWarning)
         warnings.showwarning = _one_line_warning
+        for message in arguments.deprecations(args):
+            warnings.warn(message, NacgenDeprecationWarning, stacklevel=1)
         try:
             return args.func(args)
         except NacgenError as exc:

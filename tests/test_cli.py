@@ -4,12 +4,13 @@ Commands run in-process (``cli.main``); one smoke test runs the installed entry 
 child process.
 """
 
+import argparse
 import json
 import shutil
 
 import pytest
 
-from nacgen import cli, pipeline
+from nacgen import arguments, cli, pipeline
 from nacgen.errors import NacgenError
 from tests.helpers import R50, assert_one_line_error, run_cli, run_cli_process, write_design
 
@@ -164,6 +165,34 @@ def test_bench_set_is_checked_as_on_simulate(fresh):
     """bench applies --set (pipeline.with_overrides): a bad name is one line, before timing."""
     result = run_cli("bench", fresh.design_file("r50_pitch"), "--set", "gama_w=0.5")
     assert_one_line_error(result, "--set gama_w: no runtime parameter of that name")
+
+
+def _out_help(command: str) -> str:
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return next(a.help for a in sub.choices[command]._actions if "--out" in a.option_strings)
+
+
+@pytest.mark.parametrize("command", [c.name for c in arguments.COMMANDS
+                                     if c.name not in ("generate", "check", "new", "bench")])
+def test_out_names_the_results_of_every_command(command):
+    """One meaning of --out: where the command writes its results (a folder, or the one
+    file that is the result)."""
+    kind = "results file" if command in ("tune", "fmu", "report") else "results folder"
+    assert _out_help(command).startswith(f"{kind}: ")
+
+
+def test_generate_and_check_out_is_the_deprecated_spelling_of_generated(fresh, tmp_path):
+    out = tmp_path / "g"
+    for command in ("generate", "check"):
+        result = run_cli(command, fresh.design_file("r50_pitch"), "--out", out)
+        assert result.returncode == 0, result.stderr
+        assert f"nacgen: warning: {command} --out is deprecated" in result.stderr
+        assert "use --generated" in result.stderr
+    assert (out / "r50_pitch_step.c").is_file()
+    result = run_cli("check", fresh.design_file("r50_pitch"), "--generated", out)
+    assert result.returncode == 0 and "warning" not in result.stderr
+    assert _out_help("generate").startswith("deprecated: --generated")
 
 
 def test_montecarlo_and_demo_use_the_generated_folder_given(tmp_path):
