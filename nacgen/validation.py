@@ -19,7 +19,6 @@ in its float C, and again in double C (a fresh generation): each row then has
 from __future__ import annotations
 
 import math
-import sys
 import warnings
 from dataclasses import replace
 from pathlib import Path
@@ -28,6 +27,7 @@ from nacgen import pipeline
 from nacgen.errors import NacgenWarning
 from nacgen.fileio import json_text, write_folder
 from nacgen.outputs import VALIDATION, claim_folder
+from nacgen.progress import progress_bar
 from nacgen.simulation.metrics import NETWORK_WORSE, network_excess, scored_error
 from nacgen.simulation.plot import render_runs, render_summary
 from nacgen.simulation.scenarios import Scenario
@@ -53,16 +53,6 @@ def runs(scenarios: dict[str, Scenario], duration: float | None = None) -> list[
             scenario = replace(scenario, duration=min(duration, scenario.duration))
         out += [scenario, replace(scenario, nn=False)]
     return out
-
-
-def _progress(i: int, total: int, label: str) -> None:
-    """A text progress bar on stderr (a line per update when stderr is not a terminal)."""
-    width = 30
-    filled = int(width * i / total)
-    bar = "#" * filled + "." * (width - filled)
-    end = "\n" if i == total or not sys.stderr.isatty() else ""
-    sys.stderr.write(f"\r[{bar}] {i}/{total} {label:<28}{end}")
-    sys.stderr.flush()
 
 
 def markdown(rows: list[dict], unit: str = "") -> str:
@@ -101,24 +91,25 @@ def _validate(design, out_dir, duration, progress, generated, force) -> list[dic
     runner = pipeline.c_runner(design, pipeline.drivers(design, generated))
     plan = runs(design.scenarios, duration)
     rows, histories = [], {}
+    bar = progress_bar(len(plan), "runs", enabled=progress)
     # one C call per scenario pair (NN on and off), so the bar moves as the work does
     for i in range(0, len(plan), 2):
-        if progress:
-            _progress(i, len(plan), plan[i].name)
+        bar.set_postfix_str(plan[i].name)
         for scenario, (history, summary) in zip(
                 plan[i:i + 2], pipeline.run(design, runner, plan[i:i + 2]), strict=True):
             rows.append({"scenario": scenario.name, "description": scenario.description,
                          **summary})
             label = "NN on" if scenario.nn else "NN off"
             histories.setdefault(scenario.name, {})[label] = history
+        bar.update(len(plan[i:i + 2]))
     judge_network(design.scenarios, rows)
     if design.precision != "double":
         double = pipeline.run(design, pipeline.c_runner(design, pipeline.fresh_drivers(
             design, "double")), plan)
         for row, (_, reference) in zip(rows, double, strict=True):
             row[FLOAT_COLUMN] = row["rms_error"] - reference["rms_error"]
-    if progress:
-        _progress(len(plan), len(plan), "plots")
+    bar.set_postfix_str("plots")
+    bar.close()
     files = {f"{name}.png": render_runs(by_nn, design.output, design.plant.input_signal,
                                         title=f"{design.spec.name}: {name} - "
                                         f"{design.scenarios[name].description}")

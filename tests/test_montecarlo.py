@@ -355,3 +355,29 @@ def test_the_old_module_of_the_command_signals_warns_and_is_the_new_one():
     with pytest.warns(NacgenDeprecationWarning, match="import nacgen.montecarlo.command_signals"):
         old = importlib.import_module("nacgen.montecarlo.commands")
     assert old.random_profile is random_profile
+
+
+def test_the_progress_bar_counts_runs_and_a_closed_stream_never_stops_a_campaign():
+    """One progress display (nacgen.progress, tqdm) for validate and montecarlo."""
+    import io
+
+    from nacgen.montecarlo.progress import ProgressBar
+
+    log = io.StringIO()  # not a terminal
+    bar = ProgressBar(10, done=4, stream=log)
+    bar.restart()
+    bar.update(6)
+    bar.close()
+    assert "10/10" in log.getvalue() and "runs" in log.getvalue()
+    assert bar.done == 10 and "10/10" in bar.line()
+    quiet = io.StringIO()
+    silent = ProgressBar(5, stream=quiet, enabled=False)
+    silent.update(5)
+    silent.close()
+    assert quiet.getvalue() == ""
+    closed = io.StringIO()
+    broken = ProgressBar(5, stream=closed)
+    closed.close()
+    broken.update(3)  # the write fails: the bar switches off, the campaign goes on
+    broken.close()
+    assert not broken.enabled and broken.done == 3

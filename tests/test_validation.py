@@ -126,8 +126,9 @@ def test_cli_validate_names_each_unhealthy_run_on_its_own_line(fresh, tmp_path):
     result = run_cli("validate", fresh.design_file("roll_rate"), "--out", tmp_path / "v",
                      "--duration", "2", "--set", "w_norm_bound=1e-6")
     assert result.returncode == 1
-    lines = [ln for ln in result.stderr.split("\n")
-             if ln and not ln.lstrip("\r").startswith(("[", "nacgen: warning"))]
+    lines = [ln.lstrip("\r") for ln in result.stderr.split("\n")]
+    lines = [ln for ln in lines if ln and not ln.startswith("nacgen: warning")
+             and not re.match(r"\s*\d+%\|", ln)]  # the progress bar's lines (tqdm)
     head, runs = lines[0], lines[1:]
     assert head.startswith(f"nacgen: {len(runs)} unhealthy run(s) of scenarios expected healthy")
     assert len(runs) >= 5
