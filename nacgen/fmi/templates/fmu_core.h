@@ -138,6 +138,14 @@ fmu_status fmu_deserialize(fmu_instance* inst, const char* function,
 /* A null instance pointer: logged nowhere, FMU_ERROR. */
 #define FMU_CHECK_INSTANCE(inst) do { if ((inst) == NULL) { return (int) FMU_ERROR; } } while (0)
 
+/* Defines a function of the FMI standard whose one parameter is the instance as the core's
+ * function core, given the instance and the function's name (the mode changes). */
+#define FMU_FORWARD(status_type, instance_type, function, core) \
+  status_type function(instance_type instance) { \
+    FMU_CHECK_INSTANCE(instance); \
+    return (status_type) core((fmu_instance*) (instance), #function); \
+  }
+
 /* Defines a function of the FMI standard this FMU does not do (the standard fixes its
  * parameters; the first is the instance): a logged error naming the function and why. */
 #define FMU_UNSUPPORTED(status_type, function, parameters, instance, why) \

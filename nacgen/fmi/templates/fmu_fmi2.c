@@ -95,25 +95,16 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined,
   return (fmi2Status) fmu_setup_experiment(INSTANCE(c), "fmi2SetupExperiment", startTime);
 }
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-  CHECK(c);
-  return (fmi2Status) fmu_enter_initialization(INSTANCE(c), "fmi2EnterInitializationMode");
-}
+/* The mode changes: the core's, named. */
+#define FORWARD(function, core) FMU_FORWARD(fmi2Status, fmi2Component, function, core)
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-  CHECK(c);
-  return (fmi2Status) fmu_exit_initialization(INSTANCE(c), "fmi2ExitInitializationMode");
-}
+FORWARD(fmi2EnterInitializationMode, fmu_enter_initialization)
 
-fmi2Status fmi2Terminate(fmi2Component c) {
-  CHECK(c);
-  return (fmi2Status) fmu_terminate(INSTANCE(c), "fmi2Terminate");
-}
+FORWARD(fmi2ExitInitializationMode, fmu_exit_initialization)
 
-fmi2Status fmi2Reset(fmi2Component c) {
-  CHECK(c);
-  return (fmi2Status) fmu_reset(INSTANCE(c), "fmi2Reset");
-}
+FORWARD(fmi2Terminate, fmu_terminate)
+
+FORWARD(fmi2Reset, fmu_reset)
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
     fmi2Real value[]) {

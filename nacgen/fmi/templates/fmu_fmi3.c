@@ -111,20 +111,14 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
   return (fmi3Status) status;
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-  CHECK(instance);
-  return (fmi3Status) fmu_exit_initialization(INSTANCE(instance), "fmi3ExitInitializationMode");
-}
+/* The mode changes: the core's, named. */
+#define FORWARD(function, core) FMU_FORWARD(fmi3Status, fmi3Instance, function, core)
 
-fmi3Status fmi3Terminate(fmi3Instance instance) {
-  CHECK(instance);
-  return (fmi3Status) fmu_terminate(INSTANCE(instance), "fmi3Terminate");
-}
+FORWARD(fmi3ExitInitializationMode, fmu_exit_initialization)
 
-fmi3Status fmi3Reset(fmi3Instance instance) {
-  CHECK(instance);
-  return (fmi3Status) fmu_reset(INSTANCE(instance), "fmi3Reset");
-}
+FORWARD(fmi3Terminate, fmu_terminate)
+
+FORWARD(fmi3Reset, fmu_reset)
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
     size_t nValueReferences, fmi3Float64 values[], size_t nValues) {
