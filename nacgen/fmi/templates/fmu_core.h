@@ -146,6 +146,14 @@ fmu_status fmu_deserialize(fmu_instance* inst, const char* function,
     return (status_type) core((fmu_instance*) (instance), #function); \
   }
 
+/* Defines a function of the FMI standard (parameters: the instance, then argument) as the
+ * core's function core, given the instance, the function's name and argument (the states). */
+#define FMU_FORWARD_ONE(status_type, function, parameters, instance, core, argument) \
+  status_type function parameters { \
+    FMU_CHECK_INSTANCE(instance); \
+    return (status_type) core((fmu_instance*) (instance), #function, argument); \
+  }
+
 /* Defines a function of the FMI standard this FMU does not do (the standard fixes its
  * parameters; the first is the instance): a logged error naming the function and why. */
 #define FMU_UNSUPPORTED(status_type, function, parameters, instance, why) \

@@ -154,20 +154,13 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
   return (fmi2Status) fmu_no_variables(INSTANCE(c), "fmi2SetString", nvr, "String");
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
-  CHECK(c);
-  return (fmi2Status) fmu_get_state(INSTANCE(c), "fmi2GetFMUstate", FMUstate);
-}
+/* The states: the core's, named. */
+#define STATE(function, parameters, core) \
+  FMU_FORWARD_ONE(fmi2Status, function, parameters, c, core, FMUstate)
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-  CHECK(c);
-  return (fmi2Status) fmu_set_state(INSTANCE(c), "fmi2SetFMUstate", FMUstate);
-}
-
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
-  CHECK(c);
-  return (fmi2Status) fmu_free_state(INSTANCE(c), "fmi2FreeFMUstate", FMUstate);
-}
+STATE(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate* FMUstate), fmu_get_state)
+STATE(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate FMUstate), fmu_set_state)
+STATE(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate* FMUstate), fmu_free_state)
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t* size) {
   CHECK(c);

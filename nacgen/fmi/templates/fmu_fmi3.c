@@ -217,20 +217,13 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
       nDependencies, "dependency");
 }
 
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
-  CHECK(instance);
-  return (fmi3Status) fmu_get_state(INSTANCE(instance), "fmi3GetFMUState", FMUState);
-}
+/* The states: the core's, named. */
+#define STATE(function, parameters, core) \
+  FMU_FORWARD_ONE(fmi3Status, function, parameters, instance, core, FMUState)
 
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-  CHECK(instance);
-  return (fmi3Status) fmu_set_state(INSTANCE(instance), "fmi3SetFMUState", FMUState);
-}
-
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
-  CHECK(instance);
-  return (fmi3Status) fmu_free_state(INSTANCE(instance), "fmi3FreeFMUState", FMUState);
-}
+STATE(fmi3GetFMUState, (fmi3Instance instance, fmi3FMUState* FMUState), fmu_get_state)
+STATE(fmi3SetFMUState, (fmi3Instance instance, fmi3FMUState FMUState), fmu_set_state)
+STATE(fmi3FreeFMUState, (fmi3Instance instance, fmi3FMUState* FMUState), fmu_free_state)
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState,
     size_t* size) {
