@@ -27,6 +27,8 @@ class Candidate:
     source: str
     norms: dict | None = None  # the scale of each scenario's error (None: the start's own)
     sizing: Sizing | None = None  # the classes' sizing, when the start's holds (same_sizing)
+    #: ``--set`` overrides of every run (:func:`nacgen.pipeline.with_overrides`).
+    overrides: tuple[tuple[str, float], ...] = ()
 
 
 def evaluate(candidate: Candidate) -> Evaluation:
@@ -35,6 +37,8 @@ def evaluate(candidate: Candidate) -> Evaluation:
     try:
         prepared = pipeline.prepare_spec(candidate.spec, Path(candidate.source),
                                          sizing=candidate.sizing)
+        if candidate.overrides:
+            prepared = pipeline.with_overrides(prepared, dict(candidate.overrides))
         drivers = pipeline.fresh_drivers(prepared)
         tune = prepared.spec.tune
         runs = plan(prepared.scenarios, tune.delay_floor)
