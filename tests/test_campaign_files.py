@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import pytest
 
@@ -127,15 +128,23 @@ run_campaign(spec, design, sys.argv[2], cluster=ClusterOptions(inline=True), pro
 """
 
 
-def test_two_campaigns_on_one_out_do_not_overwrite_each_other(design, tmp_path):
-    out = tmp_path / "shared"
+def _running_campaign(design, out) -> subprocess.Popen:
+    """A child running SLOW_CAMPAIGN into ``out``, returned once its manifest is written."""
     child = subprocess.Popen([sys.executable, "-c", SLOW_CAMPAIGN, str(design.source),
                               str(out)], cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.monotonic() + 300  # preparing the design takes a while on a busy machine
+    while not (out / "manifest.json").is_file():
+        if child.poll() is not None or time.monotonic() > deadline:
+            child.kill()
+            pytest.fail("the slow campaign did not start")
+        time.sleep(0.05)
+    return child
+
+
+def test_two_campaigns_on_one_out_do_not_overwrite_each_other(design, tmp_path):
+    out = tmp_path / "shared"
+    child = _running_campaign(design, out)
     try:
-        deadline = time.monotonic() + 60
-        while not (out / "manifest.json").is_file():
-            assert child.poll() is None and time.monotonic() < deadline
-            time.sleep(0.05)
         other = run_cli("montecarlo", design.source, "--runs", 4, "--seed", 9, "--out", out,
                         "--inline", "--quiet")
         assert_one_line_error(other, f"is being written by process {child.pid}")
@@ -144,4 +153,25 @@ def test_two_campaigns_on_one_out_do_not_overwrite_each_other(design, tmp_path):
         child.kill()
     manifest = json.loads((out / "manifest.json").read_text())
     assert (manifest["seed"], manifest["n_runs"]) == (2, 6)
+    assert len(list((out / "chunks").glob("chunk-*.json"))) == 6
+
+
+def test_a_resume_while_the_campaign_runs_is_refused(design, tmp_path):
+    """A second writer of a running campaign's folder (a resume of the same campaign) is
+    refused, not run beside the first, both writing the same chunks."""
+    from nacgen.errors import NacgenError
+    from nacgen.montecarlo.task import with_options
+
+    out = tmp_path / "running"
+    child = _running_campaign(design, out)
+    spec = campaign_spec(design, 6, 2, 1)  # SLOW_CAMPAIGN's
+    spec = replace(spec, task=with_options(spec.task, "tests.mc_faults:Slow", seconds=1.0))
+    try:
+        with pytest.raises(NacgenError, match=f"is being written by process {child.pid}"):
+            run_campaign(spec, design, out, cluster=ClusterOptions(inline=True),
+                         resume=True, progress=False)
+        assert child.poll() is None  # refused while the campaign ran, not after it
+        assert child.wait(timeout=120) == 0
+    finally:
+        child.kill()
     assert len(list((out / "chunks").glob("chunk-*.json"))) == 6
