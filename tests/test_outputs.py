@@ -53,9 +53,16 @@ def test_tune_out_never_overwrites_a_file(tmp_path, no_work):
         assert target.read_bytes() == before  # checked before the search (no_work)
 
 
-def test_validate_out_never_replaces_a_generated_folder(fresh, tmp_path, no_work):
+@pytest.fixture
+def r50_generated(fresh):
+    """R-50's fresh generated folder, built before ``no_work`` stops every stage (run alone,
+    the test would otherwise build it under ``no_work``)."""
+    return fresh.generated("r50_pitch")
+
+
+def test_validate_out_never_replaces_a_generated_folder(r50_generated, tmp_path, no_work):
     generated = tmp_path / "gen"
-    shutil.copytree(fresh.generated("r50_pitch"), generated)
+    shutil.copytree(r50_generated, generated)
     before = _tree(generated)
     assert_one_line_error(run_cli("validate", R50, "--out", generated, "--duration", 1),
                           "is a generated folder nacgen wrote, not a validation folder")
