@@ -233,7 +233,7 @@ def test_no_page_holds_a_hand_copied_measured_table():
 #: :data:`INPUTS` name.
 MEASURED_PAGES = ("docs/design-quality.md", "docs/performance.md", "docs/target.md",
                   "docs/reliability.md", "docs/validation.md", "docs/margins.md",
-                  "docs/montecarlo.md", "README.md")
+                  "docs/montecarlo.md", "README.md", "docs/extensions.md")
 #: Where no number is a measurement: fenced blocks (commands, code, directives), code spans
 #: (commands, keys, file names, values of a design file), ``{result}`` roles, link targets.
 NOT_TEXT = re.compile(r"^[ \t]*(`{3,}|:{3,}).*?^[ \t]*\1[ \t]*$|\{result\}`[^`]*`|`[^`]+`"
@@ -272,6 +272,14 @@ INPUTS: dict[str, tuple[str, ...]] = {
     "docs/target.md": (   # the float epsilons, the exception frame, the board's clock
         "(8 float epsilons)", "26 words with the FP context", "the 25 MHz clock",
         "below 3 KB"),
+    "docs/extensions.md": (   # the keys' defaults and limits, counts of the text, citations
+        "within 1e12 in 1-norm", "r - 1", "r + 1", "at most 1 s", "Praly 1992", "Control*, 2013",
+        "Def. 11.3", "set to 0", "in [0, 1]", "(1 when neither", "default 10", "`hold_ramp` 1 s",
+        "returned to 0", "Kokotovic 1983", "TAC 32(2), 1987", "Networks 20(11), 2009",
+        "if H0 = 0", "its poles, 20-28 rad/s", "k - 1", "default 1", "T_q^2",
+        "n2 = 10: 12 entries", "at most 1000 samples", "34(2), 2011", "T_q / 2",
+        "(1 for a recorded point, 0 for a", "at most 50", "0 (the default)", "n2 + 2",
+        "rows of 5 and 20 samples"),
     "docs/reliability.md": (   # the tests' parameters and the documented tolerances
         "100,000 random states", "NaN, +-inf, +-1e308", "hypothesis (300 examples)",
         "NaN, +-inf, +-1e308, subnormals, 0 and +-1e12", "the 20 s nominal closed loop",
