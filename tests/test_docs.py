@@ -233,7 +233,8 @@ def test_no_page_holds_a_hand_copied_measured_table():
 #: :data:`INPUTS` name.
 MEASURED_PAGES = ("docs/design-quality.md", "docs/performance.md", "docs/target.md",
                   "docs/reliability.md", "docs/validation.md", "docs/margins.md",
-                  "docs/montecarlo.md", "README.md", "docs/extensions.md")
+                  "docs/montecarlo.md", "README.md", "docs/extensions.md",
+                  "design/README.md")
 #: Where no number is a measurement: fenced blocks (commands, code, directives), code spans
 #: (commands, keys, file names, values of a design file), ``{result}`` roles, link targets.
 NOT_TEXT = re.compile(r"^[ \t]*(`{3,}|:{3,}).*?^[ \t]*\1[ \t]*$|\{result\}`[^`]*`|`[^`]+`"
@@ -280,6 +281,29 @@ INPUTS: dict[str, tuple[str, ...]] = {
         "n2 = 10: 12 entries", "at most 1000 samples", "34(2), 2011", "T_q / 2",
         "(1 for a recorded point, 0 for a", "at most 50", "0 (the default)", "n2 + 2",
         "rows of 5 and 20 samples"),
+    "design/README.md": (   # the designs' parameters, the runs' settings, the list's items
+        "r = 3, 0.03 s delay", "r = 2", "r = 1", "1 when every target", "1. **", "2. **",
+        "3. **", "4. **", "5. **", "6. **", "7. **", "8. **", "9. **", "10. **", "11. **",
+        "b0 = 1/tau = 25", "b0 = 10 and b0 = 40", "b0 = 25,", "b0 = 1, a = 0", "about 1.5 s",
+        "(omega 2.5, zeta 0.8) against 0.03 s", "omega 3 rad/s", "roll 0.25 s",
+        "2-3x the fastest", "[-6, -8, -10]", "[-20 .. -28] (2-2.8x)", "[-5.1, -7.7]",
+        "[-16.7 .. -21.2] (2.2-2.8x)", "-8 and -25 (3.1x)", "at 0.2 deg", "20 s error",
+        "below 1.2", "above 1.2", "k of 1 and 2", "600 s", "k = 3 on", "0.2 s delay",
+        "k = 5.07", "k = 6 and 8", "k = 0.126", "k = 0.001", "k = 0.1 pins", "a bound of 5",
+        "k = 0", "3 T_s", "(R-50 0.03 s, pendulum and roll 0.02", "d = 0.01 and 0.05 s",
+        "8-11 sigmoids (R-50 10; pendulum 11 after tuning, from 8; roll 8)",
+        "seed 1, the default", "100 evaluations", "k 2 -> 5.07", "60 evaluations with one",
+        "(45 of 60 evaluations", "3 and 6 deg held 60 s, then 0",
+        "-0.35 rad, for the 120 s after", "last 30 s", "`hold_time` 5 (ramp 1 s)",
+        "4 s (ramp 1 s)", "4.5 s with a 0.5 s ramp", "hold 4 s", "`gamma_w` 0.35", "at 10 deg",
+        "for 120 s within 0.35 rad", "of the 120 (", "0 = none",
+        # the [uncertainty] sections' ranges
+        "`nominal`, 20 s", "tau 0.03-0.05 s around 0.04",
+        "delay 0.02-0.06 s (2/3 to 2x the designed-for 0.03",
+        "0.1 deg on theta and 0.5 deg/s on q", "around 60 rad/s truncated to 30-150",
+        "deg, 13 s", "damping 0.5-1.5x", "normal(1, 0.1) truncated to 0.7-1.3",
+        "delay 0.01-0.03 s", "noise up to 0.1 deg, 0.5 deg/s", "deg/s, 10 s", "L_pp 0.5-1.5x",
+        "normal(1.8, 0.2) clipped to 1.2-2.0 rad", "noise up to 0.5 deg/s"),
     "docs/reliability.md": (   # the tests' parameters and the documented tolerances
         "100,000 random states", "NaN, +-inf, +-1e308", "hypothesis (300 examples)",
         "NaN, +-inf, +-1e308, subnormals, 0 and +-1e12", "the 20 s nominal closed loop",
