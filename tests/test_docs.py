@@ -268,8 +268,8 @@ INPUTS: dict[str, tuple[str, ...]] = {
         "10,000 runs of 20 s, seed 1", "chunks of 250", "| 2 workers | 1 worker |"),
     "docs/validation.md": ("over a hold's last 60 s", "for at most 5 % of the run",
                            "(T_s = 0.01 s)"),
-    "README.md": ("0.03 s input delay", "| 3 |", "| 2 |", "| 1 |", "(removed in 0.3)", "0.1's spelling",
-                  "0.1's convention", "exits 1", "exit code 2"),
+    "README.md": ("0.03 s input delay", "| 3 |", "| 2 |", "| 1 |", "(removed in 0.3)",
+                  "0.1's spelling", "0.1's convention", "exits 1", "exit code 2"),
     "docs/target.md": (   # the float epsilons, the exception frame, the board's clock
         "(8 float epsilons)", "26 words with the FP context", "the 25 MHz clock",
         "below 3 KB"),
