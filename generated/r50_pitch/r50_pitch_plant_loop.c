@@ -77,10 +77,10 @@ static int call_output(const double* x, const double* p, double* y, double* ybar
 static int plant_piece(double* x, double* a, double u, double h, const double* p,
     const r50_pitch_run_settings* s) {
   double x_next[R50_PITCH_NX_PLANT];
-  double a_next[2];
-  const double act[2] = {s->actuator_bandwidth, s->actuator_damping};
   int flag;
   if (s->actuator_bandwidth > 0.0) {
+    double a_next[2];
+    const double act[2] = {s->actuator_bandwidth, s->actuator_damping};
     const casadi_real* const in[] = {x, a, &u, &h, p, act};
     casadi_real* const out[] = {x_next, a_next};
     flag = R50_PITCH_CALL(r50_pitch_plant_actuated_step, in, out);

@@ -77,10 +77,10 @@ static int call_output(const double* x, const double* p, double* y, double* ybar
 static int plant_piece(double* x, double* a, double u, double h, const double* p,
     const roll_rate_run_settings* s) {
   double x_next[ROLL_RATE_NX_PLANT];
-  double a_next[2];
-  const double act[2] = {s->actuator_bandwidth, s->actuator_damping};
   int flag;
   if (s->actuator_bandwidth > 0.0) {
+    double a_next[2];
+    const double act[2] = {s->actuator_bandwidth, s->actuator_damping};
     const casadi_real* const in[] = {x, a, &u, &h, p, act};
     casadi_real* const out[] = {x_next, a_next};
     flag = ROLL_RATE_CALL(roll_rate_plant_actuated_step, in, out);

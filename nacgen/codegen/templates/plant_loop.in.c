@@ -77,10 +77,10 @@ static int call_output(const ${real}* x, const ${real}* p, ${real}* y, ${real}* 
 static int plant_piece(${real}* x, ${real}* a, ${real} u, ${real} h, const ${real}* p,
     const ${name}_run_settings* s) {
   ${real} x_next[${P}_NX_PLANT];
-  ${real} a_next[2];
-  const ${real} act[2] = {s->actuator_bandwidth, s->actuator_damping};
   int flag;
   if (s->actuator_bandwidth > 0.0${f}) {
+    ${real} a_next[2];
+    const ${real} act[2] = {s->actuator_bandwidth, s->actuator_damping};
     const casadi_real* const in[] = {x, a, &u, &h, p, act};
     casadi_real* const out[] = {x_next, a_next};
     flag = ${P}_CALL(${name}_plant_actuated_step, in, out);
